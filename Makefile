@@ -1,0 +1,35 @@
+# cerlp-vln: every target creates .venv and installs what it needs on first use.
+PYTHON ?= python3.11
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-fast bench venv clean
+
+venv: $(STAMP)
+
+# Re-install when the dependency list changes.
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[all,dev]'
+	touch $@
+
+## demo: the main job on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
+demo: $(STAMP)
+	$(VENV)/bin/cerlp-vln scan --robot dmr6 --example --plot logs/scan_dmr6.png
+
+## test: the whole test suite (what CI runs)
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+## test-fast: skip tests marked slow
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+## bench: timing benchmarks (ratios against references measured in the same run)
+bench: $(STAMP)
+	$(VENV)/bin/cerlp-vln bench
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,5 @@
+import sys
+
+from cerlp_vln.cli import main
+
+sys.exit(main())

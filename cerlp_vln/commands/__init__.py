@@ -1,0 +1,1 @@
+"""One module per ``cerlp-vln`` subcommand: ``register(subparsers)`` adds it."""

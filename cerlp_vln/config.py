@@ -1,0 +1,175 @@
+"""YAML -> frozen dataclasses, strictly: unknown keys, missing fields and bad values are
+errors that name the file and the dotted key.
+
+A dataclass field may carry ``metadata={"min": x, "max": y, "exclusive_min": bool}``; nested
+dataclass fields are built recursively, ``tuple[...]`` of dataclasses from YAML lists.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from cerlp_vln.errors import ConfigError
+
+T = TypeVar("T")
+
+# configs/ sits beside the package in the repository (editable install); a deployment can
+# point elsewhere with CERLP_VLN_CONFIGS.
+CONFIG_ROOT = Path(os.environ.get("CERLP_VLN_CONFIGS", Path(__file__).resolve().parents[1] / "configs"))
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping; a missing file or a non-mapping top level is a ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(str(path), None, "file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), None, f"not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(str(path), None, "top level must be a mapping of keys to values")
+    return data
+
+
+def list_configs(kind: str) -> list[str]:
+    """Names of the shipped configs of one kind, e.g. ``list_configs("robots")``."""
+    return sorted(p.stem for p in (CONFIG_ROOT / kind).glob("*.yaml"))
+
+
+def resolve_config(kind: str, name_or_path: str | Path) -> Path:
+    """A path that exists, or the name of a shipped config of ``kind`` (``dmr1`` -> configs/robots/dmr1.yaml)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = CONFIG_ROOT / kind / f"{path.stem if path.suffix == '.yaml' else name_or_path}.yaml"
+    if shipped.is_file():
+        return shipped
+    raise ConfigError(str(name_or_path), None,
+                      f"no such file, and not a shipped {kind} config (known: {', '.join(list_configs(kind))})")
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "--set") -> dict[str, Any]:
+    """Apply ``key.sub=value`` overrides (values parsed as YAML) before validation."""
+    out = _deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(source, item, "override must look like key.sub=value")
+        key, raw = item.split("=", 1)
+        node = out
+        parts = key.strip().split(".")
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part) if isinstance(node, dict) else None
+            if not isinstance(nxt, dict):
+                raise ConfigError(source, ".".join(parts[: i + 1]), "is not a mapping that can be overridden")
+            node = nxt
+        node[parts[-1]] = yaml.safe_load(raw)
+    return out
+
+
+def _deepcopy(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _deepcopy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_deepcopy(v) for v in value]
+    return value
+
+
+def from_dict(cls: type[T], data: Any, source: str, prefix: str = "") -> T:
+    """Build dataclass ``cls`` from a mapping, checking keys, types and ranges."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, prefix or None, f"must be a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(source, _join(prefix, unknown[0]),
+                          f"unknown key (expected one of: {', '.join(fields)})")
+    hints = typing.get_type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        key = _join(prefix, name)
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ConfigError(source, key, "missing required key")
+            continue
+        kwargs[name] = _convert(hints[name], data[name], source, key)
+        _check_range(f, kwargs[name], source, key)
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(source, prefix or None, str(exc)) from None
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _convert(inner[0], value, source, key)
+    if dataclasses.is_dataclass(tp):
+        return from_dict(tp, value, source, key)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(source, key, f"must be a list, got {type(value).__name__}")
+        item_tp = args[0]
+        if len(args) == 2 and args[1] is Ellipsis or len(args) == 1:
+            return tuple(_convert(item_tp, v, source, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(args) != len(value):
+            raise ConfigError(source, key, f"must have {len(args)} entries, got {len(value)}")
+        return tuple(_convert(a, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(source, key, f"must be a number, got {value!r}")
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            raise ConfigError(source, key, f"must be finite, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(source, key, f"must be an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(source, key, f"must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(source, key, f"must be a string, got {value!r}")
+        return value
+    return value
+
+
+def _check_range(f: dataclasses.Field, value: Any, source: str, key: str) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return
+    lo, hi = f.metadata.get("min"), f.metadata.get("max")
+    if lo is not None:
+        if f.metadata.get("exclusive_min", False) and not value > lo:
+            raise ConfigError(source, key, f"must be > {lo}, got {value}")
+        if not value >= lo:
+            raise ConfigError(source, key, f"must be >= {lo}, got {value}")
+    if hi is not None and not value <= hi:
+        raise ConfigError(source, key, f"must be <= {hi}, got {value}")
+
+
+def positive(**extra: Any) -> dict[str, Any]:
+    """Field metadata: strictly positive."""
+    return {"min": 0.0, "exclusive_min": True, **extra}
+
+
+def non_negative(**extra: Any) -> dict[str, Any]:
+    """Field metadata: zero or more."""
+    return {"min": 0.0, **extra}

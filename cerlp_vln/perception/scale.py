@@ -1,0 +1,74 @@
+"""Online scale correction (paper Eq. 13): metric depth Z = 1 / (s1 * D_rel + s2).
+
+``D_rel`` is the depth model's inverse relative depth (disparity). A pixel whose denominator
+is not positive, or whose input is not finite, becomes NaN (invalid): never a negative or
+infinite depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from cerlp_vln.config import from_dict, load_yaml
+
+
+@dataclass(frozen=True)
+class ScaleCorrection:
+    """Affine map from relative inverse depth to metric inverse depth: 1/Z = s1 * rel + s2."""
+
+    s1: float
+    s2: float
+
+    def metric_depth(self, rel: np.ndarray) -> np.ndarray:
+        """(H, W) relative inverse depth -> metric depth (m), float32, NaN where invalid."""
+        rel = np.asarray(rel, dtype=np.float32)
+        den = np.float32(self.s1) * rel + np.float32(self.s2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.float32(1.0) / den
+        return np.where(den > 0, z, np.float32(np.nan)).astype(np.float32, copy=False)
+
+    def inverse_depth(self, rel: np.ndarray) -> np.ndarray:
+        """Metric inverse depth 1/Z (what calibration fits), NaN where not positive."""
+        den = self.s1 * np.asarray(rel, dtype=np.float64) + self.s2
+        return np.where(den > 0, den, np.nan)
+
+
+@dataclass(frozen=True)
+class CalibrationFile:
+    """The YAML ``cerlp-vln calibrate`` writes (and ``scan --calibration`` reads)."""
+
+    s1: float
+    s2: float
+    camera: str = ""
+    depth_source: str = ""
+    n_images: int = 0
+    n_corners: int = 0
+    depth_min_m: float = 0.0
+    depth_max_m: float = 0.0
+    rmse_inv_depth: float = 0.0
+    rmse_depth_m: float = 0.0
+    ridge: float = 0.0
+
+    @property
+    def correction(self) -> ScaleCorrection:
+        return ScaleCorrection(self.s1, self.s2)
+
+
+def save_calibration(path: str | Path, cal: CalibrationFile) -> None:
+    """Write atomically, so an interrupted run never leaves half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text("# Scale calibration (CeRLP Alg. 1): metric depth = 1 / (s1 * rel + s2)\n"
+                   + yaml.safe_dump(asdict(cal), sort_keys=False))
+    tmp.replace(path)
+
+
+def load_calibration(path: str | Path) -> CalibrationFile:
+    data: dict[str, Any] = load_yaml(path)
+    return from_dict(CalibrationFile, data, str(path))
