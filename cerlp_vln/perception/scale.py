@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from cerlp_vln.config import from_dict, load_yaml
+from cerlp_vln.fileio import atomic_write_text
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,8 @@ class CalibrationFile:
 
 def save_calibration(path: str | Path, cal: CalibrationFile) -> None:
     """Write atomically, so an interrupted run never leaves half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("# Scale calibration (CeRLP Alg. 1): metric depth = 1 / (s1 * rel + s2)\n"
-                   + yaml.safe_dump(asdict(cal), sort_keys=False))
-    tmp.replace(path)
+    atomic_write_text(path, "# Scale calibration (CeRLP Alg. 1): metric depth = 1 / (s1 * rel + s2)\n"
+                      + yaml.safe_dump(asdict(cal), sort_keys=False))
 
 
 def load_calibration(path: str | Path) -> CalibrationFile:
