@@ -68,10 +68,10 @@ class VisualToScan:
         self.grid = grid or ScanGrid(sc.bins, math.radians(sc.fov_deg), sc.range_min, sc.range_max)
         self.h_min = sc.h_min if h_min is None else h_min
         self.h_max = embodiment.h_max if h_max is None else h_max
-        self._rays: dict[tuple[str, tuple[int, int]], CameraRays] = {}
+        self._rays: dict[tuple[Camera, tuple[int, int]], CameraRays] = {}
 
     def rays(self, camera: Camera, shape: tuple[int, int]) -> CameraRays:
-        key = (camera.name, shape)
+        key = (camera, shape)  # the whole camera: a changed intrinsic or mount must not hit a stale entry
         if key not in self._rays:
             self._rays[key] = CameraRays.build(camera, shape)
         return self._rays[key]
