@@ -121,3 +121,16 @@ def relative_from_metric(depth_m: np.ndarray, s1: float, s2: float, noise_std: f
     if noise_std:
         rel = rel + (rng or np.random.default_rng(0)).normal(0.0, noise_std, rel.shape)
     return rel.astype(np.float32)
+
+
+# The shipped example: a corridor with a wall ahead, a box on the left, a low step on the
+# right (below h_min? no: 0.12 m, an obstacle) and a shelf overhanging at 0.9 m.
+EXAMPLE_BOXES = [
+    Box(3.0, 3.3, -4.0, 4.0, 0.0, 2.5),    # wall 3 m ahead
+    Box(1.2, 1.7, 0.5, 1.1, 0.0, 0.6),     # box on the left
+    Box(1.8, 2.4, -1.0, -0.6, 0.0, 0.12),  # low step on the right
+    Box(0.8, 1.4, -0.4, 0.2, 0.9, 1.0),    # shelf overhead (a short robot passes under it)
+    Box(-4.0, 3.0, 1.8, 2.0, 0.0, 2.5),    # left corridor wall
+    Box(-4.0, 3.0, -2.0, -1.8, 0.0, 2.5),  # right corridor wall
+]
+EXAMPLE_S1, EXAMPLE_S2 = 0.42, 0.03   # the hidden affine map of the example's "depth model"
