@@ -1,0 +1,1 @@
+"""The application: one tick (Navigator), episodes, recording and replay, evaluation."""

@@ -1,0 +1,169 @@
+"""Rerun recording of an episode (the only module that imports rerun, with ``replay_log``).
+
+One recording per episode, unique recording id, written to ``logs/<cmd>__<robot>__<seed>__<time>.rrd``.
+Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
+
+    world                       static ViewCoordinates.FLU
+    world/robot                 Transform3D world_from_base, per tick
+    world/robot/footprint       static LineStrips3D of the body rectangle
+    world/robot/<cam>           static camera mount (base_from_optical), RDF
+    world/robot/<cam>/image     static Pinhole; rgb (JPEG) and depth below it
+    world/robot/scan            Points3D of the virtual scan
+    world/trajectory            LineStrips3D of the path so far
+    world/goal                  Points3D of the local planner's goal
+    vln/score/{left,center,right}, cmd/{v_mps,w_radps}, timing/<stage>_ms   Scalars
+    decisions                   TextLog
+    config, instruction, summary   static TextDocument (summary written at the end)
+
+The file sink flushes every ``flush_every`` ticks, so a crash or Ctrl-C leaves a readable log.
+"""
+
+from __future__ import annotations
+
+import json
+import uuid
+from dataclasses import asdict, is_dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from cerlp_vln.app.records import EpisodeSummary, TickRecord
+from cerlp_vln.embodiment import Embodiment
+
+REGIONS = ("left", "center", "right")
+
+
+def log_path(out_dir: str | Path, command: str, robot: str, seed: int | str) -> Path:
+    """cleanrl-style run name: logs/<cmd>__<robot>__<seed>__<time>.rrd"""
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")
+    return Path(out_dir) / f"{command}__{robot}__{seed}__{stamp}.rrd"
+
+
+def _jsonable(obj: Any) -> Any:
+    if is_dataclass(obj):
+        return _jsonable(asdict(obj))
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    return obj
+
+
+def default_blueprint(embodiment: Embodiment):
+    """Camera images on top, the 3D world and the scores/commands below."""
+    import rerun.blueprint as rrb
+
+    cams = [rrb.Spatial2DView(name=c.name, origin=f"world/robot/{c.name}/image") for c in embodiment.cameras]
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Horizontal(*cams) if cams else rrb.TextLogView(origin="decisions"),
+            rrb.Horizontal(
+                rrb.Spatial3DView(name="world", origin="world"),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(name="region scores", origin="vln/score"),
+                    rrb.TimeSeriesView(name="commands", origin="cmd"),
+                    rrb.TextLogView(name="decisions", origin="decisions"),
+                ),
+            ),
+            row_shares=[1, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class EpisodeRecorder:
+    """Log one episode to an .rrd file (and optionally serve it to a web viewer on localhost)."""
+
+    def __init__(self, path: str | Path, embodiment: Embodiment, config: dict, instruction: str = "",
+                 serve_web: bool = False, web_port: int = 9090, grpc_port: int = 9876, flush_every: int = 10,
+                 jpeg_quality: int = 85):
+        import rerun as rr
+
+        self._rr = rr
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.recording_id = str(uuid.uuid4())
+        self.rec = rr.RecordingStream("cerlp-vln", recording_id=self.recording_id)
+        blueprint = default_blueprint(embodiment)
+        sinks = [rr.FileSink(str(self.path))]
+        if serve_web:
+            server = rr.GrpcServerSink("127.0.0.1", grpc_port)
+            sinks.append(server)
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if serve_web:
+            rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=server.uri)
+        self.flush_every = flush_every
+        self.jpeg_quality = jpeg_quality
+        self._trajectory: list[list[float]] = []
+        self._log_static(embodiment, config, instruction)
+
+    def _log_static(self, emb: Embodiment, config: dict, instruction: str) -> None:
+        rr, rec = self._rr, self.rec
+        rec.log("world", rr.ViewCoordinates.FLU, static=True)
+        rec.log("config", rr.TextDocument(json.dumps(_jsonable(config), indent=2), media_type="text/plain"),
+                static=True)
+        rec.log("instruction", rr.TextDocument(instruction or "(point-to-point)"), static=True)
+        c = emb.body.corners_base()
+        strip = np.concatenate([c, c[:1]], axis=0)
+        rec.log("world/robot/footprint", rr.LineStrips3D([np.c_[strip, np.full(len(strip), 0.02)]],
+                                                        colors=[[52, 152, 219]]), static=True)
+        for cam in emb.cameras:
+            t = cam.base_from_optical
+            rec.log(f"world/robot/{cam.name}", rr.Transform3D(translation=t[:3, 3], mat3x3=t[:3, :3]), static=True)
+            intr = cam.intrinsics
+            rec.log(f"world/robot/{cam.name}/image",
+                    rr.Pinhole(image_from_camera=intr.K, resolution=[intr.width, intr.height],
+                               camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.3), static=True)
+
+    def log_tick(self, r: TickRecord) -> None:
+        rr, rec = self._rr, self.rec
+        rec.set_time("tick", sequence=r.tick)
+        rec.set_time("sim_time", duration=r.sim_time_s)
+        x, y, yaw = (float(v) for v in r.pose_world)
+        rec.log("world/robot", rr.Transform3D(translation=[x, y, 0.0],
+                                              rotation=rr.RotationAxisAngle(axis=[0, 0, 1], radians=yaw)))
+        self._trajectory.append([x, y, 0.01])
+        if r.tick % self.flush_every == 0:  # the whole path so far: decimated, it would grow as n^2
+            rec.log("world/trajectory", rr.LineStrips3D([self._trajectory], colors=[[46, 204, 113]]))
+        rec.log("pose", rr.Scalars([x, y, yaw]))
+        rec.log("cmd/v_mps", rr.Scalars(r.cmd[0]))
+        rec.log("cmd/w_radps", rr.Scalars(r.cmd[1]))
+        rec.log("velocity", rr.Scalars([r.velocity[0], r.velocity[1]]))
+        if r.scan is not None:
+            pts = r.scan.points_base()
+            rec.log("world/robot/scan", rr.Points3D(np.c_[pts, np.full(len(pts), 0.1)], colors=[[231, 76, 60]],
+                                                    radii=0.02))
+            rec.log("scan/ranges", rr.Tensor(r.scan.ranges))
+        if r.goal_world is not None:
+            rec.log("world/goal", rr.Points3D([[float(r.goal_world[0]), float(r.goal_world[1]), 0.05]],
+                                              colors=[[241, 196, 15]], radii=0.08))
+        if r.region_scores is not None:
+            for name, s in zip(REGIONS, r.region_scores):
+                rec.log(f"vln/score/{name}", rr.Scalars(float(s)))
+        if r.decision:
+            rec.log("decisions", rr.TextLog(r.decision))
+        for cam, rgb in r.images.items():
+            ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+                                   [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
+            if ok:
+                rec.log(f"world/robot/{cam}/image/rgb", rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg"))
+        for cam, depth in r.depths.items():
+            rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(np.nan_to_num(depth, nan=0.0, posinf=0.0), meter=1.0))
+        for stage, ms in r.timings_ms.items():
+            rec.log(f"timing/{stage}_ms", rr.Scalars(float(ms)))
+        if r.tick % self.flush_every == 0:
+            rec.flush()
+
+    def finish(self, summary: EpisodeSummary) -> None:
+        """Write the summary (static) and flush; the file is complete after this."""
+        self.rec.log("world/trajectory", self._rr.LineStrips3D([self._trajectory], colors=[[46, 204, 113]]))
+        self.rec.log("summary", self._rr.TextDocument(json.dumps(summary.to_dict())), static=True)
+        self.rec.flush()
+        self.rec.disconnect()

@@ -1,0 +1,132 @@
+"""Read an episode's .rrd back from the file alone (rerun's chunk reader), complete or truncated."""
+
+from __future__ import annotations
+
+import json
+import struct
+import tempfile
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cerlp_vln.app.records import EpisodeSummary, path_length_m
+from cerlp_vln.errors import InputError
+
+REGIONS = ("left", "center", "right")
+
+
+@dataclass
+class EpisodeLog:
+    """Per-tick arrays of a logged episode (NaN where a tick did not log that value)."""
+
+    path: Path
+    ticks: np.ndarray                 # (n,)
+    sim_time_s: np.ndarray            # (n,)
+    poses_world: np.ndarray           # (n, 3)
+    cmds: np.ndarray                  # (n, 2)
+    region_scores: np.ndarray         # (n, 3)
+    decisions: list[tuple[int, str]]
+    images_jpeg: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
+    config: dict = field(default_factory=dict)
+    instruction: str = ""
+    summary: dict | None = None
+
+
+def _column(table: dict, name: str, n: int, width: int) -> np.ndarray:
+    out = np.full((n, width), np.nan)
+    for i, v in enumerate(table.get(name, [None] * n)):
+        if v is not None and len(v) == width:
+            out[i] = v
+    return out
+
+
+def _first_text(static: dict, entity: str) -> str | None:
+    vals = static.get(f"/{entity}:TextDocument:text") or [None]
+    return vals[0][0] if vals[0] else None
+
+
+def complete_frames_prefix(data: bytes) -> bytes:
+    """The longest prefix of an .rrd made of whole messages (a process killed mid-write cuts one).
+
+    RRD framing of rerun 0.41 (pinned): a 12-byte file header ``RRF2...``, then messages of a
+    16-byte header (u64 kind, u64 payload length, little-endian) and the payload; kind 0 ends
+    the stream (the footer follows it).
+    """
+    off, good = 12, 12
+    while off + 16 <= len(data):
+        kind, length = struct.unpack_from("<QQ", data, off)
+        if kind == 0 or off + 16 + length > len(data):
+            break
+        off += 16 + length
+        good = off
+    return data[:good]
+
+
+def _load_tables(path: Path) -> tuple[dict, dict]:
+    import rerun.chunk as rc
+
+    with warnings.catch_warnings():  # a crashed run leaves no footer: the reader warns, then scans
+        warnings.simplefilter("ignore")
+        store = rc.RrdReader(path).stream().collect()
+        try:
+            ticked = store.reader(index="tick").to_arrow_table().to_pydict()
+        except Exception:  # noqa: BLE001 (no tick timeline: the episode died before its first tick)
+            ticked = {}
+        static = store.reader(index=None).to_arrow_table().to_pydict()
+    return ticked, static
+
+
+def read_episode(path: str | Path) -> EpisodeLog:
+    """Everything a summary or a re-score needs; a file cut short yields what was flushed."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such log file")
+    try:
+        ticked, static = _load_tables(path)
+    except Exception as exc:  # noqa: BLE001 (rerun raises several types for a damaged file)
+        data = path.read_bytes()
+        prefix = complete_frames_prefix(data) if data[:4] == b"RRF2" else b""
+        if len(prefix) <= 12 or len(prefix) == len(data):
+            raise InputError(f"{path}: not a readable rerun recording ({exc})") from None
+        with tempfile.TemporaryDirectory() as tmp:   # read the whole messages, drop the cut one
+            whole = Path(tmp) / path.name
+            whole.write_bytes(prefix)
+            ticked, static = _load_tables(whole)
+    n = len(ticked.get("tick", []))
+    sim = ticked.get("sim_time", [None] * n)
+    images: dict[str, list[tuple[int, bytes]]] = {}
+    for col, vals in ticked.items():
+        if col.endswith("/image/rgb:EncodedImage:blob"):
+            cam = col.split("/")[3]
+            images[cam] = [(int(ticked["tick"][i]), bytes(v[0])) for i, v in enumerate(vals) if v]
+    decisions = [(int(ticked["tick"][i]), v[0]) for i, v in enumerate(ticked.get("/decisions:TextLog:text", []))
+                 if v]
+    config_text = _first_text(static, "config")
+    summary_text = _first_text(static, "summary")
+    return EpisodeLog(
+        path=path,
+        ticks=np.asarray(ticked.get("tick", []), dtype=int),
+        sim_time_s=np.array([s.total_seconds() if s is not None else np.nan for s in sim], dtype=float),
+        poses_world=_column(ticked, "/pose:Scalars:scalars", n, 3),
+        cmds=np.c_[_column(ticked, "/cmd/v_mps:Scalars:scalars", n, 1), _column(ticked, "/cmd/w_radps:Scalars:scalars", n, 1)],
+        region_scores=np.c_[tuple(_column(ticked, f"/vln/score/{r}:Scalars:scalars", n, 1) for r in REGIONS)],
+        decisions=decisions,
+        images_jpeg=images,
+        config=json.loads(config_text) if config_text else {},
+        instruction=_first_text(static, "instruction") or "",
+        summary=json.loads(summary_text) if summary_text else None,
+    )
+
+
+def summarize(log: EpisodeLog) -> EpisodeSummary:
+    """The `run --json` keys from the log alone; an episode without a summary is 'truncated'."""
+    poses = log.poses_world[np.all(np.isfinite(log.poses_world), axis=1)]
+    if log.summary:
+        s = log.summary
+        return EpisodeSummary(s["outcome"], int(s["steps"]), float(s["sim_time_s"]), float(s["path_length_m"]),
+                              s["scorer"], str(log.path))
+    sim = log.sim_time_s[np.isfinite(log.sim_time_s)]
+    return EpisodeSummary("truncated", int(len(log.ticks)), float(sim.max()) if sim.size else 0.0,
+                          path_length_m(poses), str(log.config.get("scorer", "?")), str(log.path))
