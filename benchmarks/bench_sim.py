@@ -1,0 +1,20 @@
+"""Benchmark of the batched 2D simulator: numba step vs plain-numpy step, same run.
+
+Usage: python benchmarks/bench_sim.py [--envs 128] [--beams 360] [--steps 200]
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's package first
+
+from cerlp_vln.sim.world2d.benchmark import bench_sim, format_result  # noqa: E402
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--envs", type=int, default=128)
+    ap.add_argument("--beams", type=int, default=360)
+    ap.add_argument("--steps", type=int, default=200)
+    a = ap.parse_args()
+    print(format_result(bench_sim(a.envs, a.beams, a.steps)))

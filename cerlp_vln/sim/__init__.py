@@ -1,0 +1,1 @@
+"""Simulation: renderer-neutral world descriptions, the batched 2D world, BARN."""

@@ -1,0 +1,69 @@
+"""``bench_sim()``: env-steps per second of ``BatchedWorld.step`` vs the plain-numpy reference.
+
+Both step the same 128 Jackal robots with a 360-beam lidar in BARN worlds (procedural BARN-like
+worlds if the dataset folder is absent), under the same random commands, in the same run.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cerlp_vln.embodiment import Body, Lidar, Limits
+from cerlp_vln.sim.world2d.reference import step_reference
+from cerlp_vln.sim.world2d.world import BatchedWorld, beam_angles
+from cerlp_vln.sim.world_spec import WorldSpec
+
+DEFAULT_BARN = Path(__file__).resolve().parents[3] / ".." / "shared" / "barn"
+
+
+def _worlds(barn_dir: Path, n: int) -> tuple[list[WorldSpec], str]:
+    from cerlp_vln.sim import barn
+    if (barn_dir / "cylinder_files").is_dir():
+        ids = barn.world_ids_in(barn_dir)[:n]
+        return [barn.load_world(barn_dir, i).spec for i in ids], f"BARN {barn_dir.resolve()}"
+    from cerlp_vln.sim.world2d.procedural import barn_like
+    return [barn_like(seed=i) for i in range(n)], "procedural BARN-like (dataset absent)"
+
+
+def bench_sim(n_envs: int = 128, beams: int = 360, steps: int = 200, ref_steps: int = 3,
+              barn_dir: str | Path = DEFAULT_BARN, seed: int = 0) -> dict:
+    """Time both implementations; returns a dict with env-steps/s of each and their ratio."""
+    worlds, source = _worlds(Path(barn_dir), 16)
+    lidar = Lidar(beams=beams, fov_deg=360.0, range_min=0.1, range_max=30.0)
+    body, limits = Body(0.21, 0.21, 0.5, 0.4), Limits(1.0, 1.57, 3.0, 3.0)
+    sim = BatchedWorld(worlds, n_envs, lidar, dt_s=0.1)
+    rng = np.random.default_rng(seed)
+    wid = np.arange(n_envs) % len(worlds)
+    # Starts in the open corridor in front of the BARN start, spread a little.
+    starts = np.stack([-2.25 + rng.uniform(-0.3, 0.3, n_envs), 2.0 + rng.uniform(0, 1.5, n_envs),
+                       rng.uniform(-np.pi, np.pi, n_envs)], 1)
+    goals = np.tile([-2.25, 13.0], (n_envs, 1))
+    sim.reset(np.arange(n_envs), wid, starts, goals, body, limits)
+    cmds = rng.uniform([-0.5, -1.5], [1.0, 1.5], (steps + 1, n_envs, 2))
+    sim.step(cmds[0, :, 0], cmds[0, :, 1])        # compile (cached) and warm up
+    t0 = time.perf_counter()
+    for k in range(1, steps + 1):
+        sim.step(cmds[k, :, 0], cmds[k, :, 1])
+    t_fast = time.perf_counter() - t0
+    ang = beam_angles(lidar)
+    pose, vel = sim.pose.copy(), sim.vel.copy()
+    t0 = time.perf_counter()
+    for k in range(ref_steps):
+        _, pose, vel, _, _ = step_reference(worlds, sim.env_world, pose, vel, cmds[k, :, 0], cmds[k, :, 1],
+                                            sim.body, sim.limits, 0.1, sim.goal, ang, sim.mount,
+                                            lidar.range_min, lidar.range_max)
+    t_ref = time.perf_counter() - t0
+    fast = n_envs * steps / t_fast
+    ref = n_envs * ref_steps / t_ref
+    return {"name": "sim.step", "worlds": source, "n_envs": n_envs, "beams": beams,
+            "env_steps_per_s": fast, "reference_env_steps_per_s": ref, "ratio": fast / ref}
+
+
+def format_result(r: dict) -> str:
+    return (f"sim.step  {r['n_envs']} envs x {r['beams']} beams, {r['worlds']}\n"
+            f"  numba kernels : {r['env_steps_per_s']:10.0f} env-steps/s\n"
+            f"  numpy ref     : {r['reference_env_steps_per_s']:10.0f} env-steps/s\n"
+            f"  ratio         : {r['ratio']:10.1f}x")
