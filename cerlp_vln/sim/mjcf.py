@@ -1,0 +1,231 @@
+"""Renderer-neutral 3D scene parts and their MJCF text (no mujoco import here).
+
+A ``SceneSpec`` is a list of primitive ``Part``s (box, cylinder, sphere, ellipsoid, capsule),
+each tagged with the id of the ``WorldSpec`` object it belongs to (-1: floor / decoration),
+plus textures and materials. ``scene_from_world`` extrudes a ``WorldSpec`` (circles ->
+cylinders, boxes -> boxes) or dresses each labelled object through an ``appearance`` map;
+``to_mjcf`` writes the MuJoCo XML that ``sim/scene3d.py`` compiles. World frame REP-103
+(x forward, y left, z up), metres; MuJoCo sizes are half sizes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from cerlp_vln.sim.world_spec import WorldSpec
+
+DEFAULT_HEIGHT_M = 0.5  # an obstacle without a height: BARN's cylinders stand 0.5 m (barn/README.md)
+SHAPES = ("box", "cylinder", "sphere", "ellipsoid", "capsule")
+
+
+def quat_from_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation about +z."""
+    return (float(np.cos(yaw_rad / 2)), 0.0, 0.0, float(np.sin(yaw_rad / 2)))
+
+
+def quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a 3x3 rotation matrix (Shepperd's method, stable for every angle)."""
+    m = np.asarray(r, dtype=np.float64)
+    tr = np.trace(m)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = (0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s)
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        v = [0.0, 0.0, 0.0]
+        v[i] = 0.25 * s
+        v[j] = (m[j, i] + m[i, j]) / s
+        v[k] = (m[k, i] + m[i, k]) / s
+        q = ((m[k, j] - m[j, k]) / s, *v)
+    qa = np.asarray(q) / np.linalg.norm(q)
+    return tuple(float(x) for x in (qa if qa[0] >= 0 else -qa))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class Texture:
+    """A MuJoCo texture: a builtin pattern (checker, gradient, flat) or a PNG asset by file name."""
+
+    name: str
+    builtin: str | None = "checker"
+    rgb1: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    rgb2: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    size_px: int = 256
+    file: str | None = None  # asset name (bytes in SceneSpec.assets); overrides builtin
+    kind: str = "2d"
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    texture: str | None = None
+    rgba: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    texrepeat: tuple[float, float] = (1.0, 1.0)
+    texuniform: bool = False
+    specular: float = 0.1
+
+
+@dataclass(frozen=True)
+class Part:
+    """One primitive: MuJoCo half ``size``, centre ``pos`` (m, world), orientation ``quat`` (w, x, y, z)."""
+
+    shape: str
+    size: tuple[float, ...]
+    pos: tuple[float, float, float]
+    object_id: int = -1
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
+    material: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.shape not in SHAPES:
+            raise ValueError(f"part shape {self.shape!r} is not one of {SHAPES}")
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Everything the renderer draws. ``floor_material`` None: plain grey floor; ``floor`` False: none."""
+
+    parts: tuple[Part, ...]
+    textures: tuple[Texture, ...] = ()
+    materials: tuple[Material, ...] = ()
+    assets: Mapping[str, bytes] = field(default_factory=dict)
+    floor: bool = True
+    floor_material: str | None = "floor"
+    floor_half_size_m: float = 50.0
+    name: str = "scene"
+    n_objects: int = 0  # object ids run 0 .. n_objects - 1 (those of the WorldSpec)
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """One ``WorldSpec`` object as the appearance builders see it (world frame, m, rad)."""
+
+    object_id: int
+    label: str
+    kind: str                       # "circle" or "box"
+    center: tuple[float, float]
+    half_size: tuple[float, float]  # (r, r) for a circle
+    yaw_rad: float
+    height_m: float
+
+
+Appearance = Mapping[str, Callable[[Footprint], list[Part]]]
+
+FLOOR_TEXTURES = (Texture("floor", "checker", (0.62, 0.6, 0.55), (0.45, 0.43, 0.4), 512),)
+FLOOR_MATERIALS = (Material("floor", "floor", texrepeat=(50.0, 50.0)),)
+
+
+def extrude(fp: Footprint, rgba=(0.55, 0.55, 0.6, 1.0), material: str | None = None) -> list[Part]:
+    """The plain vertical extrusion of a footprint (what the 2D simulator collides against)."""
+    h = fp.height_m / 2.0
+    pos = (fp.center[0], fp.center[1], h)
+    if fp.kind == "circle":
+        return [Part("cylinder", (fp.half_size[0], h), pos, fp.object_id, rgba=rgba, material=material)]
+    return [Part("box", (fp.half_size[0], fp.half_size[1], h), pos, fp.object_id, quat_from_yaw(fp.yaw_rad),
+                 rgba=rgba, material=material)]
+
+
+def footprints(world: WorldSpec, default_height_m: float = DEFAULT_HEIGHT_M) -> list[Footprint]:
+    """Every object of ``world``, circles first then boxes (the order of ``world.labels``)."""
+    out = []
+    nc = len(world.circles)
+    for i, (x, y, r) in enumerate(world.circles):
+        h = world.circle_heights[i] if world.circle_heights is not None else default_height_m
+        label = world.labels[i] if world.labels else "cylinder"
+        out.append(Footprint(i, label, "circle", (x, y), (r, r), 0.0, float(h)))
+    for j, (cx, cy, hx, hy, yaw) in enumerate(world.boxes):
+        h = world.box_heights[j] if world.box_heights is not None else default_height_m
+        label = world.labels[nc + j] if world.labels else "box"
+        out.append(Footprint(nc + j, label, "box", (cx, cy), (hx, hy), float(yaw), float(h)))
+    return out
+
+
+def scene_from_world(world: WorldSpec, appearance: Appearance | None = None,
+                     default_height_m: float = DEFAULT_HEIGHT_M, textures: tuple[Texture, ...] = (),
+                     materials: tuple[Material, ...] = (), height_override_m: float | None = None) -> SceneSpec:
+    """Dress every object of ``world`` by its label (``appearance``), else extrude its footprint.
+
+    ``height_override_m`` draws every object at that height (BARN: 0.5 m, whatever the spec says).
+    """
+    parts: list[Part] = []
+    for fp in footprints(world, default_height_m):
+        if height_override_m is not None:
+            fp = Footprint(fp.object_id, fp.label, fp.kind, fp.center, fp.half_size, fp.yaw_rad, height_override_m)
+        builder = (appearance or {}).get(fp.label)
+        parts.extend(builder(fp) if builder else extrude(fp))
+    return SceneSpec(tuple(parts), FLOOR_TEXTURES + tuple(textures), FLOOR_MATERIALS + tuple(materials),
+                     name=world.name, n_objects=world.n_objects)
+
+
+def _f(values) -> str:
+    return " ".join(f"{float(v):.6g}" for v in values)
+
+
+def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = False) -> tuple[str, list[int]]:
+    """MJCF text of ``spec`` with one camera slot ``cam`` (posed per frame), and the object id of every geom.
+
+    Returns (xml, geom_object_ids) with geom_object_ids[g] the object id of MuJoCo geom g.
+    """
+    tex_xml = []
+    for t in spec.textures:
+        if t.file is not None:
+            tex_xml.append(f'<texture name={quoteattr(t.name)} type="{t.kind}" file={quoteattr(t.file)}/>')
+        else:
+            tex_xml.append(f'<texture name={quoteattr(t.name)} type="{t.kind}" builtin="{t.builtin}" '
+                           f'rgb1="{_f(t.rgb1)}" rgb2="{_f(t.rgb2)}" width="{t.size_px}" height="{t.size_px}"/>')
+    mat_xml = []
+    for m in spec.materials:
+        tex = f" texture={quoteattr(m.texture)}" if m.texture else ""
+        mat_xml.append(f'<material name={quoteattr(m.name)}{tex} rgba="{_f(m.rgba)}" texrepeat="{_f(m.texrepeat)}" '
+                       f'texuniform="{str(m.texuniform).lower()}" specular="{m.specular:g}"/>')
+    geoms, ids = [], []
+    if spec.floor:
+        mat = f" material={quoteattr(spec.floor_material)}" if spec.floor_material else ' rgba="0.5 0.5 0.5 1"'
+        s = spec.floor_half_size_m
+        geoms.append(f'<geom name="floor" type="plane" size="{s:g} {s:g} 0.1"{mat}/>')
+        ids.append(-1)
+    for p in spec.parts:
+        look = f" material={quoteattr(p.material)}" if p.material else f' rgba="{_f(p.rgba)}"'
+        geoms.append(f'<geom type="{p.shape}" size="{_f(p.size)}" pos="{_f(p.pos)}" quat="{_f(p.quat)}"{look}/>')
+        ids.append(p.object_id)
+    cast = "true" if shadows else "false"
+    # A static scene: no contacts or dynamics are ever computed, only kinematics for rendering.
+    xml = f"""<mujoco model={quoteattr(spec.name)}>
+  <compiler autolimits="true"/>
+  <statistic extent="1" center="0 0 0"/>
+  <visual>
+    <global offwidth="{max_width}" offheight="{max_height}"/>
+    <map znear="0.02" zfar="100"/>
+    <!-- No multisampling: the resolved depth of an MSAA buffer is one sub-sample, 0.375 px off the
+         pixel centre (measured), and averaged id colours would corrupt segmentation at edges. -->
+    <quality shadowsize="2048" offsamples="0"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
+  </visual>
+  <asset>
+    {chr(10).join('    ' + x for x in tex_xml).strip()}
+    {chr(10).join('    ' + x for x in mat_xml).strip()}
+  </asset>
+  <worldbody>
+    <light name="sun" directional="true" pos="0 0 10" dir="-0.3 -0.2 -1" diffuse="0.55 0.55 0.55" castshadow="{cast}"/>
+    {chr(10).join('    ' + g for g in geoms).strip()}
+    <camera name="cam" mode="fixed" pos="0 0 1" resolution="{max_width} {max_height}" sensorsize="{max_width * 1e-3:g} {max_height * 1e-3:g}" focalpixel="{max_width} {max_width}"/>
+  </worldbody>
+</mujoco>
+"""
+    return xml, ids
+
+
+BARN_CYLINDER_HEIGHT_M = 0.5  # barn/README.md: length 1.0 centred at z = 0, so 0.5 m stand above the floor
+
+
+def barn_scene(world: WorldSpec) -> SceneSpec:
+    """A BARN world in 3D: its cylinders 0.5 m tall on the checker floor (heights in the spec ignored)."""
+    def cylinder(fp: Footprint) -> list[Part]:
+        return extrude(fp, rgba=(0.75, 0.7, 0.6, 1.0))
+    return scene_from_world(world, {"cylinder": cylinder}, height_override_m=BARN_CYLINDER_HEIGHT_M)
