@@ -20,17 +20,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Offline scale calibration (CeRLP Alg. 1): ArUco markers of known size at a near "
                     "and a far distance give metric depth at their corners; a ridge least-squares fit "
                     "maps the depth model's relative inverse depth onto it: 1/Z = s1 * rel + s2.")
-    p.add_argument("--camera", type=Path, required=True, help="camera_info YAML (ROS camera_calibration format)")
-    p.add_argument("--images", type=Path, required=True, help="folder of calibration images (.png/.jpg)")
-    p.add_argument("--marker-size", type=float, required=True, help="marker side length in metres (black square)")
+    p.add_argument("--camera", type=Path, help="camera_info YAML (ROS camera_calibration format); required without --sim")
+    p.add_argument("--images", type=Path, help="folder of calibration images (.png/.jpg); required without --sim")
+    p.add_argument("--marker-size", type=float,
+                   help="marker side length in metres (black square); required without --sim (default there: 0.5)")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="ArUco dictionary (default: %(default)s)")
-    p.add_argument("--rel-depth", type=Path, required=True,
-                   help="folder holding NAME.npy, the depth model's relative inverse depth, for each image NAME")
+    p.add_argument("--rel-depth", type=Path,
+                   help="required without --sim: folder holding NAME.npy, the depth model's relative inverse depth, for each image NAME")
     p.add_argument("--ridge", type=float, default=1e-3, help="ridge lambda; 0 = plain least squares (default: %(default)s)")
     p.add_argument("--min-spread", type=float, default=0.5,
                    help="the marker depths must span at least this many metres (default: %(default)s)")
-    p.add_argument("--out", type=Path, help="write the calibration YAML here (read by `scan --calibration`)")
+    p.add_argument("--out", type=Path, help="write the calibration YAML here (read by `scan --calibration`); with --sim: the results as JSON")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    sim = p.add_argument_group("simulation (--sim): boards rendered by MuJoCo, simulated relative depth, "
+                               "then the Table I evaluation and the ablation on unseen room frames")
+    sim.add_argument("--sim", action="store_true", help="calibrate the cameras of --robot in simulation")
+    sim.add_argument("--robot", default="dmr1", help="robot config whose cameras are calibrated (default: %(default)s)")
+    sim.add_argument("--near", type=float, default=1.0, help="near board distance, m (default: %(default)s)")
+    sim.add_argument("--far", type=float, default=3.0, help="far board distance, m (default: %(default)s)")
+    sim.add_argument("--noise", type=float, default=0.01,
+                     help="simulated depth: relative noise std of its output (default: %(default)s)")
+    sim.add_argument("--edge-blur", type=float, default=1.0,
+                     help="simulated depth: blur sigma at depth edges, px (default: %(default)s)")
+    sim.add_argument("--test-rooms", type=int, default=3, help="rooms rendered for the evaluation (default: %(default)s)")
+    sim.add_argument("--seed", type=int, default=0, help="hidden maps, noise and rooms (default: %(default)s)")
     p.set_defaults(func=run)
 
 
@@ -63,6 +76,12 @@ def _load_samples(images_dir: Path, rel_dir: Path):
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.sim:
+        return run_sim(args)
+    missing = [flag for flag, v in (("--camera", args.camera), ("--images", args.images),
+                                    ("--marker-size", args.marker_size), ("--rel-depth", args.rel_depth)) if v is None]
+    if missing:
+        raise InputError(f"{', '.join(missing)} required (or --sim to calibrate simulated cameras)")
     from cerlp_vln.embodiment import load_camera_info
     from cerlp_vln.perception.calibration import MarkerDetector, calibrate
     from cerlp_vln.perception.scale import CalibrationFile, save_calibration
@@ -94,6 +113,51 @@ def run(args: argparse.Namespace) -> int:
     print(f"s1 = {res.correction.s1:.6g}, s2 = {res.correction.s2:.6g}  (1/Z = s1 * rel + s2, ridge {res.ridge:g})")
     print(f"residuals: inverse depth RMSE {res.rmse_inv_depth:.4g} 1/m; depth RMSE {res.rmse_depth_m:.4f} m, "
           f"max |error| {res.max_abs_depth_error_m:.4f} m")
+    if args.out:
+        print(f"written: {args.out}")
+    return 0
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
+    from cerlp_vln.perception.sim_calibration import SimCalibrationConfig, run_sim_calibration
+
+    if args.test_rooms < 1:
+        raise InputError(f"--test-rooms must be >= 1, got {args.test_rooms}")
+    emb = load_embodiment(args.robot)
+    cfg = SimCalibrationConfig(marker_size_m=args.marker_size or 0.5, near_m=args.near, far_m=args.far,
+                               ridge=args.ridge, test_rooms=args.test_rooms, dictionary=args.dictionary, seed=args.seed)
+    if args.ridge < 0:
+        raise InputError(f"--ridge must be >= 0, got {args.ridge}")
+    model = SimulatedRelativeDepth(noise_std=args.noise, edge_blur_px=args.edge_blur, seed=args.seed)
+    bar = None
+    if sys.stderr.isatty() and not args.json:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(emb.cameras) + args.test_rooms, desc="calibrate --sim", file=sys.stderr)
+    res = run_sim_calibration(emb, model, cfg, progress=(lambda msg: (bar.set_postfix_str(msg), bar.update(1)))
+                              if bar else None)
+    if bar:
+        bar.close()
+    if args.out:
+        from cerlp_vln.fileio import atomic_write_json
+
+        atomic_write_json(args.out, res)
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    lo, hi = res["eval_range_m"]
+    print(f"scale calibration in simulation: robot {res['robot']}, depth: {res['depth_source']}")
+    for cam, r in res["cameras"].items():
+        fit = r["fits"].get("calibrated: near+far, ridge", {})
+        print(f"  {cam}: hidden s1 = {r['hidden_map'][0]:.4f}, s2 = {r['hidden_map'][1]:.4f};  fitted s1 = "
+              f"{fit.get('s1', float('nan')):.4f}, s2 = {fit.get('s2', float('nan')):.4f} from {fit.get('n_corners', 0)} "
+              f"corners at {fit.get('depth_min_m', 0):.2f}-{fit.get('depth_max_m', 0):.2f} m")
+    print(f"metric depth on unseen room frames, ground truth in {lo:g}-{hi:g} m, all cameras pooled:")
+    print(f"  {'method':48s} {'MAE (m)':>9s} {'RMSE (m)':>9s} {'valid':>7s}")
+    for method, s in res["pooled"].items():
+        print(f"  {method:48s} {s['mae_m']:9.4f} {s['rmse_m']:9.4f} {s['valid_fraction']:7.3f}")
     if args.out:
         print(f"written: {args.out}")
     return 0
