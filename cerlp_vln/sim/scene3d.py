@@ -50,6 +50,9 @@ def _import_mujoco():
             raise CerlpError("no offscreen OpenGL for MuJoCo: neither EGL nor OSMesa works here. On Debian/Ubuntu: "
                              "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri (EGL) or libosmesa6 (OSMesa), "
                              "or set MUJOCO_GL to a backend that works")
+    elif "mujoco" in sys.modules and "MUJOCO_GL" not in os.environ:
+        raise CerlpError("mujoco was imported before MUJOCO_GL was set, so it has no offscreen backend: "
+                         "set MUJOCO_GL=egl (or osmesa) in the environment, or import cerlp_vln.sim.scene3d first")
     try:
         import mujoco
     except ImportError as exc:

@@ -1,0 +1,83 @@
+"""Depth models: the simulated model's algebra, and Depth Anything V2's real architecture (random weights)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cerlp_vln.errors import CerlpError
+from cerlp_vln.perception.depth import list_depth_models, make_depth_model
+from cerlp_vln.perception.depth.base import DepthModel
+from cerlp_vln.perception.depth.depth_anything import input_shape
+from cerlp_vln.perception.depth.simulated import LABEL, SimulatedRelativeDepth
+
+RGB = np.zeros((40, 60, 3), np.uint8)
+
+
+def test_simulated_is_the_hidden_affine_map_without_noise():
+    depth = np.full((40, 60), 2.0, np.float32)
+    depth[:, 30:] = 4.0
+    m = SimulatedRelativeDepth(maps={"front": (0.4, 0.05)}, noise_std=0.0, edge_blur_px=0.0)
+    rel = m(RGB, depth_m=depth, camera="front")
+    # rel = (1/Z - s2) / s1: (0.5 - 0.05) / 0.4 = 1.125 and (0.25 - 0.05) / 0.4 = 0.5
+    assert rel.dtype == np.float32 and rel.shape == (40, 60)
+    np.testing.assert_allclose(rel[:, :30], 1.125, rtol=1e-6)
+    np.testing.assert_allclose(rel[:, 30:], 0.5, rtol=1e-6)
+    assert isinstance(m, DepthModel) and m.label == LABEL and "not a depth model" in m.label
+
+
+def test_simulated_noise_edge_blur_and_per_camera_maps():
+    depth = np.full((40, 60), 2.0, np.float32)
+    depth[:, 30:] = 4.0
+    m = SimulatedRelativeDepth(noise_std=0.02, edge_blur_px=2.0, seed=1)
+    assert m.hidden_map("left") != m.hidden_map("right")           # one hidden map per camera
+    assert SimulatedRelativeDepth(seed=1).hidden_map("left") == m.hidden_map("left")  # from the seed
+    s1, s2 = m.hidden_map("left")
+    rel = m(RGB, depth_m=depth, camera="left")
+    exact = (1.0 / depth - s2) / s1
+    far_from_edge = rel[:, :20] / exact[:, :20] - 1.0
+    assert abs(far_from_edge.std() - 0.02) < 0.003                 # multiplicative noise of 2 %
+    # At the edge (columns 29 | 30) the blur mixes both sides: column 29 lies strictly between.
+    col29 = np.median(rel[:, 29])
+    assert exact[0, 30] < col29 < exact[0, 29] * 0.98
+    with pytest.raises(CerlpError, match="ground-truth depth_m"):
+        m(RGB)
+
+
+def test_registry_and_missing_weights_say_how_to_supply_them(tmp_path):
+    assert {"simulated", "depth-anything-v2-small", "depth-anything-v2-large"} <= set(list_depth_models())
+    with pytest.raises(CerlpError, match="unknown depth model"):
+        make_depth_model("midas")
+    with pytest.raises(CerlpError, match="huggingface-cli download depth-anything/Depth-Anything-V2-Small-hf"):
+        make_depth_model(str(tmp_path / "no_such_folder"))
+
+
+def test_input_shape_keeps_aspect_in_multiples_of_14():
+    # 480x640 at 518: 518/480 = 1.0792; 640 * 1.0792 / 14 = 49.3 -> 49 * 14 = 686; 480 -> 518 = 37 * 14
+    assert input_shape(480, 640, 518) == (518, 686)
+    # 240x320 at 70: 70/240 * 320 = 93.3 -> 6.67 patches -> 7 -> 98
+    assert input_shape(240, 320, 70) == (70, 98)
+
+
+@pytest.mark.slow
+def test_depth_anything_small_architecture_random_weights(tmp_path):
+    pytest.importorskip("transformers")
+    torch = pytest.importorskip("torch")
+    from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2, small_config
+
+    torch.manual_seed(0)
+    model = DepthAnythingV2.from_config(small_config(), input_size=70, device="cpu")
+    assert sum(p.numel() for p in model.model.parameters()) == 24_785_089  # V2 Small, as published (24.8 M)
+    rgb = np.random.default_rng(0).integers(0, 255, (60, 80, 3), dtype=np.uint8)
+    out = model(rgb)
+    assert out.shape == (60, 80) and out.dtype == np.float32 and np.all(np.isfinite(out))
+    # The real loading path: a checkpoint folder as `huggingface-cli download --local-dir` leaves it.
+    model.model.save_pretrained(tmp_path)
+    again = make_depth_model(str(tmp_path), input_size=70, device="cpu")
+    np.testing.assert_allclose(again(rgb), out, rtol=1e-4, atol=1e-4)
+    with pytest.raises(CerlpError, match="uint8 RGB"):
+        model(rgb.astype(np.float32))
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(CerlpError, match="--local-dir DIR"):
+        make_depth_model(str(empty))  # a folder without a checkpoint
