@@ -172,15 +172,18 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
 
     Returns (xml, geom_object_ids) with geom_object_ids[g] the object id of MuJoCo geom g.
     """
+    textures, materials = spec.textures, spec.materials
+    if spec.floor and spec.floor_material == "floor" and all(m.name != "floor" for m in materials):
+        textures, materials = textures + FLOOR_TEXTURES, materials + FLOOR_MATERIALS  # the default floor
     tex_xml = []
-    for t in spec.textures:
+    for t in textures:
         if t.file is not None:
             tex_xml.append(f'<texture name={quoteattr(t.name)} type="{t.kind}" file={quoteattr(t.file)}/>')
         else:
             tex_xml.append(f'<texture name={quoteattr(t.name)} type="{t.kind}" builtin="{t.builtin}" '
                            f'rgb1="{_f(t.rgb1)}" rgb2="{_f(t.rgb2)}" width="{t.size_px}" height="{t.size_px}"/>')
     mat_xml = []
-    for m in spec.materials:
+    for m in materials:
         tex = f" texture={quoteattr(m.texture)}" if m.texture else ""
         mat_xml.append(f'<material name={quoteattr(m.name)}{tex} rgba="{_f(m.rgba)}" texrepeat="{_f(m.texrepeat)}" '
                        f'texuniform="{str(m.texuniform).lower()}" specular="{m.specular:g}"/>')

@@ -60,9 +60,27 @@ def _import_mujoco():
     return mujoco
 
 
+def _preload_triton() -> None:
+    """Load triton's native library before Mesa's, if triton is installed.
+
+    Measured here (Mesa llvmpipe EGL, torch 2.14 with triton): importing triton after an EGL
+    context exists segfaults the process (both bundle LLVM; the first loaded wins); loaded
+    first, both work. torch imports triton lazily (transformers' Depth Anything does), so a
+    process that renders and then runs a depth model would crash without this.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is not None:
+        try:
+            importlib.import_module("triton._C.libtriton")
+        except Exception:  # noqa: BLE001 (a broken triton must not stop rendering)
+            pass
+
+
 def _shared_context(mujoco, width: int, height: int):
     global _gl_context, _gl_size
     if _gl_context is None:
+        _preload_triton()
         try:
             _gl_context = mujoco.GLContext(max(width, 1), max(height, 1))
         except Exception as exc:  # noqa: BLE001 (the backends raise assorted types)
