@@ -73,6 +73,11 @@ def run_all(which: list[str] | None = None, quick: bool = False) -> None:
     import os
 
     print(f"cerlp-vln bench on {os.cpu_count()} CPU(s); numba kernels run single-threaded")
+    if not which or "render" in which:
+        from cerlp_vln.sim.render_bench import bench_render
+
+        print_table("render per camera, RGB + metric depth + object ids (DMR1 cameras, a generated room); "
+                    "reference = mujoco.Renderer, three passes", bench_render(repeats=10 if quick else 30))
     if not which or "visual_to_scan" in which:
         rows = bench_visual_to_scan(repeats=50 if quick else 200)
         print_table("visual-to-scan, one tick (goal: <= 0.5 ms per 320x240 frame, one core); "
