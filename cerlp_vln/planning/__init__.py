@@ -2,4 +2,7 @@
 
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput, list_planners, make_planner, register_planner
 
+# Lazy: the factories are imported on first use (dclp pulls in torch).
+register_planner("dclp", "cerlp_vln.planning.dclp.policy:make_dclp")
+
 __all__ = ["LocalPlanner", "PlannerInput", "list_planners", "make_planner", "register_planner"]

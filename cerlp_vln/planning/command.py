@@ -1,0 +1,50 @@
+"""From a policy's normalised action to a velocity command the robot can follow (numpy).
+
+Shared by the runtime planner and the training environments, so both apply the same rule:
+scale ``a in [-1, 1]^2`` to the limits (DRL-DCLP: v = a0 v_max, w = a1 w_max, reverse
+allowed, DCLP-FACTS sec. 2), then keep the change from the current (odometry) velocity
+within one control period of acceleration, then within the velocity limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def scale_action(action: np.ndarray, limits_vec: np.ndarray, allow_reverse: bool = True) -> np.ndarray:
+    """(..., 2) action in [-1, 1] -> (..., 2) desired (v m/s, w rad/s).
+
+    Args:
+        limits_vec: (..., 4) ``[v_max, w_max, a_v_max, a_w_max]``.
+        allow_reverse: False maps a0 in [-1, 1] to v in [0, v_max] instead of [-v_max, v_max].
+    """
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    lim = np.asarray(limits_vec, dtype=np.float64)
+    v = a[..., 0] * lim[..., 0] if allow_reverse else (a[..., 0] + 1.0) * 0.5 * lim[..., 0]
+    return np.stack([v, a[..., 1] * lim[..., 1]], axis=-1)
+
+
+def limit_command(desired: np.ndarray, current: np.ndarray, limits_vec: np.ndarray, dt_s: float | np.ndarray,
+                  allow_reverse: bool = True) -> np.ndarray:
+    """Clip a desired (v, w) so that ``|v - v_now| <= a_v_max dt`` and ``|w - w_now| <= a_w_max dt``,
+    then ``|v| <= v_max`` (``0 <= v`` without reverse) and ``|w| <= w_max``.
+
+    The velocity limits are applied last and win: a robot already above v_max is told v_max
+    even if that asks for more deceleration than a_v_max allows. A non-finite desired value
+    counts as "stop" (brake toward zero within the acceleration limit), so the result is
+    always finite when ``current`` and the limits are.
+
+    Args:
+        desired, current: (..., 2) (v m/s, w rad/s).
+        limits_vec: (..., 4) ``[v_max, w_max, a_v_max, a_w_max]``.
+    """
+    des = np.asarray(desired, dtype=np.float64)
+    cur = np.asarray(current, dtype=np.float64)
+    lim = np.asarray(limits_vec, dtype=np.float64)
+    des = np.where(np.isfinite(des), des, 0.0)
+    step = lim[..., 2:4] * np.asarray(dt_s, dtype=np.float64)[..., None]
+    out = np.clip(des, cur - step, cur + step)
+    v_lo = -lim[..., 0] if allow_reverse else np.zeros_like(lim[..., 0])
+    v = np.clip(out[..., 0], v_lo, lim[..., 0])
+    w = np.clip(out[..., 1], -lim[..., 1], lim[..., 1])
+    return np.stack([v, w], axis=-1)
