@@ -1,0 +1,213 @@
+"""The SAC collection-and-update loop over a batched environment, with checkpoints and resume.
+
+Many environments are stepped at once (one batched actor pass for all of them), and the
+number of gradient updates per collected transition (``updates_per_step``) is the knob that
+trades wall time for sample reuse; on a 2-core CPU the update is the cost, not the simulator
+(DCLP-FACTS sec. 9). Checkpoints hold networks, optimisers, temperature, RNG states,
+curriculum and counters (``checkpoint.pt``) plus the replay buffer (``replay.npz``), written
+through temporary files; ``resume=True`` continues from them. Episodes in flight at the
+checkpoint are lost on resume (the environments are reset), transitions are not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cerlp_vln.config import apply_overrides, from_dict, load_yaml
+from cerlp_vln.errors import ConfigError
+from cerlp_vln.fileio import atomic_write_json
+from cerlp_vln.planning.dclp.network import NetworkConfig
+from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
+from cerlp_vln.planning.features import FeatureConfig, point_features
+from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, check_curriculum
+from cerlp_vln.train.env import Obs, VecEnv
+from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
+from cerlp_vln.train.replay import ReplayBuffer
+from cerlp_vln.train.sac import Sac, SacConfig
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Collection schedule (counts are environment steps summed over all environments)."""
+
+    total_env_steps: int = field(default=1_000_000, metadata={"min": 1})
+    warmup_env_steps: int = field(default=10_000, metadata={"min": 0})   # uniform random actions, no updates
+    updates_per_step: float = field(default=0.25, metadata={"min": 0.0})  # gradient updates per transition
+    replay_capacity: int = field(default=1_000_000, metadata={"min": 1})
+    log_every_env_steps: int = field(default=2_000, metadata={"min": 1})
+    checkpoint_every_env_steps: int = field(default=50_000, metadata={"min": 1})
+    episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
+    save_replay: bool = True                                           # with each checkpoint (resume keeps data)
+    device: str = "cpu"
+    torch_threads: int = field(default=2, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """``configs/train/dclp.yaml``: everything a run needs, stored beside its outputs."""
+
+    seed: int = 0
+    features: FeatureConfig = FeatureConfig()
+    network: NetworkConfig = NetworkConfig()
+    sac: SacConfig = SacConfig()
+    loop: LoopConfig = LoopConfig()
+    curriculum: CurriculumConfig = CurriculumConfig(stages=())
+    allow_reverse: bool = True
+
+
+def load_train_config(path: str | Path, overrides: list[str] | None = None) -> TrainConfig:
+    """Load and check a training config, with optional ``key.sub=value`` overrides."""
+    data = load_yaml(path)
+    if overrides:
+        data = apply_overrides(data, overrides)
+    cfg = from_dict(TrainConfig, data, str(path))
+    check_curriculum(cfg.curriculum, str(path))
+    return cfg
+
+
+COLUMNS = ["updates", "stage", "stage_success_rate", "charts/episodic_return", "charts/success_rate",
+           "charts/collision_rate", "charts/episodic_length", "charts/episodes", "charts/updates_per_s",
+           "charts/env_steps_per_s", "losses/qf1_loss", "losses/qf2_loss", "losses/qf1_values",
+           "losses/actor_loss", "losses/alpha", "losses/alpha_loss", "losses/entropy", "losses/beta_actor"]
+
+
+def _points(obs: Obs) -> np.ndarray:
+    return point_features(obs.ranges, obs.body)
+
+
+def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = False, progress: bool = True,
+          rerun: bool = False, extra_sinks: list[MetricSink] | None = None) -> dict[str, Any]:
+    """Run SAC on ``env`` until ``cfg.loop.total_env_steps``; outputs in ``out_dir``.
+
+    Writes ``config.json`` (the resolved config), ``metrics.csv`` (and ``metrics.rrd`` with
+    ``rerun``), ``checkpoint.pt`` + ``replay.npz``, and ``policy.pt`` + ``policy.json``
+    (the actor as ``make_dclp(weights=...)`` loads it). Returns a summary dict.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    loop = cfg.loop
+    torch.set_num_threads(loop.torch_threads)
+    ckpt_path = out / "checkpoint.pt"
+    if resume and not ckpt_path.is_file():
+        raise ConfigError(str(ckpt_path), None, "resume asked for, but there is no checkpoint here")
+
+    agent = Sac(cfg.network, cfg.sac, seed=cfg.seed, device=loop.device)
+    buffer = ReplayBuffer(loop.replay_capacity, cfg.features.n_sectors, seed=cfg.seed + 2)
+    curriculum = Curriculum(cfg.curriculum)
+    rng = np.random.default_rng(cfg.seed + 3)                 # warm-up actions
+    env_steps, owed, n_resets = 0, 0.0, 0
+    if resume:
+        ck = torch.load(ckpt_path, map_location=agent.device, weights_only=False)
+        agent.load_state_dict(ck["agent"])
+        curriculum.load_state_dict(ck["curriculum"])
+        rng.bit_generator.state = ck["rng"]
+        env_steps, owed, n_resets = ck["env_steps"], ck["owed"], ck["n_resets"] + 1
+        if (out / "replay.npz").is_file():
+            buffer.load(out / "replay.npz")
+    atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
+    sinks: list[MetricSink] = [CsvMetrics(out / "metrics.csv", COLUMNS, env_steps if resume else None)]
+    if rerun:
+        sinks.append(RerunMetrics(out / ("metrics.rrd" if not resume else f"metrics_resume{n_resets}.rrd"),
+                                  f"train_seed{cfg.seed}"))
+    sinks += extra_sinks or []
+
+    def checkpoint() -> None:
+        if loop.save_replay:
+            buffer.save(out / "replay.npz")
+        tmp = out / ".checkpoint.pt.tmp"
+        torch.save({"agent": agent.state_dict(), "curriculum": curriculum.state_dict(),
+                    "rng": rng.bit_generator.state, "env_steps": env_steps, "owed": owed, "n_resets": n_resets}, tmp)
+        tmp.replace(ckpt_path)
+        save_policy(agent.actor, DclpConfig(cfg.features, cfg.network, cfg.allow_reverse), out / "policy.pt",
+                    {"env_steps": env_steps, "updates": agent.n_updates, "seed": cfg.seed,
+                     "stage": curriculum.stage.name, "train_config": dataclasses.asdict(cfg)})
+
+    env.set_stage(curriculum.stage)
+    obs = env.reset(cfg.seed + 1000 * n_resets)
+    n = env.n_envs
+    ep_ret, ep_len = np.zeros(n), np.zeros(n, dtype=np.int64)
+    recent: deque[tuple[float, bool, bool, int]] = deque(maxlen=loop.episode_window)
+    losses: dict[str, float] = {}
+    bar = _progress(loop.total_env_steps, env_steps, progress)
+    t_log, steps_log, updates_log = time.perf_counter(), env_steps, agent.n_updates
+    next_log = (env_steps // loop.log_every_env_steps + 1) * loop.log_every_env_steps
+    next_ckpt = (env_steps // loop.checkpoint_every_env_steps + 1) * loop.checkpoint_every_env_steps
+    try:
+        while env_steps < loop.total_env_steps:
+            if env_steps < loop.warmup_env_steps:
+                actions = rng.uniform(-1.0, 1.0, (n, 2)).astype(np.float32)
+            else:
+                actions = agent.act(_points(obs), obs.state)
+            res = env.step(actions)
+            buffer.add(obs, actions, res.reward, res.final_obs, res.terminated)
+            ep_ret += res.reward
+            ep_len += 1
+            done = res.terminated | res.truncated
+            if done.any():
+                collided = res.terminated & ~res.reached
+                for i in np.flatnonzero(done):
+                    recent.append((float(ep_ret[i]), bool(res.reached[i]), bool(collided[i]), int(ep_len[i])))
+                ep_ret[done], ep_len[done] = 0.0, 0
+                if curriculum.record(res.reached[done]):
+                    env.set_stage(curriculum.stage)
+            obs = res.obs
+            env_steps += n
+            bar.update(n)
+            if env_steps >= loop.warmup_env_steps and len(buffer) >= cfg.sac.batch_size:
+                owed += n * loop.updates_per_step
+                while owed >= 1.0:
+                    losses = agent.update(buffer.sample(cfg.sac.batch_size))
+                    owed -= 1.0
+            if env_steps >= next_log:
+                now = time.perf_counter()
+                row = _row(recent, losses, curriculum, agent.n_updates,
+                           (agent.n_updates - updates_log) / (now - t_log), (env_steps - steps_log) / (now - t_log))
+                for s in sinks:
+                    s.log(env_steps, row)
+                bar.set_postfix(stage=curriculum.index, succ=f"{row['charts/success_rate']:.2f}",
+                                ret=f"{row['charts/episodic_return']:.1f}", ups=f"{row['charts/updates_per_s']:.0f}")
+                t_log, steps_log, updates_log = now, env_steps, agent.n_updates
+                next_log += loop.log_every_env_steps
+            if env_steps >= next_ckpt:
+                checkpoint()
+                next_ckpt += loop.checkpoint_every_env_steps
+    except KeyboardInterrupt:
+        checkpoint()       # Ctrl-C: save what we have, then let the CLI report it
+        raise
+    finally:
+        bar.close()
+        for s in sinks:
+            s.close()
+    checkpoint()
+    summary = {"env_steps": env_steps, "updates": agent.n_updates, "stage": curriculum.index,
+               "stage_name": curriculum.stage.name, **_row(recent, losses, curriculum, agent.n_updates, 0.0, 0.0)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _row(recent, losses: dict[str, float], cur: Curriculum, updates: int, ups: float, sps: float) -> dict[str, float]:
+    nan = float("nan")
+    arr = np.array(recent, dtype=np.float64) if recent else np.zeros((0, 4))
+    mean = (lambda c: float(arr[:, c].mean()) if len(arr) else nan)
+    return {"updates": updates, "stage": cur.index, "stage_success_rate": cur.success_rate,
+            "charts/episodic_return": mean(0), "charts/success_rate": mean(1), "charts/collision_rate": mean(2),
+            "charts/episodic_length": mean(3), "charts/episodes": float(len(arr)),
+            "charts/updates_per_s": ups, "charts/env_steps_per_s": sps,
+            **{k: losses.get(k, nan) for k in COLUMNS if k.startswith("losses/")}}
+
+
+def _progress(total: int, start: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=start, unit="step", disable=not (enabled and sys.stderr.isatty()),
+                dynamic_ncols=True, desc="train dclp")
