@@ -144,7 +144,8 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
     next_ckpt = (env_steps // loop.checkpoint_every_env_steps + 1) * loop.checkpoint_every_env_steps
     try:
         while env_steps < loop.total_env_steps:
-            if env_steps < loop.warmup_env_steps:
+            warm = env_steps < loop.warmup_env_steps
+            if warm:
                 actions = rng.uniform(-1.0, 1.0, (n, 2)).astype(np.float32)
             else:
                 actions = agent.act(_points(obs), obs.state)
@@ -163,7 +164,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
             obs = res.obs
             env_steps += n
             bar.update(n)
-            if env_steps >= loop.warmup_env_steps and len(buffer) >= cfg.sac.batch_size:
+            if not warm and len(buffer) >= cfg.sac.batch_size:
                 owed += n * loop.updates_per_step
                 while owed >= 1.0:
                     losses = agent.update(buffer.sample(cfg.sac.batch_size))
