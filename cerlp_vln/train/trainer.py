@@ -12,7 +12,6 @@ checkpoint are lost on resume (the environments are reset), transitions are not.
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import time
 from collections import deque
@@ -192,7 +191,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
     checkpoint()
     summary = {"env_steps": env_steps, "updates": agent.n_updates, "stage": curriculum.index,
                "stage_name": curriculum.stage.name, **_row(recent, losses, curriculum, agent.n_updates, 0.0, 0.0)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_json(out / "summary.json", summary)
     return summary
 
 
