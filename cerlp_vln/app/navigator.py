@@ -1,0 +1,169 @@
+"""The transport-agnostic tick: camera frames + odometry (+ lidar) -> velocity command.
+
+The episode runner (simulation) and the ROS node (a robot) both drive a ``Navigator``; it
+knows nothing of how frames arrive. One tick, as DESIGN.md draws it:
+
+    RGB -> depth model -> relative inverse depth -> scale correction -> metric depth
+        -> visual-to-scan (+ lidar, fused by min) -> local planner -> (v, w)
+    RGB -> region scorer -> the paper's rules -> goal in the world frame; stop rule -> reached
+
+The high level runs at its own, slower rate; the local planner every tick on the latest goal.
+Whatever goes wrong inside a tick, the command is finite and within the limits, and zero when
+there is no goal, the goal is reached, or the planner failed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cerlp_vln.embodiment import Embodiment
+from cerlp_vln.geometry import se2_to_base
+from cerlp_vln.perception.scale import ScaleCorrection
+from cerlp_vln.perception.visual_to_scan import VisualToScan
+from cerlp_vln.planning.base import LocalPlanner, PlannerInput
+from cerlp_vln.scan import Scan
+
+if TYPE_CHECKING:
+    from cerlp_vln.vln.high_level import HighLevelPlanner, HighLevelStep
+
+
+@dataclass
+class TickInput:
+    """What the robot (or the simulator) delivers for one tick."""
+
+    time_s: float
+    pose_world: np.ndarray                     # (3,) odometry x, y, yaw
+    velocity: tuple[float, float]              # measured (v m/s, w rad/s)
+    rgb: dict[str, np.ndarray] = field(default_factory=dict)        # camera -> (H, W, 3) uint8 RGB
+    depth_m: dict[str, np.ndarray] = field(default_factory=dict)    # camera -> metric depth, when known
+    segmentation: dict[str, np.ndarray] = field(default_factory=dict)  # simulation only (oracle scorer)
+    lidar: Scan | None = None
+
+
+@dataclass
+class TickOutput:
+    cmd: tuple[float, float]
+    scan: Scan
+    goal_world: np.ndarray | None
+    reached: bool
+    high_level: "HighLevelStep | None"          # set on ticks where the high level decided
+    depth_m: dict[str, np.ndarray]
+    timings_ms: dict[str, float]
+    status: str = "ok"
+
+
+class Navigator:
+    """One robot's pipeline.
+
+    Args:
+        depth_model: RGB -> relative inverse depth (``perception.depth``); None when metric depth
+            arrives with the frame (an RGB-D camera), which is then used as is.
+        corrections: per camera (s1, s2) of the depth model, from ``cerlp-vln calibrate``.
+        high_level: the VLN planner (None: point-to-point, ``set_goal_world``).
+        decision_period_s: time between high-level decisions.
+        goal_tolerance_m: point-to-point goals count as reached within this distance.
+    """
+
+    def __init__(self, embodiment: Embodiment, planner: LocalPlanner, depth_model: Any = None,
+                 corrections: dict[str, ScaleCorrection] | None = None, high_level: "HighLevelPlanner | None" = None,
+                 decision_period_s: float = 1.0, control_period_s: float = 0.1, goal_tolerance_m: float = 0.3):
+        self.embodiment = embodiment
+        self.planner = planner
+        self.depth_model = depth_model
+        self.corrections = corrections or {}
+        if depth_model is not None:
+            missing = [c.name for c in embodiment.cameras if c.name not in self.corrections]
+            if missing:
+                raise ValueError(f"no scale correction for camera(s) {missing}: run `cerlp-vln calibrate`")
+        self.high_level = high_level
+        self.decision_period_s = decision_period_s
+        self.control_period_s = control_period_s
+        self.goal_tolerance_m = goal_tolerance_m
+        self.v2s = VisualToScan(embodiment)
+        self.goal_world: np.ndarray | None = None
+        self.reached = False
+        self._next_decision_s = -math.inf
+
+    def reset(self) -> None:
+        self.planner.reset()
+        self.goal_world = None
+        self.reached = False
+        self._next_decision_s = -math.inf
+        if self.high_level is not None:
+            self.high_level.reset()
+
+    def set_goal_world(self, goal_xy: np.ndarray) -> None:
+        """Point-to-point mode: drive to this world-frame goal."""
+        self.goal_world = np.asarray(goal_xy, dtype=float).reshape(2)
+        self.reached = False
+
+    def set_instruction(self, instruction: str):
+        """VLN mode: a new instruction (needs a high-level planner)."""
+        if self.high_level is None:
+            raise ValueError("this navigator has no high-level planner (VLN mode)")
+        self.reached = False
+        self.goal_world = None
+        self._next_decision_s = -math.inf
+        return self.high_level.set_instruction(instruction)
+
+    def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
+        """Per camera metric depth: the depth model + its scale correction, or the given depth."""
+        out = {}
+        for cam in self.embodiment.cameras:
+            if self.depth_model is None:
+                if cam.name in inp.depth_m:
+                    out[cam.name] = inp.depth_m[cam.name]
+                continue
+            if cam.name not in inp.rgb:
+                continue
+            rel = self.depth_model(inp.rgb[cam.name], depth_m=inp.depth_m.get(cam.name), camera=cam.name)
+            out[cam.name] = self.corrections[cam.name].metric_depth(rel)
+        return out
+
+    def tick(self, inp: TickInput) -> TickOutput:
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+        depths = self.metric_depths(inp)
+        t1 = time.perf_counter()
+        scan = self.v2s(depths, inp.lidar)
+        t2 = time.perf_counter()
+        timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
+        hl_step = None
+        if self.high_level is not None and not self.reached and inp.time_s >= self._next_decision_s:
+            cam = self.high_level.camera.name
+            if cam in inp.rgb:
+                hl_step = self.high_level.step(inp.rgb[cam], inp.pose_world, inp.segmentation.get(cam))
+                self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
+                self.goal_world = hl_step.goal_world
+                self.reached = hl_step.reached
+            timings["high_level"] = (time.perf_counter() - t2) * 1e3
+        t3 = time.perf_counter()
+        cmd, status = (0.0, 0.0), "ok"
+        if self.goal_world is None:
+            status = "no goal"
+        elif self.reached:
+            status = "reached"
+        else:
+            goal_base = se2_to_base(inp.pose_world, self.goal_world)
+            if self.high_level is None and float(np.hypot(*goal_base)) < self.goal_tolerance_m:
+                self.reached, status = True, "reached"
+            else:
+                lim = self.embodiment.limits
+                pin = PlannerInput(scan, goal_base, float(inp.velocity[0]), float(inp.velocity[1]),
+                                   self.embodiment.body, lim, self.control_period_s, np.asarray(inp.pose_world))
+                cmd = safe_command(self.planner.command(pin), lim.v_max, lim.w_max)
+        timings["planner"] = (time.perf_counter() - t3) * 1e3
+        return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status)
+
+
+def safe_command(cmd: tuple[float, float], v_max: float, w_max: float) -> tuple[float, float]:
+    """Finite and within the velocity limits; anything non-finite becomes a stop."""
+    v, w = float(cmd[0]), float(cmd[1])
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return 0.0, 0.0
+    return float(np.clip(v, -v_max, v_max)), float(np.clip(w, -w_max, w_max))
