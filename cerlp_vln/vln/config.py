@@ -1,0 +1,75 @@
+"""The VLN high-level planner's config: ``configs/vln/*.yaml`` -> ``VlnConfig`` (frozen).
+
+``load_vln_config("default")`` reads ``configs/vln/default.yaml``; ``--set rules.s_turn=0.7``
+style overrides are applied before validation, and every error names the file and the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cerlp_vln.config import apply_overrides, from_dict, load_yaml, positive, resolve_config
+from cerlp_vln.errors import ConfigError
+from cerlp_vln.vln.rules import LookAroundConfig, RulesConfig, StopConfig
+
+POLICIES = ("paper", "look_around")
+
+
+@dataclass(frozen=True)
+class ClipConfig:
+    """ClipScorer settings other than the model (see ``clip_scorer.ClipScorer``)."""
+
+    device: str = "auto"         # auto | cpu | cuda | cuda:N
+    precision: str = "auto"      # auto | fp32 | fp16 | bf16
+    resize_mode: str = "squash"  # squash | shortest | longest
+    cache_size: int = field(default=16, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """OracleScorer settings (privileged, simulation only)."""
+
+    fraction_scale: float = field(default=0.05, metadata=positive())
+
+
+@dataclass(frozen=True)
+class VlnConfig:
+    """Everything the high-level planner is configured by."""
+
+    scorer: str = "clip:ViT-B-32"       # registry key of vln.scorer.make_scorer
+    pretrained: str | None = None       # open_clip tag or checkpoint path
+    prompts: str = "default"            # prompt set name or path
+    camera: str = "front"               # camera whose image is scored
+    decision_rate_hz: float = field(default=1.0, metadata=positive())
+    policy: str = "paper"               # paper | look_around
+    rules: RulesConfig = RulesConfig()
+    stop: StopConfig = StopConfig()
+    look_around: LookAroundConfig = LookAroundConfig()
+    clip: ClipConfig = ClipConfig()
+    oracle: OracleConfig = OracleConfig()
+
+    def __post_init__(self) -> None:
+        if self.policy not in POLICIES:
+            raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {self.policy!r}")
+
+    def scorer_kwargs(self) -> dict:
+        """Constructor arguments of the configured scorer (for ``make_scorer``)."""
+        if self.scorer == "oracle":
+            return {"fraction_scale": self.oracle.fraction_scale}
+        return {"pretrained": self.pretrained, "prompts": self.prompts, "device": self.clip.device,
+                "precision": self.clip.precision, "resize_mode": self.clip.resize_mode,
+                "cache_size": self.clip.cache_size}
+
+
+def load_vln_config(name_or_path: str | Path = "default", overrides: list[str] | None = None) -> VlnConfig:
+    """A shipped VLN config by name (``default``) or a path, with optional ``key=value`` overrides."""
+    path = resolve_config("vln", name_or_path)
+    data = load_yaml(path)
+    if overrides:
+        data = apply_overrides(data, overrides)
+    cfg = from_dict(VlnConfig, data, str(path))
+    if cfg.stop.threshold < cfg.rules.s_turn:
+        # A stop below s_turn would stop on a center region the rules do not even head for.
+        raise ConfigError(str(path), "stop.threshold", f"must be >= rules.s_turn ({cfg.rules.s_turn})")
+    return cfg
