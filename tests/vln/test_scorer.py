@@ -13,7 +13,7 @@ from cerlp_vln.vln.scorer import RegionScores, check_rgb, list_scorers, make_sco
 
 VLN_MODULES = ["cerlp_vln.vln", "cerlp_vln.vln.scorer", "cerlp_vln.vln.oracle", "cerlp_vln.vln.rules",
                "cerlp_vln.vln.instruction", "cerlp_vln.vln.prompts", "cerlp_vln.vln.config",
-               "cerlp_vln.vln.high_level"]
+               "cerlp_vln.vln.high_level", "cerlp_vln.vln.benchmark"]
 
 
 def test_vln_imports_no_torch_or_open_clip():
