@@ -23,7 +23,7 @@ def main() -> None:
     args = ap.parse_args()
     r = bench_clip_decision(args.model, args.repeats, args.robot, device=args.device)
     print(f"high-level decision, {r['label']}, {r['image']}, {r['device']} {r['precision']}, "
-          f"torch threads {r['threads']}")
+          f"torch threads {r['threads']}, {r['cpus']} CPUs, load {r['load_1min']:.1f} (1 min, at the end)")
     print(f"{'case':<28}{'median ms':>10}{'p90 ms':>10}{'n':>5}")
     for case, key in (("text cached (per decision)", "cached_ms"), ("text recomputed (reference)", "uncached_ms")):
         s = r[key]

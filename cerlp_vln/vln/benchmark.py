@@ -9,6 +9,7 @@ scores mean nothing and are not reported. torch's thread count is left at its de
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 
@@ -35,7 +36,11 @@ def _time(planner: HighLevelPlanner, rgb: np.ndarray, pose: np.ndarray, repeats:
 
 def bench_clip_decision(model_name: str = "ViT-B-32", repeats: int = 20, robot: str = "jackal",
                         seed: int = 0, device: str = "auto") -> dict:
-    """Median / p90 ms of one decision, cached vs uncached text, and the cached breakdown."""
+    """Median / p90 ms of one decision, cached vs recomputed text, and the cached breakdown.
+
+    The two cases are interleaved (one recomputed decision after every four cached ones), so a
+    change of machine load during the run shifts both and the ratio stays fair.
+    """
     import torch  # only to report the thread count (the scorer imports it anyway)
 
     cam = load_embodiment(robot).cameras[0]
@@ -45,15 +50,19 @@ def bench_clip_decision(model_name: str = "ViT-B-32", repeats: int = 20, robot: 
     rgb = np.random.default_rng(seed).integers(0, 256, (cam.intrinsics.height, cam.intrinsics.width, 3), np.uint8)
     pose = np.zeros(3)
     _time(planner, rgb, pose, 2, clear=False)                      # warm-up (allocator, first-call paths)
-    uncached = _time(planner, rgb, pose, max(3, repeats // 4), clear=True)
+    cached: list[float] = []
+    uncached: list[float] = []
     parts: dict[str, list[float]] = {}
-    cached = []
-    for _ in range(repeats):
+    for i in range(max(4, repeats)):
         cached += _time(planner, rgb, pose, 1, clear=False)
         for k, v in scorer.last_timing_ms.items():
             parts.setdefault(k, []).append(v)
+        if i % 4 == 3:
+            uncached += _time(planner, rgb, pose, 1, clear=True)
     return {"model": model_name, "label": scorer.label, "device": scorer.device, "precision": scorer.precision,
-            "threads": torch.get_num_threads(), "image": f"{rgb.shape[1]}x{rgb.shape[0]} ({robot} {cam.name})",
+            "threads": torch.get_num_threads(), "cpus": os.cpu_count(),
+            "load_1min": os.getloadavg()[0],   # other processes inflate the figures: say so
+            "image": f"{rgb.shape[1]}x{rgb.shape[0]} ({robot} {cam.name})",
             "cached_ms": _stats(cached), "uncached_ms": _stats(uncached),
             "cached_parts_ms": {k: statistics.median(v) for k, v in parts.items()},
             "ratio_uncached_over_cached": statistics.median(uncached) / statistics.median(cached)}
