@@ -94,25 +94,33 @@ def episode(policy_name, cfg, cam, rng, noise, max_decisions) -> dict:
     return {"result": "timeout", "decisions": max_decisions, "path_m": path}
 
 
+VARIANTS = [("paper", "paper", []),
+            ("look_around", "look_around", []),
+            ("look_around, explore straight", "look_around", ["look_around.explore_best=false"])]
+
+
 def main() -> None:
+    global ROOM_M
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=300)
     ap.add_argument("--noise", type=float, default=0.05, help="std of the Gaussian noise added to each score")
     ap.add_argument("--max-decisions", type=int, default=40)
+    ap.add_argument("--room-m", type=float, default=ROOM_M)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    cfg = load_vln_config()
+    ROOM_M = args.room_m
     cam = load_embodiment("jackal").camera("front")
     print(f"TOY 2D room {ROOM_M:.0f} m, PRIVILEGED geometric oracle + noise {args.noise}, jackal 75 deg camera, "
-          f"{args.episodes} episodes (same seeds for both), budget {args.max_decisions} decisions")
-    print(f"{'policy':<13}{'success':>9}{'false stop':>12}{'timeout':>9}{'decisions*':>12}{'path m*':>9}")
-    for name in ("paper", "look_around"):
-        # Episode i draws its room from seed (seed, i): both policies face the same rooms.
+          f"{args.episodes} episodes (same rooms for all), budget {args.max_decisions} decisions")
+    print(f"{'policy':<32}{'success':>9}{'false stop':>12}{'timeout':>9}{'decisions*':>12}{'path m*':>9}")
+    for label, name, overrides in VARIANTS:
+        cfg = load_vln_config(overrides=overrides)
+        # Episode i draws its room from seed (seed, i): every policy faces the same rooms.
         runs = [episode(name, cfg, cam, np.random.default_rng([args.seed, i]), args.noise, args.max_decisions)
                 for i in range(args.episodes)]
         rate = {k: sum(r["result"] == k for r in runs) / len(runs) for k in ("success", "false_stop", "timeout")}
         wins = [r for r in runs if r["result"] == "success"] or [{"decisions": float("nan"), "path_m": float("nan")}]
-        print(f"{name:<13}{rate['success']:>9.1%}{rate['false_stop']:>12.1%}{rate['timeout']:>9.1%}"
+        print(f"{label:<32}{rate['success']:>9.1%}{rate['false_stop']:>12.1%}{rate['timeout']:>9.1%}"
               f"{np.mean([r['decisions'] for r in wins]):>12.1f}{np.mean([r['path_m'] for r in wins]):>9.1f}")
     print("* mean over successful episodes")
 

@@ -27,7 +27,7 @@ import numpy as np
 from cerlp_vln.config import non_negative, positive
 from cerlp_vln.embodiment import Camera
 from cerlp_vln.errors import InputError
-from cerlp_vln.geometry import se2_to_world
+from cerlp_vln.geometry import se2_to_world, wrap_angle
 
 REGIONS = ("left", "center", "right")
 _CENTER = 1
@@ -66,13 +66,15 @@ class LookAroundConfig:
 
     A sweep is up to ``max_turns`` turns of ``turn_rad`` (towards the side region that scored
     higher when the sweep began); a sweep that finds nothing ends with one exploring step of
-    the paper's rules (d_explore_m straight ahead), and the count starts again.
+    d_explore_m, towards the best-scoring view of the sweep if ``explore_best`` (else straight
+    ahead, as the paper), and the count starts again.
     """
 
     patience: int = field(default=2, metadata={"min": 1})
     turn_rad: float = field(default=math.pi / 2, metadata={"min": 0.0, "exclusive_min": True, "max": math.pi})
     d_m: float = field(default=0.5, metadata=positive())   # goal distance of a turn (the local planner needs a point)
     max_turns: int = field(default=3, metadata={"min": 1})  # 3 x 90 deg: with the start view, the full circle
+    explore_best: bool = True   # after a sweep, explore towards its best view (assumes turns were completed)
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,8 @@ class HighLevelCommand:
     d_cmd_m:       distance of the goal.
     s_max:         the best region's score; best_region its name ("left" / "center" / "right").
     scores:        (left, center, right) scores in [0, 1].
-    rule:          the branch that produced it: "near", "mid", "explore" (paper) or "look" (extension).
+    rule:          the branch that produced it: "near", "mid", "explore" (paper), or "look" /
+                   "explore_best" (the look-around extension).
     """
 
     theta_cmd_rad: float
@@ -180,8 +183,10 @@ class LookAroundPolicy:
     long the target stays unseen, which in a room means driving at a wall while the target may
     be behind the robot. This policy follows the paper's rules except after ``patience``
     consecutive low decisions, when it turns by ``turn_rad`` (goal ``d_m`` away at that heading)
-    for up to ``max_turns`` decisions, then takes one paper exploring step. Any decision above
-    s_turn is the paper's and ends the sweep.
+    for up to ``max_turns`` decisions, then takes one exploring step: towards the region that
+    scored highest over the sweep's views (``explore_best``; its heading is worked out from the
+    turns commanded since, so it assumes the local planner completed them), or straight ahead.
+    Any decision above s_turn is the paper's and ends the sweep.
     """
 
     name = "look_around"
@@ -192,9 +197,14 @@ class LookAroundPolicy:
         self.reset()
 
     def reset(self) -> None:
-        self.low_count = 0     # consecutive decisions with S_max <= s_turn
-        self.turns_done = 0    # turns in the current sweep
-        self.turn_sign = 1.0   # +1 left, -1 right, chosen when the sweep starts
+        self.low_count = 0       # consecutive decisions with S_max <= s_turn
+        self._new_sweep()
+
+    def _new_sweep(self) -> None:
+        self.turns_done = 0      # turns in the current sweep
+        self.turn_sign = 1.0     # +1 left, -1 right, chosen when the sweep starts
+        self.best_s = -1.0       # best region score seen in this sweep ...
+        self.best_yaw_rad = 0.0  # ... and its heading relative to the sweep's first view
 
     def decide(self, scores: np.ndarray, headings_rad: np.ndarray) -> HighLevelCommand:
         cmd = paper_command(scores, headings_rad, self.rules)
@@ -204,13 +214,19 @@ class LookAroundPolicy:
         self.low_count += 1
         if self.low_count < self.look.patience:
             return cmd
-        if self.turns_done >= self.look.max_turns:
-            # A whole sweep saw nothing: move on to a new place the paper's way.
-            self.low_count = 0
-            self.turns_done = 0
-            return cmd
         if self.turns_done == 0:
             self.turn_sign = 1.0 if cmd.scores[0] >= cmd.scores[2] else -1.0
+        view_yaw = self.turns_done * self.turn_sign * self.look.turn_rad   # this view, from the first one
+        if cmd.s_max > self.best_s:
+            self.best_s = cmd.s_max
+            self.best_yaw_rad = view_yaw + float(headings_rad[REGIONS.index(cmd.best_region)])
+        if self.turns_done >= self.look.max_turns:
+            # A whole sweep saw nothing above s_turn: move on to a new place.
+            theta = float(wrap_angle(self.best_yaw_rad - view_yaw)) if self.look.explore_best else 0.0
+            self.low_count = 0
+            self._new_sweep()
+            return HighLevelCommand(theta, cmd.d_cmd_m, cmd.s_max, cmd.best_region, cmd.scores,
+                                    "explore_best" if self.look.explore_best else "explore")
         self.turns_done += 1
         return HighLevelCommand(self.turn_sign * self.look.turn_rad, self.look.d_m, cmd.s_max, cmd.best_region,
                                 cmd.scores, "look")

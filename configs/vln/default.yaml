@@ -24,7 +24,8 @@ look_around:                 # used only with policy: look_around
   patience: 2                # low decisions (S_max <= s_turn) before turning
   turn_rad: 1.5708           # each turn (90 deg)
   d_m: 0.5                   # goal distance of a turn
-  max_turns: 3               # turns per sweep, then one exploring step of the paper's rules
+  max_turns: 3               # turns per sweep, then one exploring step (d_explore_m)
+  explore_best: true         # that step heads for the sweep's best view (false: straight ahead)
 
 clip:
   device: auto               # auto: CUDA when present, else CPU

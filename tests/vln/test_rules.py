@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -160,24 +161,51 @@ def test_stop_rule_k1():
 
 # --- policies -------------------------------------------------------------------------------
 
-def test_look_around_sweeps_then_explores():
-    pol = LookAroundPolicy(RulesConfig(), LookAroundConfig(patience=2, turn_rad=1.0, d_m=0.5, max_turns=3))
-    low_right = [0.1, 0.2, 0.3]      # right side scored higher: the sweep turns right (-)
-    rules = []
-    for _ in range(7):
-        c = pol.decide(np.array(low_right), HEAD)
-        rules.append((c.rule, c.theta_cmd_rad, c.d_cmd_m))
-    assert rules == [("explore", 0.0, 3.0),                                   # 1st low: paper
-                     ("look", -1.0, 0.5), ("look", -1.0, 0.5), ("look", -1.0, 0.5),  # 3 turns
-                     ("explore", 0.0, 3.0),                                   # sweep done: move on
-                     ("explore", 0.0, 3.0),                                   # count restarted: 1
-                     ("look", -1.0, 0.5)]                                     # 2nd low: new sweep
+LOOK = LookAroundConfig(patience=2, turn_rad=1.0, d_m=0.5, max_turns=3)
+SWEEP = [[0.1, 0.2, 0.3],   # 1st low decision: the paper's (patience 2)
+         [0.1, 0.2, 0.3],   # sweep starts; right > left: turns right (-1 rad each)
+         [0.1, 0.5, 0.1],   # view 1 rad right of the first: center 0.5 is the sweep's best
+         [0.2, 0.2, 0.2],
+         [0.1, 0.2, 0.3],   # 3 turns done: explore
+         [0.1, 0.2, 0.3],   # count restarted: 1
+         [0.1, 0.2, 0.3]]   # 2: a new sweep
+
+
+def _run(policy, seq):
+    return [(c.rule, c.theta_cmd_rad, c.d_cmd_m) for c in (policy.decide(np.array(s), HEAD) for s in seq)]
+
+
+def test_look_around_sweeps_then_explores_towards_the_best_view():
+    pol = LookAroundPolicy(RulesConfig(), LOOK)
+    # The best view (center, heading 0) was 1 rad right of the first view; after 3 turns the
+    # robot faces 3 rad right of it, so the best view is -1 - (-3) = +2 rad (left) from here.
+    assert _run(pol, SWEEP) == [("explore", 0.0, 3.0),
+                                ("look", -1.0, 0.5), ("look", -1.0, 0.5), ("look", -1.0, 0.5),
+                                ("explore_best", pytest.approx(2.0), 3.0),
+                                ("explore", 0.0, 3.0),
+                                ("look", -1.0, 0.5)]
     # A score above s_turn is the paper's command and ends the sweep.
     c = pol.decide(np.array([0.9, 0.0, 0.0]), HEAD)
     assert (c.rule, c.theta_cmd_rad) == ("near", 0.5)
     assert pol.low_count == 0 and pol.turns_done == 0
     assert pol.decide(np.array([0.3, 0.2, 0.1]), HEAD).rule == "explore"
     assert pol.decide(np.array([0.3, 0.2, 0.1]), HEAD).theta_cmd_rad == 1.0   # left higher: turn left
+
+
+def test_look_around_can_explore_straight_ahead_as_the_paper():
+    pol = LookAroundPolicy(RulesConfig(), dataclasses.replace(LOOK, explore_best=False))
+    assert _run(pol, SWEEP)[4] == ("explore", 0.0, 3.0)
+
+
+def test_explore_best_heading_wraps():
+    # Turning left 3 x 1 rad; the best view is the first view's left region (+0.5): from the
+    # last view (+3 rad) it is 0.5 - 3 = -2.5 rad.
+    pol = LookAroundPolicy(RulesConfig(), LOOK)
+    seq = [[0.3, 0.2, 0.1]] * 2 + [[0.1, 0.1, 0.1]] * 3
+    assert _run(pol, seq)[-1] == ("explore_best", pytest.approx(-2.5), 3.0)
+    # Half turns of 2 rad: best at +0.5, last view at +6 rad: 0.5 - 6 = -5.5, wrapped to 0.7832.
+    pol = LookAroundPolicy(RulesConfig(), dataclasses.replace(LOOK, turn_rad=2.0))
+    assert _run(pol, seq)[-1][1] == pytest.approx(-5.5 + 2 * math.pi)
 
 
 def test_make_policy_default_is_the_paper():
