@@ -62,11 +62,13 @@ class ClipScorer(RegionScorer):
             import open_clip
             import torch
         except ImportError as exc:
-            raise CerlpError(f"the clip scorer needs torch and open_clip: pip install 'cerlp-vln[ml]' ({exc})") from None
+            raise CerlpError(f"the clip scorer needs torch and open_clip: "
+                             f"pip install 'cerlp-vln[ml]' ({exc})") from None
         self._torch = torch
         if model_name not in open_clip.list_models():
             near = [m for m in open_clip.list_models() if model_name.lower()[:5] in m.lower()][:8]
-            raise CerlpError(f"unknown open_clip model {model_name!r}" + (f" (similar: {', '.join(near)})" if near else ""))
+            raise CerlpError(f"unknown open_clip model {model_name!r}"
+                             + (f" (similar: {', '.join(near)})" if near else ""))
         if resize_mode not in ("squash", "shortest", "longest"):
             raise CerlpError(f"resize_mode must be squash, shortest or longest, got {resize_mode!r}")
         if pretrained is None and not random_weights:
