@@ -20,8 +20,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--robot", default="jackal")
     ap.add_argument("--device", default="auto")
+    ap.add_argument("--threads", type=int, default=None, help="torch threads (default: leave torch's default)")
     args = ap.parse_args()
-    r = bench_clip_decision(args.model, args.repeats, args.robot, device=args.device)
+    r = bench_clip_decision(args.model, args.repeats, args.robot, device=args.device, threads=args.threads)
     print(f"high-level decision, {r['label']}, {r['image']}, {r['device']} {r['precision']}, "
           f"torch threads {r['threads']}, {r['cpus']} CPUs, load {r['load_1min']:.1f} (1 min, at the end)")
     print(f"{'case':<28}{'median ms':>10}{'p90 ms':>10}{'n':>5}")

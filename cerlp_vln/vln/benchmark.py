@@ -35,13 +35,17 @@ def _time(planner: HighLevelPlanner, rgb: np.ndarray, pose: np.ndarray, repeats:
 
 
 def bench_clip_decision(model_name: str = "ViT-B-32", repeats: int = 20, robot: str = "jackal",
-                        seed: int = 0, device: str = "auto") -> dict:
+                        seed: int = 0, device: str = "auto", threads: int | None = None) -> dict:
     """Median / p90 ms of one decision, cached vs recomputed text, and the cached breakdown.
 
     The two cases are interleaved (one recomputed decision after every four cached ones), so a
-    change of machine load during the run shifts both and the ratio stays fair.
+    change of machine load during the run shifts both and the ratio stays fair. ``threads``
+    None leaves torch's thread count at its default.
     """
-    import torch  # only to report the thread count (the scorer imports it anyway)
+    import torch  # only for the thread count (the scorer imports it anyway)
+
+    if threads is not None:
+        torch.set_num_threads(threads)
 
     cam = load_embodiment(robot).cameras[0]
     scorer = make_scorer(f"clip:{model_name}", random_weights=True, seed=seed, device=device)
