@@ -1,0 +1,103 @@
+"""``cerlp-vln run "find a chair"``: one VLN episode in the embedded simulator, logged to rerun."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cerlp_vln.errors import InputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help='run a VLN episode in the simulator: cerlp-vln run "find a chair"',
+        description="One episode: a seeded room (MuJoCo) holding the instruction's target among distractors, "
+                    "the robot's cameras -> depth -> scale correction -> virtual scan -> local planner, "
+                    "the CLIP (or oracle) high-level planner, everything recorded to a rerun .rrd.")
+    p.add_argument("instruction", help='what to look for, e.g. "find a chair", "go to the sofa"')
+    p.add_argument("--scene", default="0", help="room seed (an integer) or a scene YAML (keys: seed, n_furniture, "
+                                                "n_clutter) (default: %(default)s)")
+    p.add_argument("--robot", default="dmr1", help="robot config name or YAML (default: %(default)s)")
+    p.add_argument("--scorer", default="auto", choices=["auto", "clip", "oracle"],
+                   help="auto: CLIP where its weights load, else the privileged oracle (default: %(default)s)")
+    p.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint for the CLIP scorer")
+    p.add_argument("--depth", default="simulated",
+                   help="simulated | ground-truth | depth-anything-v2-small|base|large | a local checkpoint folder "
+                        "(default: %(default)s)")
+    p.add_argument("--planner", default="dclp", help="local planner: dclp | dwa (default: %(default)s)")
+    p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a VLN config key, e.g. --set stop.k=4 (repeatable)")
+    p.add_argument("--max-time", type=float, default=90.0, help="simulated seconds before timeout (default: %(default)s)")
+    p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
+    p.add_argument("--no-log", action="store_true", help="do not record")
+    p.add_argument("--serve-web", action="store_true", help="serve the live rerun web viewer on localhost:9090")
+    p.add_argument("--json", action="store_true", help="print one JSON object (outcome, steps, sim_time_s, ...)")
+    p.set_defaults(func=run)
+
+
+def _room_seed(scene: str) -> int:
+    if scene.lstrip("-").isdigit():
+        return int(scene)
+    from cerlp_vln.config import load_yaml
+
+    data = load_yaml(scene)
+    unknown = sorted(set(data) - {"seed"})
+    if unknown or "seed" not in data or not isinstance(data["seed"], int):
+        raise InputError(f"{scene}: a scene file holds an integer 'seed' (got keys {sorted(data)})")
+    return data["seed"]
+
+
+def run(args: argparse.Namespace) -> int:
+    from cerlp_vln.app.episode import EpisodeConfig, run_episode, scaled_embodiment
+    from cerlp_vln.app.factory import build_navigator, build_scorer
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.vln.config import load_vln_config
+
+    seed = _room_seed(args.scene)
+    cfg = EpisodeConfig(max_time_s=args.max_time, depth=args.depth)
+    emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
+    vln_cfg = load_vln_config(args.vln_config, args.set)
+    scorer, note = build_scorer(args.scorer, vln_cfg, args.clip_weights)
+    say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
+    say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
+    nav, depth_label = build_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed)
+    say(f"depth: {depth_label}")
+    say(f"robot {emb.name}, planner {args.planner}, room seed {seed}, cameras at {cfg.render_width} px wide")
+
+    recorder = None
+    if not args.no_log:
+        from cerlp_vln.app.recorder import EpisodeRecorder, log_path
+
+        config = {"instruction": args.instruction, "robot": emb.name, "room_seed": seed, "planner": args.planner,
+                  "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
+        recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, seed), emb, config, args.instruction,
+                                   serve_web=args.serve_web)
+        if args.serve_web:
+            say("live viewer: http://localhost:9090 (Ctrl-C ends the episode; the log stays readable)")
+    bar = None
+    if sys.stderr.isatty() and not args.json:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.max_time, unit="sim s", desc="episode", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} sim s")
+    progress = (lambda t: bar.update(t + cfg.control_period_s - bar.n)) if bar else None
+    try:
+        res = run_episode(args.instruction, seed, emb, lambda e, _: nav, cfg, recorder, scorer.label, progress)
+    finally:
+        if bar:
+            bar.close()
+    s = res.summary
+    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "wall_time_s": round(res.wall_time_s, 2)}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    rt = s.sim_time_s / res.wall_time_s if res.wall_time_s > 0 else float("nan")
+    print(f'"{args.instruction}" -> target {res.target!r}: {s.outcome.upper()}')
+    print(f"  {s.steps} ticks, {s.sim_time_s:.1f} s simulated in {res.wall_time_s:.1f} s wall ({rt:.1f}x real time), "
+          f"path {s.path_length_m:.2f} m")
+    print(f"  scorer: {scorer.label}")
+    if recorder is not None:
+        print(f"  log: {recorder.path}   (view: rerun {recorder.path}; summary: cerlp-vln replay {recorder.path})")
+    return 0
