@@ -1,0 +1,47 @@
+"""Tune DWA on procedural worlds (never on BARN): success / collision / timeout per config.
+
+Usage: python benchmarks/tune_dwa.py [--n 24] [--v-max 0.5] [--set key=value ...] ...
+Each ``--cfg "k=v k2=v2"`` is one candidate (overrides of configs/planners/dwa.yaml).
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's package first
+
+import numpy as np  # noqa: E402
+
+from cerlp_vln.app.evaluate_barn import run_episode  # noqa: E402
+from cerlp_vln.embodiment import load_embodiment  # noqa: E402
+from cerlp_vln.planning import make_planner  # noqa: E402
+from cerlp_vln.sim.world2d import procedural  # noqa: E402
+
+
+def evaluate(overrides: list[str], n: int, v_max: float, kinds: list[str]) -> dict:
+    emb = load_embodiment("jackal", [f"limits.v_max={v_max}"])
+    counts = {"success": 0, "collision": 0, "timeout": 0}
+    times = []
+    for k in range(n):
+        kind = kinds[k % len(kinds)]
+        ep = procedural.episode(kind, seed=1000 + k, difficulty=0.4 + 0.5 * (k / max(n - 1, 1)), body=emb.body)
+        planner = make_planner("dwa", overrides=overrides) if overrides else make_planner("dwa")
+        status, t, _ = run_episode(ep.world, ep.start, ep.goal, emb, planner, np.random.default_rng(k), 0.01,
+                                   success_m=0.5 if kind != "barn_like" else 1.0, timeout_s=60.0)
+        counts[status] += 1
+        if status == "success":
+            times.append(t)
+    return {**{k: v / n for k, v in counts.items()}, "t_succ": float(np.mean(times)) if times else None}
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--n", type=int, default=24)
+    ap.add_argument("--v-max", type=float, default=0.5)
+    ap.add_argument("--kinds", default="barn_like,clutter,gaps,corridor")
+    ap.add_argument("--cfg", action="append", default=[])
+    a = ap.parse_args()
+    for cfg in a.cfg or [""]:
+        r = evaluate(cfg.split(), a.n, a.v_max, a.kinds.split(","))
+        print(f"{cfg or '(yaml)':60s} SR {r['success']:.2f} CR {r['collision']:.2f} TO {r['timeout']:.2f} "
+              f"t {r['t_succ']}", flush=True)

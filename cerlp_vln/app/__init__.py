@@ -1,0 +1,1 @@
+"""Applications: evaluation runners and (later) the Navigator."""

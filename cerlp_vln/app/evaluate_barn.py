@@ -1,0 +1,209 @@
+"""BARN evaluation: run a local planner on BARN worlds in the 2D simulator, score the trials.
+
+One trial = one world, one run: the robot starts at the README's start pose, the planner is
+called every control period (0.1 s) with the lidar scan, the goal in the base frame, odometry,
+body and limits; the episode ends on collision (rectangle vs cylinders, 10 Hz), success (1.0 m
+of the goal) or timeout (100 s after the clock starts 0.1 m from the start). Runs differ only
+by the lidar's range noise, drawn from (seed, world, run), so a table is reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from cerlp_vln.embodiment import Embodiment, load_embodiment
+from cerlp_vln.errors import InputError
+from cerlp_vln.geometry import se2_to_base
+from cerlp_vln.planning import LocalPlanner, PlannerInput, make_planner
+from cerlp_vln.scan import Scan
+from cerlp_vln.sim import barn
+from cerlp_vln.sim.world2d.world import BatchedWorld
+from cerlp_vln.sim.world_spec import WorldSpec
+
+DT_S = 0.1
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    barn_dir: str
+    world: int
+    run: int
+    planner: str
+    robot: str
+    v_max: float
+    seed: int
+    range_noise_m: float = 0.01     # lidar range noise std (m); Hokuyo UST-10 is about +-0.04 m
+    planner_overrides: tuple[str, ...] = ()
+    plot_dir: str | None = None
+
+
+def robot_for(spec: TrialSpec) -> Embodiment:
+    emb = load_embodiment(spec.robot, [f"limits.v_max={spec.v_max}"])
+    if emb.lidar is None:
+        raise InputError(f"robot {spec.robot!r} has no lidar: --sensor lidar needs one")
+    return emb
+
+
+def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
+                rng: np.random.Generator, range_noise_m: float = 0.0, success_m: float = barn.SUCCESS_RADIUS_M,
+                timeout_s: float = barn.TIMEOUT_S) -> tuple[str, float, np.ndarray]:
+    """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory)."""
+    lidar = emb.lidar
+    sim = BatchedWorld([world], 1, lidar, dt_s=DT_S)
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits)
+    planner.reset()
+    t = 0.0
+    t_clock: float | None = None
+    status = "timeout"
+    traj = [res.pose[0].copy()]
+    max_steps = int(round(2 * timeout_s / DT_S))   # the clock may start late; never loop forever
+    for _ in range(max_steps):
+        ranges = res.ranges[0]
+        if range_noise_m > 0:
+            noisy = ranges + rng.normal(0.0, range_noise_m, ranges.shape).astype(np.float32)
+            ranges = np.where(ranges >= lidar.range_max, lidar.range_max,
+                              np.clip(noisy, lidar.range_min, lidar.range_max)).astype(np.float32)
+        inp = PlannerInput(scan=Scan(sim.grid, ranges), goal_base=se2_to_base(res.pose[0], goal),
+                           v_mps=float(res.velocity[0, 0]), w_radps=float(res.velocity[0, 1]),
+                           body=emb.body, limits=emb.limits, dt_s=DT_S, pose_world=res.pose[0].copy())
+        v, w = planner.command(inp)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise RuntimeError(f"planner {planner.name} returned a non-finite command ({v}, {w})")
+        res = sim.step(np.array([v]), np.array([w]))
+        t += DT_S
+        traj.append(res.pose[0].copy())
+        if t_clock is None and math.hypot(*(res.pose[0, :2] - start[:2])) > barn.CLOCK_START_M:
+            t_clock = t - DT_S   # run.py starts the clock on the check that sees the robot moved
+        # Collision wins over timeout; success is checked after collision (README).
+        if res.collided[0]:
+            status = "collision"
+            break
+        if res.dist_to_goal[0] <= success_m:
+            status = "success"
+            break
+        if (t - (t_clock if t_clock is not None else 0.0)) >= timeout_s:
+            break
+    return status, t - (t_clock if t_clock is not None else 0.0), np.array(traj)
+
+
+def run_trial(spec: TrialSpec) -> dict:
+    """Run one trial; returns its row (status, time, metrics)."""
+    world = barn.load_world(spec.barn_dir, spec.world)
+    emb = robot_for(spec)
+    kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
+    planner = make_planner(spec.planner, **kwargs)
+    rng = np.random.default_rng([spec.seed, spec.world, spec.run])
+    status, t_act, traj = run_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
+                                      planner, rng, spec.range_noise_m)
+    ok = status == "success"
+    row = {"world": spec.world, "run": spec.run, "status": status, "time_s": round(t_act, 3),
+           "path_length_m": world.path_length_m,
+           "metric_paper": barn.metric_paper(ok, t_act, world.path_length_m, spec.v_max),
+           "metric_barn": barn.metric_barn(ok, t_act, world.path_length_m),
+           "final_pose": [round(float(x), 4) for x in traj[-1]]}
+    if spec.plot_dir:
+        from cerlp_vln.app.barn_plot import plot_trial
+        plot_trial(Path(spec.plot_dir) / f"barn_{spec.world}_run{spec.run}.png", world, emb.body,
+                   traj, row, spec.planner, spec.v_max)
+    return row
+
+
+def summarize(rows: list[dict]) -> dict:
+    """SR, CR, TO and both metrics: averaged per world over its runs, then over worlds (README)."""
+    if not rows:
+        raise InputError("no trials to summarise")
+    worlds = sorted({r["world"] for r in rows})
+
+    def per_world(fn) -> float:
+        return float(np.mean([np.mean([fn(r) for r in rows if r["world"] == w]) for w in worlds]))
+
+    succ_t = [r["time_s"] for r in rows if r["status"] == "success"]
+    return {"sr": per_world(lambda r: r["status"] == "success"),
+            "cr": per_world(lambda r: r["status"] == "collision"),
+            "to": per_world(lambda r: r["status"] == "timeout"),
+            "metric_paper": per_world(lambda r: r["metric_paper"]),
+            "metric_barn": per_world(lambda r: r["metric_barn"]),
+            "mean_time_success_s": float(np.mean(succ_t)) if succ_t else None,
+            "n_trials": len(rows), "n_worlds": len(worlds)}
+
+
+def _init_worker() -> None:
+    # One process per core: keep numba's thread pool to one thread in each.
+    import numba
+    numba.set_num_threads(1)
+
+
+def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None = None) -> list[dict]:
+    """Run trials, in ``workers`` processes when > 1; rows come back in spec order."""
+    if progress is None:
+        progress = sys.stderr.isatty()
+    from tqdm import tqdm
+    bar = tqdm(total=len(specs), desc="eval barn", unit="trial", disable=not progress)
+    rows: list[dict | None] = [None] * len(specs)
+    try:
+        if workers <= 1:
+            for i, s in enumerate(specs):
+                rows[i] = run_trial(s)
+                bar.update(1)
+        else:
+            import multiprocessing as mp
+            with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker) as ex:
+                futs = {ex.submit(run_trial, s): i for i, s in enumerate(specs)}
+                for f in as_completed(futs):
+                    rows[futs[f]] = f.result()
+                    bar.update(1)
+    finally:
+        bar.close()
+    return [r for r in rows if r is not None]
+
+
+def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
+            seed: int, range_noise_m: float = 0.01, plot_dir: str | None = None,
+            planner_overrides: tuple[str, ...] = ()) -> list[TrialSpec]:
+    """Validate everything a run needs up front (folder, worlds, files, robot, planner), then
+    list the trials, so a bad input fails before the first trial rather than half-way."""
+    if not Path(barn_dir).is_dir():
+        raise InputError(f"--barn-dir {barn_dir}: no such folder")
+    ids = barn.parse_world_ids(worlds, barn.world_ids_in(barn_dir))
+    for i in ids:
+        barn.load_world(barn_dir, i)
+    if runs < 1:
+        raise InputError(f"--runs must be >= 1, got {runs}")
+    if not v_max > 0:
+        raise InputError(f"--v-max must be > 0, got {v_max}")
+    base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
+                     tuple(planner_overrides), plot_dir)
+    robot_for(base)
+    make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
+    return [replace(base, world=i, run=r) for i in ids for r in range(runs)]
+
+
+def format_table(summary: dict, title: str) -> str:
+    mt = summary["mean_time_success_s"]
+    lines = [title,
+             f"{'trials':>8} {'SR':>7} {'CR':>7} {'TO':>7} {'metric_paper':>13} {'metric_barn':>12} {'mean t_succ':>12}",
+             f"{summary['n_trials']:>8} {summary['sr']:>7.1%} {summary['cr']:>7.1%} {summary['to']:>7.1%} "
+             f"{summary['metric_paper']:>13.4f} {summary['metric_barn']:>12.4f} "
+             f"{(f'{mt:.1f} s' if mt is not None else '-'):>12}",
+             "metric_paper: T_opt = L / v_max (CeRLP Table II); metric_barn: T_opt = L / 2 m/s (BARN Challenge)"]
+    return "\n".join(lines)
+
+
+def config_of(specs: list[TrialSpec]) -> dict:
+    d = asdict(specs[0])
+    for k in ("world", "run"):
+        d.pop(k)
+    d["worlds"] = sorted({s.world for s in specs})
+    d["runs"] = max(s.run for s in specs) + 1
+    d["simulator"] = "cerlp_vln 2D (numba), dt 0.1 s, exact rectangle vs cylinders"
+    d["pid"] = os.getpid()
+    return d

@@ -1,0 +1,1 @@
+"""Dynamic Window Approach baseline (footprint-aware, acceleration-limited, optional global path)."""
