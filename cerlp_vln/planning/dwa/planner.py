@@ -97,9 +97,11 @@ class DwaPlanner(LocalPlanner):
         vs = np.linspace(v_lo, max(v_hi, v_lo), c.v_samples)
         ws = np.linspace(w_lo, max(w_hi, w_lo), c.w_samples)
         grid = np.stack(np.meshgrid(vs, ws, indexing="ij"), -1).reshape(-1, 2)
-        # Always consider stopping and turning on the spot.
+        # Always consider driving straight (an even w_samples misses w = 0), stopping and
+        # turning on the spot.
+        straight = np.stack([vs, np.zeros_like(vs)], 1) if w_lo <= 0.0 <= w_hi else np.zeros((0, 2))
         extra = np.array([[0.0, 0.0], [0.0, lim.w_max], [0.0, -lim.w_max]])
-        return np.concatenate([grid, extra])
+        return np.concatenate([grid, straight, extra])
 
     def _roll(self, inp: PlannerInput, pts: np.ndarray, targets: np.ndarray) -> critics.Rollouts:
         c, b, lim = self.cfg, inp.body, inp.limits

@@ -1,0 +1,72 @@
+"""DWA: within limits, the rectangular footprint along the arcs, goal-seeking, global path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cerlp_vln.embodiment import Body, Limits
+from cerlp_vln.planning import PlannerInput, list_planners, make_planner
+from cerlp_vln.planning.dwa.rollout import rollout
+from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
+from cerlp_vln.scan import ScanGrid, scan_from_points
+
+GRID = ScanGrid(360, 2 * math.pi, 0.05, 10.0)
+BODY = Body(0.21, 0.21, 0.5, 0.4)
+LIMITS = Limits(0.5, 1.57, 3.0, 3.0)
+
+
+def inp(points, goal=(3.0, 0.0), v=0.0, w=0.0, pose=None, body=BODY, limits=LIMITS):
+    return PlannerInput(scan_from_points(np.asarray(points, dtype=float).reshape(-1, 2), GRID),
+                        np.array(goal), v, w, body, limits, 0.1, None if pose is None else np.array(pose))
+
+
+def test_registered_and_commands_within_limits():
+    assert "dwa" in list_planners()
+    p = make_planner("dwa")
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        v0, w0 = rng.uniform(-0.5, 0.5), rng.uniform(-1.5, 1.5)
+        v, w = p.command(inp(rng.uniform(-3, 3, (50, 2)), goal=rng.uniform(-3, 3, 2), v=v0, w=w0))
+        assert abs(v) <= LIMITS.v_max and abs(w) <= LIMITS.w_max
+        # One control period's acceleration window: |dv| <= 3 * 0.1, |dw| <= 3 * 0.1.
+        assert abs(v - v0) <= 0.3 + 1e-9 and abs(w - w0) <= 0.3 + 1e-9
+
+
+def test_drives_at_an_open_goal_and_accelerates():
+    p = make_planner("dwa", overrides=["global_path.enabled=false"])
+    v, w = p.command(inp(np.zeros((0, 2)), goal=(3.0, 0.0)))
+    assert v == pytest.approx(0.3) and abs(w) < 0.05     # a_v dt = 0.3 from rest, straight on
+
+
+def test_rollout_checks_the_rectangle_not_a_circle():
+    # A point 0.3 m to the left of the drive centre: outside the 0.25 half width, inside the
+    # 0.326 m circumscribed circle (sqrt(0.21^2 + 0.25^2)). Driving straight is clear for the rectangle.
+    pts = np.array([[0.0, 0.3]])
+    traj = np.zeros((1, 5, 3))
+    hit = np.zeros(1, dtype=np.int64)
+    clear = np.zeros(1)
+    rollout(pts, 0.0, 0.0, np.array([[0.0, 0.0]]), 1.0, 1.0, 0.1, 5, 0.21, 0.21, 0.25, 0.0, traj, hit, clear)
+    assert hit[0] == -1 and clear[0] == pytest.approx(0.05)
+    # Turning on the spot swings the corner (0.21, 0.25) through the point: collision.
+    rollout(pts, 0.0, 0.0, np.array([[0.0, 1.5]]), 3.0, 3.0, 0.1, 10, 0.21, 0.21, 0.25, 0.0, traj[:, :1].repeat(10, 1), hit, clear)
+    assert hit[0] >= 0
+
+
+def test_stops_before_a_wall_instead_of_hitting_it():
+    wall = np.c_[np.full(41, 0.6), np.linspace(-2, 2, 41)]          # 0.39 m ahead of the front edge
+    p = make_planner("dwa", overrides=["global_path.enabled=false"])
+    v, w = p.command(inp(wall, goal=(3.0, 0.0), v=0.5))
+    assert v < 0.5                                                   # it brakes
+
+
+def test_global_path_goes_around_a_wall():
+    # A wall across x = 1.5 from y = -1 to 3: the path from (0, 0) to (3, 0) must pass below y = -1.
+    grid = OccupancyPlanner(GlobalPathCfg(resolution_m=0.05, margin_m=3.0), np.zeros(2), np.array([3.0, 0.0]), 0.25)
+    grid.update(np.c_[np.full(81, 1.5), np.linspace(-1, 3, 81)])
+    path = grid.plan(np.zeros(2), np.array([3.0, 0.0]))
+    near_wall = path[np.abs(path[:, 0] - 1.5) < 0.05]
+    assert np.all(near_wall[:, 1] < -1.0 - 0.25)     # clear of the wall end by at least the half width
+    assert np.hypot(*(path[-1] - [3.0, 0.0])) < 0.05
