@@ -1,4 +1,4 @@
-"""Picture of one BARN trial: cylinders, start/goal, footprint along the trajectory, end state."""
+"""Picture of one episode: obstacles, start/goal, the footprint along the trajectory, the end state."""
 
 from __future__ import annotations
 
@@ -8,6 +8,9 @@ import numpy as np
 
 from cerlp_vln.embodiment import Body
 from cerlp_vln.sim import barn
+from cerlp_vln.sim.world_spec import WorldSpec
+
+STATUS_COLOUR = {"success": "tab:green", "collision": "tab:red", "timeout": "tab:orange"}
 
 
 def footprint_world(body: Body, pose: np.ndarray) -> np.ndarray:
@@ -18,35 +21,49 @@ def footprint_world(body: Body, pose: np.ndarray) -> np.ndarray:
     return np.stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]], 1)
 
 
-def plot_trial(path: Path, world: barn.BarnWorld, body: Body, traj: np.ndarray, row: dict,
-               planner: str, v_max: float) -> Path:
-    """Write a PNG of the trial to ``path`` (atomically: temp file, then rename)."""
+def plot_episode(path: Path, spec: WorldSpec, body: Body, traj: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                 status: str, title: str, success_m: float = barn.SUCCESS_RADIUS_M) -> Path:
+    """Write a PNG to ``path`` (atomically: temp file, then rename)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Polygon
 
-    fig, ax = plt.subplots(figsize=(4.5, 8))
-    for x, y, r in world.spec.circles:
+    x0, y0, x1, y1 = spec.bounds()
+    x0, x1 = min(x0, goal[0], start[0]) - 0.5, max(x1, goal[0], start[0]) + 0.5
+    y0, y1 = min(y0, goal[1], start[1]) - 0.5, max(y1, goal[1] + success_m, start[1]) + 0.5
+    fig, ax = plt.subplots(figsize=(max(3.0, 8 * (x1 - x0) / (y1 - y0)), 8) if y1 - y0 > x1 - x0 else (8, 8 * (y1 - y0) / (x1 - x0) + 0.8))
+    for x, y, r in spec.circles:
         ax.add_patch(Circle((x, y), r, color="0.25"))
+    for corners in spec.box_corners():
+        ax.add_patch(Polygon(corners, closed=True, color="0.4"))
     every = max(len(traj) // 40, 1)
     for p in traj[::every]:
         ax.add_patch(Polygon(footprint_world(body, p), closed=True, fill=False, lw=0.5, color="tab:blue", alpha=0.5))
-    colour = {"success": "tab:green", "collision": "tab:red", "timeout": "tab:orange"}[row["status"]]
-    ax.add_patch(Polygon(footprint_world(body, traj[-1]), closed=True, fill=True, alpha=0.6, color=colour))
+    ax.add_patch(Polygon(footprint_world(body, traj[-1]), closed=True, fill=True, alpha=0.6,
+                         color=STATUS_COLOUR.get(status, "tab:purple")))
     ax.plot(traj[:, 0], traj[:, 1], "-", color="tab:blue", lw=1)
-    ax.plot(*barn.START_POSE[:2], "rs")
-    ax.text(barn.START_POSE[0] + 0.15, barn.START_POSE[1], "S", color="red")
-    ax.add_patch(Circle(barn.GOAL_XY, barn.SUCCESS_RADIUS_M, fill=False, color="red", ls="--"))
-    ax.text(barn.GOAL_XY[0] + 0.15, barn.GOAL_XY[1], "G", color="red")
-    ax.set_xlim(-5.5, 1.0)
-    ax.set_ylim(-0.5, 14.0)
+    ax.plot(start[0], start[1], "rs")
+    ax.text(start[0] + 0.15, start[1], "S", color="red")
+    ax.add_patch(Circle(tuple(goal[:2]), success_m, fill=False, color="red", ls="--"))
+    ax.text(goal[0] + 0.15, goal[1], "G", color="red")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
-    ax.set_title(f"BARN {world.index} run {row['run']}: {planner}, v_max {v_max} m/s\n"
-                 f"{row['status']} after {row['time_s']:.1f} s, metric_paper {row['metric_paper']:.3f}", fontsize=8)
+    ax.set_title(title, fontsize=8)
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     tmp.replace(path)
     return path
+
+
+def plot_trial(path: Path, world: barn.BarnWorld, body: Body, traj: np.ndarray, row: dict,
+               planner: str, v_max: float) -> Path:
+    """A BARN trial's picture, titled with its outcome and metric."""
+    title = (f"BARN {world.index} run {row['run']}: {planner}, v_max {v_max} m/s\n"
+             f"{row['status']} after {row['time_s']:.1f} s, metric_paper {row['metric_paper']:.3f}")
+    return plot_episode(path, world.spec, body, traj, np.array(barn.START_POSE), np.array(barn.GOAL_XY),
+                        row["status"], title)

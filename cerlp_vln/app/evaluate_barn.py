@@ -61,11 +61,13 @@ def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embo
     goal = np.asarray(goal, dtype=float)
     res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits)
     planner.reset()
-    t = 0.0
-    t_clock: float | None = None
+    # Time is counted in whole periods (no drift from summing 0.1 s).
+    n = 0
+    n_clock: int | None = None
     status = "timeout"
     traj = [res.pose[0].copy()]
-    max_steps = int(round(2 * timeout_s / DT_S))   # the clock may start late; never loop forever
+    n_timeout = int(round(timeout_s / DT_S))
+    max_steps = 2 * n_timeout   # the clock may start late; never loop forever
     for _ in range(max_steps):
         ranges = res.ranges[0]
         if range_noise_m > 0:
@@ -79,10 +81,10 @@ def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embo
         if not (math.isfinite(v) and math.isfinite(w)):
             raise RuntimeError(f"planner {planner.name} returned a non-finite command ({v}, {w})")
         res = sim.step(np.array([v]), np.array([w]))
-        t += DT_S
+        n += 1
         traj.append(res.pose[0].copy())
-        if t_clock is None and math.hypot(*(res.pose[0, :2] - start[:2])) > barn.CLOCK_START_M:
-            t_clock = t - DT_S   # run.py starts the clock on the check that sees the robot moved
+        if n_clock is None and math.hypot(*(res.pose[0, :2] - start[:2])) > barn.CLOCK_START_M:
+            n_clock = n - 1      # run.py starts the clock on the check that sees the robot moved
         # Collision wins over timeout; success is checked after collision (README).
         if res.collided[0]:
             status = "collision"
@@ -90,9 +92,9 @@ def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embo
         if res.dist_to_goal[0] <= success_m:
             status = "success"
             break
-        if (t - (t_clock if t_clock is not None else 0.0)) >= timeout_s:
+        if (n - (n_clock or 0)) >= n_timeout:
             break
-    return status, t - (t_clock if t_clock is not None else 0.0), np.array(traj)
+    return status, round((n - (n_clock or 0)) * DT_S, 6), np.array(traj)
 
 
 def run_trial(spec: TrialSpec) -> dict:

@@ -9,6 +9,7 @@ w_samples: 20
 window_s: 0.5
 v_min_mps: 0.0
 footprint_padding_m: 0.02
+adaptive_padding: true
 escape_v_mps: -0.2
 critics:
   obstacle: {weight: 0.1, enabled: true, scale_m: 0.3}

@@ -70,3 +70,17 @@ def test_global_path_goes_around_a_wall():
     near_wall = path[np.abs(path[:, 0] - 1.5) < 0.05]
     assert np.all(near_wall[:, 1] < -1.0 - 0.25)     # clear of the wall end by at least the half width
     assert np.hypot(*(path[-1] - [3.0, 0.0])) < 0.05
+
+
+def test_adaptive_padding_lets_the_robot_through_a_tight_corridor():
+    # Walls 0.01 m beside each flank (half width 0.25 -> walls at y = +-0.26), shorter than the 0.02 m
+    # padding: with fixed padding every rollout "collides" at once; shrunk to half the 0.01 m
+    # clearance, driving straight on is clear.
+    xs = np.linspace(-0.6, 2.5, 63)
+    pts = np.concatenate([np.c_[xs, np.full(63, 0.26)], np.c_[xs, np.full(63, -0.26)]])
+    fixed = make_planner("dwa", overrides=["global_path.enabled=false", "adaptive_padding=false"])
+    adaptive = make_planner("dwa", overrides=["global_path.enabled=false", "adaptive_padding=true"])
+    v_fixed, _ = fixed.command(inp(pts, goal=(3.0, 0.0), v=0.2))
+    v_adapt, w_adapt = adaptive.command(inp(pts, goal=(3.0, 0.0), v=0.2))
+    assert v_fixed <= 0.0 and fixed.last_shares == {"escape": 1.0}
+    assert v_adapt > 0.2 and abs(w_adapt) < 0.05

@@ -30,6 +30,7 @@ class DwaCfg:
     window_s: float = field(default=0.5, metadata=positive())     # targets reachable within this time
     v_min_mps: float = 0.0                                        # slowest forward target (0: turn in place)
     footprint_padding_m: float = field(default=0.02, metadata={"min": 0.0})
+    adaptive_padding: bool = True     # shrink the padding to the clearance the robot has now (gaps)
     escape_v_mps: float = -0.2                                    # backing up when every rollout collides
     critics: critics.CriticsCfg = critics.CriticsCfg()
     global_path: GlobalPathCfg = GlobalPathCfg()
@@ -103,6 +104,18 @@ class DwaPlanner(LocalPlanner):
         extra = np.array([[0.0, 0.0], [0.0, lim.w_max], [0.0, -lim.w_max]])
         return np.concatenate([grid, straight, extra])
 
+    def _padding(self, inp: PlannerInput, pts: np.ndarray) -> float:
+        """The configured padding, or less when the robot already stands closer than that to a
+        point: otherwise every rollout "collides" at step 0 and the robot is stuck in a gap."""
+        pad = self.cfg.footprint_padding_m
+        if not self.cfg.adaptive_padding or len(pts) == 0:
+            return pad
+        b = inp.body
+        ex = np.maximum(np.maximum(-b.l_rear - pts[:, 0], pts[:, 0] - b.l_front), 0.0)
+        ey = np.maximum(np.abs(pts[:, 1]) - b.width / 2.0, 0.0)
+        clear_now = float(np.min(np.hypot(ex, ey)))
+        return min(pad, max(0.5 * clear_now, 0.0))
+
     def _roll(self, inp: PlannerInput, pts: np.ndarray, targets: np.ndarray) -> critics.Rollouts:
         c, b, lim = self.cfg, inp.body, inp.limits
         k = max(int(round(c.sim_time_s / c.sim_dt_s)), 1)
@@ -110,7 +123,7 @@ class DwaPlanner(LocalPlanner):
         hit = np.zeros(len(targets), dtype=np.int64)
         clear = np.zeros(len(targets))
         rollout(pts, float(inp.v_mps), float(inp.w_radps), targets, lim.a_v_max, lim.a_w_max, c.sim_dt_s, k,
-                b.l_front, b.l_rear, b.width / 2.0, c.footprint_padding_m, traj, hit, clear)
+                b.l_front, b.l_rear, b.width / 2.0, self._padding(inp, pts), traj, hit, clear)
         return critics.Rollouts(targets, traj, hit, clear)
 
     def command(self, inp: PlannerInput) -> tuple[float, float]:
