@@ -11,6 +11,8 @@ v_min_mps: 0.0
 footprint_padding_m: 0.02
 adaptive_padding: true
 escape_v_mps: -0.2
+escape_time_s: 1.0
+goal_tolerance_m: 0.1
 critics:
   obstacle: {weight: 0.1, enabled: true, scale_m: 0.3}
   goal_dist: {weight: 1.0, enabled: true}

@@ -32,6 +32,8 @@ class DwaCfg:
     footprint_padding_m: float = field(default=0.02, metadata={"min": 0.0})
     adaptive_padding: bool = True     # shrink the padding to the clearance the robot has now (gaps)
     escape_v_mps: float = -0.2                                    # backing up when every rollout collides
+    escape_time_s: float = 1.0                                    # keep backing this long once started
+    goal_tolerance_m: float = 0.1                                 # stop when the goal is this close
     critics: critics.CriticsCfg = critics.CriticsCfg()
     global_path: GlobalPathCfg = GlobalPathCfg()
 
@@ -59,6 +61,8 @@ class DwaPlanner(LocalPlanner):
         self._path: np.ndarray | None = None
         self._goal_world: np.ndarray | None = None
         self._since_plan_s = np.inf
+        self._escape_left_s = 0.0
+        self._escape_cmd = (0.0, 0.0)
         self.last_shares: dict[str, float] = {}
 
     # --- global path -------------------------------------------------------------------
@@ -128,6 +132,8 @@ class DwaPlanner(LocalPlanner):
 
     def command(self, inp: PlannerInput) -> tuple[float, float]:
         c, lim = self.cfg, inp.limits
+        if float(np.hypot(*inp.goal_base)) <= c.goal_tolerance_m:
+            return self._brake(inp)
         pts = inp.scan.points_base()
         # Only points the robot could reach within the horizon matter to the rollouts.
         reach = lim.v_max * c.sim_time_s + np.hypot(max(inp.body.l_front, inp.body.l_rear), inp.body.width / 2) + 0.5
@@ -137,31 +143,52 @@ class DwaPlanner(LocalPlanner):
         targets = self._targets(inp)
         r = self._roll(inp, near, targets)
         total, shares = critics.score(r, ctx, c.critics)
-        if np.isfinite(total).any():
-            best = int(np.argmin(total))
-            self.last_shares = {k: float(v[best]) for k, v in shares.items()}
-            v, w = targets[best]
+        best = int(np.argmin(total)) if np.isfinite(total).any() else -1
+        # Stuck: nothing is admissible, or only standing still while already at rest (a local
+        # minimum in a doorway); back out as the baseline's escape does, for escape_time_s.
+        at_rest = abs(inp.v_mps) < 0.05 and abs(inp.w_radps) < 0.05
+        idle = best >= 0 and abs(targets[best, 0]) < 1e-3 and abs(targets[best, 1]) < 1e-3
+        if self._escape_left_s > 0.0:
+            self._escape_left_s -= inp.dt_s
+            v, w = self._escape_cmd if self._clear(inp, near, np.array([self._escape_cmd])) else (0.0, 0.0)
+            self.last_shares = {"escape": 1.0}
+        elif best < 0 or (idle and at_rest):
+            v, w = self._escape(inp, near, ctx)
         else:
-            v, w = self._escape(inp, near, local_goal)
+            self.last_shares = {k: float(val[best]) for k, val in shares.items()}
+            v, w = targets[best]
         # The command is what one control period can reach (the sim enforces it too).
         v = float(np.clip(v, inp.v_mps - lim.a_v_max * inp.dt_s, inp.v_mps + lim.a_v_max * inp.dt_s))
         w = float(np.clip(w, inp.w_radps - lim.a_w_max * inp.dt_s, inp.w_radps + lim.a_w_max * inp.dt_s))
         return float(np.clip(v, -lim.v_max, lim.v_max)), float(np.clip(w, -lim.w_max, lim.w_max))
 
-    def _escape(self, inp: PlannerInput, pts: np.ndarray, local_goal: np.ndarray) -> tuple[float, float]:
-        """Every forward rollout collides: back up (turning towards the goal side) if the rear
-        is clear over a short horizon, else stop (``escape_vel`` of the baseline)."""
-        turn = float(np.sign(np.arctan2(local_goal[1], local_goal[0])) or 1.0)
-        cand = np.array([[self.cfg.escape_v_mps, -turn * 0.5 * inp.limits.w_max], [self.cfg.escape_v_mps, 0.0],
-                         [0.0, turn * inp.limits.w_max]])
+    @staticmethod
+    def _brake(inp: PlannerInput) -> tuple[float, float]:
+        lim = inp.limits
+        return (float(np.clip(0.0, inp.v_mps - lim.a_v_max * inp.dt_s, inp.v_mps + lim.a_v_max * inp.dt_s)),
+                float(np.clip(0.0, inp.w_radps - lim.a_w_max * inp.dt_s, inp.w_radps + lim.a_w_max * inp.dt_s)))
+
+    def _clear(self, inp: PlannerInput, pts: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        return self._roll(inp, pts, targets).collide_step < 0
+
+    def _escape(self, inp: PlannerInput, pts: np.ndarray, ctx: critics.CriticContext) -> tuple[float, float]:
+        """Back up (``escape_vel`` of the baseline) along the reverse arc the critics like best,
+        or turn on the spot if only that is clear; stop if nothing is."""
+        lim = inp.limits
+        ws = np.linspace(-lim.w_max, lim.w_max, 9)
+        cand = np.concatenate([np.stack([np.full(9, self.cfg.escape_v_mps), ws], 1),
+                               np.stack([np.zeros(9), ws], 1)])
         r = self._roll(inp, pts, cand)
-        ok = np.flatnonzero(r.collide_step < 0)
+        total, _ = critics.score(r, ctx, self.cfg.critics)
+        # Prefer backing up (it leaves the trap); turning on the spot only if no reverse arc is clear.
+        total = total + np.where(cand[:, 0] < 0, 0.0, 100.0)
         self.last_shares = {"escape": 1.0}
-        if len(ok):
-            return tuple(cand[ok[0]])
-        # Even then, prefer the candidate that collides latest (its padding may be the culprit).
-        k = int(np.argmax(np.where(r.collide_step < 0, 10**6, r.collide_step)))
-        return tuple(cand[k]) if r.collide_step[k] > 2 else (0.0, 0.0)
+        if not np.isfinite(total).any():
+            return 0.0, 0.0
+        k = int(np.argmin(total))
+        self._escape_cmd = (float(cand[k, 0]), float(cand[k, 1]))
+        self._escape_left_s = self.cfg.escape_time_s if cand[k, 0] < 0 else 0.0
+        return self._escape_cmd
 
 
 def make_dwa(config: str = "dwa", overrides: list[str] | None = None, **_: Any) -> DwaPlanner:
