@@ -84,3 +84,21 @@ def test_adaptive_padding_lets_the_robot_through_a_tight_corridor():
     v_adapt, w_adapt = adaptive.command(inp(pts, goal=(3.0, 0.0), v=0.2))
     assert v_fixed <= 0.0 and fixed.last_shares == {"escape": 1.0}
     assert v_adapt > 0.2 and abs(w_adapt) < 0.05
+
+
+def test_backs_out_when_only_standing_still_is_admissible():
+    # At rest with a wall 0.005 m beyond the front edge (x = 0.215): forward arcs hit it, turning on
+    # the spot swings the front corners (radius sqrt(0.21^2 + 0.25^2) = 0.33) into it, stopping is a
+    # local minimum. The planner backs up at escape_v_mps (-0.2, within the -0.3 window) and keeps
+    # backing for escape_time_s.
+    wall = np.c_[np.full(81, 0.215), np.linspace(-2, 2, 81)]
+    p = make_planner("dwa", overrides=["global_path.enabled=false"])
+    v, _ = p.command(inp(wall, goal=(3.0, 0.0)))
+    assert v == pytest.approx(-0.2) and p.last_shares == {"escape": 1.0}
+    v2, _ = p.command(inp(wall + [0.02, 0.0], goal=(3.0, 0.0), v=-0.2))   # backed up 0.02 m
+    assert v2 < 0.0
+
+
+def test_stops_at_the_goal():
+    p = make_planner("dwa", overrides=["global_path.enabled=false"])
+    assert p.command(inp(np.zeros((0, 2)), goal=(0.05, 0.0), v=0.5, w=0.2)) == pytest.approx((0.2, 0.0))
