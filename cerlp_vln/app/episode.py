@@ -116,7 +116,7 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
     reproducible from (instruction, room seed, config, planner weights).
     """
-    from cerlp_vln.sim.rooms import generate_room
+    from cerlp_vln.sim.rooms import collision_world, generate_room
     from cerlp_vln.sim.scene3d import Scene3D
     from cerlp_vln.sim.world2d.world import BatchedWorld
 
@@ -126,13 +126,14 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
     if not target.known:
         raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {target.text!r} "
                          f"(known: {', '.join(nav.high_level.prompts.class_names)})")
-    room = generate_room(room_seed, target_class=target.name)
+    room = generate_room(room_seed, target_class=target.class_name)
     classes = dict(enumerate(room.world.labels))
     if hasattr(nav.high_level.scorer, "set_scene"):
         nav.high_level.scorer.set_scene(classes)
     w_max = max(c.intrinsics.width for c in embodiment.cameras)
     h_max = max(c.intrinsics.height for c in embodiment.cameras)
-    world = BatchedWorld([room.world], 1, Lidar(beams=4), dt_s=cfg.control_period_s)
+    world = BatchedWorld([collision_world(room, embodiment.body.height)], 1, Lidar(beams=4),
+                         dt_s=cfg.control_period_s)
     res = world.reset([0], 0, np.array([room.start_pose]), np.array([room.start_pose[:2]]),
                       embodiment.body, embodiment.limits)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
@@ -159,7 +160,7 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
                         depths=out.depth_m if log_imgs else {}, timings_ms=out.timings_ms))
                 if out.reached:
                     stop_pose = pose.copy()
-                    outcome = judge_stop(room.world, target.name, pose, cfg)
+                    outcome = judge_stop(room.world, target.class_name, pose, cfg)
                     break
                 res = world.step(np.array([out.cmd[0]]), np.array([out.cmd[1]]))
                 pose, vel = res.pose[0].copy(), res.velocity[0].copy()
@@ -182,7 +183,7 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
                                  scorer_label, str(recorder.path) if recorder is not None else "")
         if recorder is not None:
             recorder.finish(summary)
-    return EpisodeResult(summary, target.name, room_seed, embodiment.name, poses_arr, stop_pose,
+    return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
                          time.perf_counter() - t_wall)
 
 

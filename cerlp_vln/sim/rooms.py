@@ -69,15 +69,62 @@ def sofa(fp: Footprint) -> list[Part]:
             Part("box", (hx, 0.1, 0.3), _local(fp, 0, -hy + 0.1, 0.3), fp.object_id, q, material="fabric")]
 
 
+TABLE_LEG_HALF_M, TABLE_LEG_INSET_M, TABLE_TOP_THICKNESS_M = 0.03, 0.06, 0.04
+
+
 def table(fp: Footprint) -> list[Part]:
     hx, hy, h = fp.half_size[0], fp.half_size[1], fp.height_m
-    q, leg = quat_from_yaw(fp.yaw_rad), 0.03
-    parts = [Part("box", (hx, hy, 0.02), _local(fp, 0, 0, h - 0.02), fp.object_id, q, material="wood")]
+    q, leg = quat_from_yaw(fp.yaw_rad), TABLE_LEG_HALF_M
+    parts = [Part("box", (hx, hy, TABLE_TOP_THICKNESS_M / 2), _local(fp, 0, 0, h - TABLE_TOP_THICKNESS_M / 2),
+                  fp.object_id, q, material="wood")]
     for sx in (-1, 1):
         for sy in (-1, 1):
-            parts.append(Part("box", (leg, leg, (h - 0.04) / 2), _local(fp, sx * (hx - 0.06), sy * (hy - 0.06),
-                              (h - 0.04) / 2), fp.object_id, q, material="wood"))
+            parts.append(Part("box", (leg, leg, (h - TABLE_TOP_THICKNESS_M) / 2),
+                              _local(fp, sx * (hx - TABLE_LEG_INSET_M), sy * (hy - TABLE_LEG_INSET_M),
+                                     (h - TABLE_TOP_THICKNESS_M) / 2), fp.object_id, q, material="wood"))
     return parts
+
+
+def collision_world(room: "Room", body_height_m: float) -> WorldSpec:
+    """What a robot of this height can hit: every rendered part below its top, as 2D footprints.
+
+    The labelled ``room.world`` keeps each object's whole footprint (for judging "reached");
+    the 2D simulator collides against this one, built from the same primitives MuJoCo draws,
+    so it matches what the height filter lets the robot see (paper Sec. IV-C): a short robot
+    drives under a table top between its legs, and under the widest part of a plant's foliage.
+    Boxes keep their yaw; cylinders, spheres and ellipsoids become circles of their widest
+    cross-section inside the band ``0 <= z <= body_height_m``.
+    """
+    circles, boxes = [], []
+    for p in room.scene.parts:
+        if p.object_id < 0:          # floor decoration, the ceiling
+            continue
+        zc, half_z = p.pos[2], _half_height(p)
+        lo, hi = zc - half_z, zc + half_z
+        if lo > body_height_m or hi < 0.0:
+            continue
+        if p.shape == "box":
+            w, _, _, z = p.quat
+            boxes.append((p.pos[0], p.pos[1], p.size[0], p.size[1], 2.0 * np.arctan2(z, w)))
+        elif p.shape in ("ellipsoid", "sphere"):
+            r_xy = p.size[0] if p.shape == "sphere" else max(p.size[0], p.size[1])
+            z_widest = np.clip(zc, lo, min(hi, body_height_m))   # the band's point nearest the equator
+            frac = 1.0 - ((z_widest - zc) / half_z) ** 2
+            circles.append((p.pos[0], p.pos[1], r_xy * np.sqrt(max(frac, 1e-6))))
+        else:                        # cylinder, capsule: the radius
+            circles.append((p.pos[0], p.pos[1], p.size[0]))
+    return WorldSpec(circles=np.asarray(circles).reshape(-1, 3), boxes=np.asarray(boxes).reshape(-1, 5),
+                     name=f"{room.world.name} (collision below {body_height_m:.2f} m)")
+
+
+def _half_height(p: Part) -> float:
+    if p.shape in ("box", "ellipsoid"):
+        return p.size[2]
+    if p.shape == "sphere":
+        return p.size[0]
+    if p.shape == "capsule":
+        return p.size[1] + p.size[0]
+    return p.size[1]                 # cylinder: (radius, half length)
 
 
 def potted_plant(fp: Footprint) -> list[Part]:
