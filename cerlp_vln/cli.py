@@ -15,7 +15,7 @@ from cerlp_vln import __version__
 from cerlp_vln.errors import CerlpError
 
 # Subcommands, in the order `--help` lists them.
-COMMANDS = ["run", "eval", "calibrate", "scan", "bench"]
+COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "bench"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from cerlp_vln.app.navigator import Navigator, TickInput
-from cerlp_vln.app.records import EpisodeSummary, TickRecord, path_length_m
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord, path_length_m
 from cerlp_vln.embodiment import Embodiment, Lidar
 from cerlp_vln.errors import InputError
 from cerlp_vln.perception.scale import ScaleCorrection
@@ -128,6 +128,9 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
                          f"(known: {', '.join(nav.high_level.prompts.class_names)})")
     room = generate_room(room_seed, target_class=target.class_name)
     classes = dict(enumerate(room.world.labels))
+    if recorder is not None:
+        recorder.log_document("scene", {"room_seed": room_seed, "target": target.class_name,
+                                        "segment_classes": classes, "start_pose": room.start_pose})
     if hasattr(nav.high_level.scorer, "set_scene"):
         nav.high_level.scorer.set_scene(classes)
     w_max = max(c.intrinsics.width for c in embodiment.cameras)
@@ -144,10 +147,13 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
             n_ticks = int(round(cfg.max_time_s / cfg.control_period_s))
             for tick in range(n_ticks):
                 t = tick * cfg.control_period_s
-                frames = scene.render_cameras(tuple(pose), embodiment.cameras)
+                # Segmentation (for the oracle) only of the scored camera, only when a decision is due.
+                seg_cam = nav.high_level.camera.name if nav.decision_due(t) else None
+                frames = {c.name: scene.render(tuple(pose), c, segmentation=c.name == seg_cam)
+                          for c in embodiment.cameras}
                 inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])),
                                 rgb={k: f[0] for k, f in frames.items()}, depth_m={k: f[1] for k, f in frames.items()},
-                                segmentation={k: f[2] for k, f in frames.items()})
+                                segmentation={k: f[2] for k, f in frames.items() if f[2] is not None})
                 out = nav.tick(inp)
                 if recorder is not None:
                     hl = out.high_level
@@ -156,8 +162,11 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
                         tick, t, pose.copy(), out.cmd, (float(vel[0]), float(vel[1])), out.scan, out.goal_world,
                         None if hl is None else hl.scores.scores,
                         None if hl is None else _decision_text(hl),
+                        None if hl is None else (hl.command.theta_cmd_rad, hl.command.d_cmd_m,
+                                                 REGIONS.index(hl.command.best_region), hl.reached),
                         images=inp.rgb if log_imgs else {},
-                        depths=out.depth_m if log_imgs else {}, timings_ms=out.timings_ms))
+                        depths=out.depth_m if log_imgs else {},
+                    segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms))
                 if out.reached:
                     stop_pose = pose.copy()
                     outcome = judge_stop(room.world, target.class_name, pose, cfg)

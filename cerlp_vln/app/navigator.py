@@ -111,6 +111,10 @@ class Navigator:
         self._next_decision_s = -math.inf
         return self.high_level.set_instruction(instruction)
 
+    def decision_due(self, time_s: float) -> bool:
+        """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
+        return self.high_level is not None and not self.reached and time_s >= self._next_decision_s
+
     def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
         """Per camera metric depth: the depth model + its scale correction, or the given depth."""
         out = {}
@@ -134,7 +138,7 @@ class Navigator:
         t2 = time.perf_counter()
         timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         hl_step = None
-        if self.high_level is not None and not self.reached and inp.time_s >= self._next_decision_s:
+        if self.decision_due(inp.time_s):
             cam = self.high_level.camera.name
             if cam in inp.rgb:
                 hl_step = self.high_level.step(inp.rgb[cam], inp.pose_world, inp.segmentation.get(cam))

@@ -7,13 +7,14 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/robot                 Transform3D world_from_base, per tick
     world/robot/footprint       static LineStrips3D of the body rectangle
     world/robot/<cam>           static camera mount (base_from_optical), RDF
-    world/robot/<cam>/image     static Pinhole; rgb (JPEG) and depth below it
+    world/robot/<cam>/image     static Pinhole; rgb (JPEG), depth and segmentation (id + 1) below it
     world/robot/scan            Points3D of the virtual scan
     world/trajectory            LineStrips3D of the path so far
     world/goal                  Points3D of the local planner's goal
     vln/score/{left,center,right}, cmd/{v_mps,w_radps}, timing/<stage>_ms   Scalars
     decisions                   TextLog
-    config, instruction, summary   static TextDocument (summary written at the end)
+    vln/{theta_cmd_rad,d_cmd_m,best_region,stop}   Scalars of each decision
+    config, instruction, scene, summary   static TextDocument (summary written at the end)
 
 The file sink flushes every ``flush_every`` ticks, so a crash or Ctrl-C leaves a readable log.
 """
@@ -30,10 +31,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from cerlp_vln.app.records import EpisodeSummary, TickRecord
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord
 from cerlp_vln.embodiment import Embodiment
 
-REGIONS = ("left", "center", "right")
 
 
 def log_path(out_dir: str | Path, command: str, robot: str, seed: int | str) -> Path:
@@ -149,6 +149,12 @@ class EpisodeRecorder:
                 rec.log(f"vln/score/{name}", rr.Scalars(float(s)))
         if r.decision:
             rec.log("decisions", rr.TextLog(r.decision))
+        if r.decision_values is not None:
+            theta, d, best, stop = r.decision_values
+            rec.log("vln/theta_cmd_rad", rr.Scalars(float(theta)))
+            rec.log("vln/d_cmd_m", rr.Scalars(float(d)))
+            rec.log("vln/best_region", rr.Scalars(float(best)))
+            rec.log("vln/stop", rr.Scalars(float(stop)))
         for cam, rgb in r.images.items():
             ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
                                    [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
@@ -156,10 +162,16 @@ class EpisodeRecorder:
                 rec.log(f"world/robot/{cam}/image/rgb", rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg"))
         for cam, depth in r.depths.items():
             rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(np.nan_to_num(depth, nan=0.0, posinf=0.0), meter=1.0))
+        for cam, seg in r.segmentation.items():
+            rec.log(f"world/robot/{cam}/image/segmentation", rr.SegmentationImage(seg.astype(np.int32) + 1))
         for stage, ms in r.timings_ms.items():
             rec.log(f"timing/{stage}_ms", rr.Scalars(float(ms)))
         if r.tick % self.flush_every == 0:
             rec.flush()
+
+    def log_document(self, entity: str, obj: Any) -> None:
+        """A static JSON document (the scene's object table, say)."""
+        self.rec.log(entity, self._rr.TextDocument(json.dumps(_jsonable(obj))), static=True)
 
     def finish(self, summary: EpisodeSummary) -> None:
         """Write the summary (static) and flush; the file is complete after this."""

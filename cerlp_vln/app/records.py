@@ -8,6 +8,8 @@ import numpy as np
 
 from cerlp_vln.scan import Scan
 
+REGIONS = ("left", "center", "right")   # the paper's three image regions, in logged order
+
 
 @dataclass
 class TickRecord:
@@ -22,8 +24,10 @@ class TickRecord:
     goal_world: np.ndarray | None = None      # (2,) current goal of the local planner
     region_scores: np.ndarray | None = None   # (3,) left, center, right, when the high level ran
     decision: str | None = None               # the high level's decision, as text
+    decision_values: tuple[float, float, int, bool] | None = None  # theta_cmd_rad, d_cmd_m, best region index, stop
     images: dict[str, np.ndarray] = field(default_factory=dict)   # camera -> RGB uint8
     depths: dict[str, np.ndarray] = field(default_factory=dict)   # camera -> metric depth (m)
+    segmentation: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> object ids (simulation)
     timings_ms: dict[str, float] = field(default_factory=dict)    # stage -> milliseconds
 
 

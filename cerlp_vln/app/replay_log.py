@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cerlp_vln.app.records import EpisodeSummary, path_length_m
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, path_length_m
 from cerlp_vln.errors import InputError
 
-REGIONS = ("left", "center", "right")
 
 
 @dataclass
@@ -29,7 +28,10 @@ class EpisodeLog:
     region_scores: np.ndarray         # (n, 3)
     decisions: list[tuple[int, str]]
     images_jpeg: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
+    segmentation: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # camera -> tick -> ids
+    decision_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # (n, 4) theta, d, best, stop
     config: dict = field(default_factory=dict)
+    scene: dict = field(default_factory=dict)
     instruction: str = ""
     summary: dict | None = None
 
@@ -101,6 +103,16 @@ def read_episode(path: str | Path) -> EpisodeLog:
         if col.endswith("/image/rgb:EncodedImage:blob"):
             cam = col.split("/")[3]
             images[cam] = [(int(ticked["tick"][i]), bytes(v[0])) for i, v in enumerate(vals) if v]
+    segmentation: dict[str, dict[int, np.ndarray]] = {}
+    for col, vals in ticked.items():
+        if col.endswith("/image/segmentation:SegmentationImage:buffer"):
+            cam = col.split("/")[3]
+            fmt = ticked.get(col.replace(":buffer", ":format"), [None] * n)
+            for i, v in enumerate(vals):
+                if v and fmt[i]:
+                    f = fmt[i][0]
+                    segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = (
+                        np.asarray(v[0], dtype=np.uint8).view(np.int32).reshape(f["height"], f["width"]) - 1)
     decisions = [(int(ticked["tick"][i]), v[0]) for i, v in enumerate(ticked.get("/decisions:TextLog:text", []))
                  if v]
     config_text = _first_text(static, "config")
@@ -114,7 +126,11 @@ def read_episode(path: str | Path) -> EpisodeLog:
         region_scores=np.c_[tuple(_column(ticked, f"/vln/score/{r}:Scalars:scalars", n, 1) for r in REGIONS)],
         decisions=decisions,
         images_jpeg=images,
+        segmentation=segmentation,
+        decision_values=np.c_[tuple(_column(ticked, f"/vln/{k}:Scalars:scalars", n, 1)
+                                    for k in ("theta_cmd_rad", "d_cmd_m", "best_region", "stop"))],
         config=json.loads(config_text) if config_text else {},
+        scene=json.loads(_first_text(static, "scene") or "{}"),
         instruction=_first_text(static, "instruction") or "",
         summary=json.loads(summary_text) if summary_text else None,
     )
