@@ -1,0 +1,231 @@
+"""Goal-reach evaluation of the VLN application over seeded rooms (``cerlp-vln eval vln``).
+
+Episode k of a run with seed S: room seed S + k, target class TARGETS[k % 6], instruction
+"find a <target>", one episode per robot. Rows are appended to a JSONL file as they finish
+(a crash or Ctrl-C keeps what was done); the summary is written atomically at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+TARGETS = ("chair", "sofa", "table", "potted plant", "traffic cone", "box")
+OUTCOMES = ("reached", "wrong_object", "collision", "timeout")
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    robot: str
+    room_seed: int
+    target: str
+    planner: str = "dclp"
+    scorer: str = "oracle"
+    depth: str = "simulated"
+    policy: str = "paper"
+    max_time_s: float = 90.0
+    log_dir: str | None = None
+    clip_weights: str | None = None
+
+    @property
+    def instruction(self) -> str:
+        return f"find a {self.target}"
+
+
+def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[EpisodeSpec]:
+    return [EpisodeSpec(r, seed + k, TARGETS[k % len(TARGETS)], **kw) for r in robots for k in range(episodes)]
+
+
+def shortest_to_target(room, target: str, width_m: float, reach_m: float) -> float:
+    """Shortest collision-free path from the room's start to within ``reach_m`` of a target object."""
+    from cerlp_vln.sim.shortest_path import clearance_m, shortest_path_m
+    from cerlp_vln.sim.world_spec import WorldSpec
+
+    w = room.world
+    labels = np.asarray(w.labels)
+    nc = len(w.circles)
+    tgt = WorldSpec(circles=w.circles[labels[:nc] == target], boxes=w.boxes[labels[nc:] == target])
+    return shortest_path_m(w, np.asarray(room.start_pose[:2]), lambda p: clearance_m(tgt, p) <= reach_m,
+                           radius_m=width_m / 2.0)
+
+
+_NAV_CACHE: dict = {}
+
+
+def run_one(spec: EpisodeSpec) -> dict:
+    """One episode in this process (navigators are cached per robot/planner/scorer/depth)."""
+    from cerlp_vln.app.episode import EpisodeConfig, run_episode, scaled_embodiment
+    from cerlp_vln.app.factory import build_navigator, build_scorer
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.sim.rooms import generate_room
+    from cerlp_vln.vln.config import load_vln_config
+
+    cfg = EpisodeConfig(max_time_s=spec.max_time_s, depth=spec.depth)
+    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy)
+    if key not in _NAV_CACHE:
+        emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
+        vln_cfg = load_vln_config("default", [f"policy={spec.policy}"])
+        scorer, _ = build_scorer(spec.scorer, vln_cfg, spec.clip_weights)
+        nav, depth_label = build_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg)
+        _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
+    emb, nav, scorer_label, depth_label = _NAV_CACHE[key]
+    nav.reset()
+    recorder = None
+    if spec.log_dir:
+        from cerlp_vln.app.recorder import EpisodeRecorder, log_path
+
+        recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, spec.room_seed), emb,
+                                   {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
+                                    "episode": cfg}, spec.instruction)
+    res = run_episode(spec.instruction, spec.room_seed, emb, lambda e, _: nav, cfg, recorder, scorer_label)
+    room = generate_room(spec.room_seed, target_class=spec.target)
+    shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
+    return row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
+
+
+def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
+    success = summary["outcome"] == "reached"
+    p = summary["path_length_m"]
+    spl = float(success) * shortest_m / max(p, shortest_m) if math.isfinite(shortest_m) and shortest_m > 0 else float(success)
+    return {"robot": spec["robot"], "room_seed": spec["room_seed"], "target": spec["target"],
+            "planner": spec["planner"], "policy": spec.get("policy", "paper"), "outcome": summary["outcome"],
+            "steps": summary["steps"], "sim_time_s": summary["sim_time_s"], "path_length_m": p,
+            "shortest_m": round(shortest_m, 3) if math.isfinite(shortest_m) else None, "spl": round(spl, 4),
+            "wall_s": round(wall_s, 2), "scorer": scorer_label, "depth": depth_label, "log": summary.get("log", "")}
+
+
+def summarize(rows: list[dict]) -> dict:
+    def rates(rs: list[dict]) -> dict:
+        n = len(rs)
+        out = {"episodes": n}
+        if not n:
+            return out
+        out["goal_reach"] = sum(r["outcome"] == "reached" for r in rs) / n
+        out["spl"] = float(np.mean([r["spl"] for r in rs]))
+        out["cr"] = sum(r["outcome"] == "collision" for r in rs) / n
+        out["to"] = sum(r["outcome"] == "timeout" for r in rs) / n
+        out["wrong_object"] = sum(r["outcome"] == "wrong_object" for r in rs) / n
+        return out
+
+    s = rates(rows)
+    s["per_robot"] = {r: rates([x for x in rows if x["robot"] == r]) for r in sorted({x["robot"] for x in rows})}
+    s["per_target"] = {t: rates([x for x in rows if x["target"] == t]) for t in TARGETS if any(x["target"] == t for x in rows)}
+    s["scorer"] = sorted({x["scorer"] for x in rows})
+    return s
+
+
+def format_table(summary: dict, title: str) -> str:
+    lines = [title, f"  {'':<14} {'episodes':>8} {'reach':>7} {'SPL':>6} {'coll':>6} {'timeout':>8} {'wrong':>6}"]
+
+    def line(name: str, s: dict) -> str:
+        if not s.get("episodes"):
+            return f"  {name:<14} {0:>8}"
+        return (f"  {name:<14} {s['episodes']:>8} {s['goal_reach']:>7.1%} {s['spl']:>6.3f} {s['cr']:>6.1%} "
+                f"{s['to']:>8.1%} {s['wrong_object']:>6.1%}")
+
+    lines.append(line("all", summary))
+    for k, v in summary["per_robot"].items():
+        lines.append(line(f"robot {k}", v))
+    for k, v in summary["per_target"].items():
+        lines.append(line(k, v))
+    lines.append("  scorer: " + "; ".join(summary["scorer"]))
+    return "\n".join(lines)
+
+
+def plot_summary(summary: dict, out: str | Path, title: str) -> Path:
+    from cerlp_vln.plots import _pyplot
+
+    plt = _pyplot()
+    robots = list(summary["per_robot"])
+    fig, ax = plt.subplots(figsize=(max(5, 1.1 * len(robots) + 2), 3.8))
+    bottom = np.zeros(len(robots))
+    colours = {"reached": "#27ae60", "wrong_object": "#f39c12", "collision": "#c0392b", "timeout": "#7f8c8d"}
+    keys = {"reached": "goal_reach", "wrong_object": "wrong_object", "collision": "cr", "timeout": "to"}
+    for outcome in OUTCOMES:
+        vals = np.array([summary["per_robot"][r].get(keys[outcome], 0.0) for r in robots])
+        ax.bar(robots, vals, bottom=bottom, color=colours[outcome], label=outcome)
+        bottom += vals
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("fraction of episodes")
+    ax.set_title(title, fontsize=8)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+def run_all(specs: list[EpisodeSpec], workers: int, rows_path: Path | None, progress: bool) -> list[dict]:
+    """Run every episode (``workers`` processes, spawned: MuJoCo's GL context does not survive a fork)."""
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    rows = []
+    sink = open(rows_path, "a") if rows_path else None
+    try:
+        bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
+        if workers <= 1:
+            _init_worker()
+            results = map(run_one, specs)
+        else:
+            pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker)
+            results = pool.imap_unordered(run_one, specs)
+        for row in results:
+            rows.append(row)
+            if sink:
+                sink.write(json.dumps(row) + "\n")
+                sink.flush()
+            bar.update(1)
+        bar.close()
+        if workers > 1:
+            pool.close()
+            pool.join()
+    finally:
+        if sink:
+            sink.close()
+    return rows
+
+
+def rows_from_logs(log_dir: str | Path) -> list[dict]:
+    """The same rows from logged episodes alone (eval vln --logs DIR)."""
+    from cerlp_vln.app.replay_log import read_episode, summarize as summarize_log
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.errors import InputError
+    from cerlp_vln.sim.rooms import generate_room
+
+    paths = sorted(Path(log_dir).glob("*.rrd"))
+    if not paths:
+        raise InputError(f"--logs {log_dir}: no .rrd files")
+    rows = []
+    for p in paths:
+        log = read_episode(p)
+        scene = log.scene
+        if not scene.get("target"):
+            raise InputError(f"{p}: not an episode log of `run` / `eval vln` (no scene document)")
+        s = summarize_log(log).to_dict()
+        robot = log.config.get("robot", "?")
+        room = generate_room(int(scene["room_seed"]), target_class=scene["target"])
+        reach = log.config.get("episode", {}).get("reach_m", 1.0)
+        shortest = shortest_to_target(room, scene["target"], load_embodiment(robot).body.width, reach)
+        spec = {"robot": robot, "room_seed": scene["room_seed"], "target": scene["target"],
+                "planner": log.config.get("planner", "?"), "policy": log.config.get("policy", "paper")}
+        rows.append(row_of(spec, s, shortest, 0.0, s["scorer"], str(log.config.get("depth", "?"))))
+    return rows

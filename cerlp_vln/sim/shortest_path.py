@@ -1,0 +1,66 @@
+"""Shortest collision-free path length from a start to a goal region, for SPL.
+
+A grid of ``resolution_m`` over the world's bounds; a cell is free when the robot's inscribed
+circle (half its width) centred there clears every obstacle; 8-connected Dijkstra from the
+start to the nearest goal cell. The result is a lower bound a real robot's path is compared
+against (SPL, Anderson et al. 2018: success * l / max(p, l)).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+
+from cerlp_vln.sim.world_spec import WorldSpec
+
+
+def clearance_m(world: WorldSpec, points: np.ndarray) -> np.ndarray:
+    """(n,) distance from each (n, 2) point to the nearest obstacle surface (negative inside)."""
+    d = np.full(len(points), np.inf)
+    for cx, cy, r in world.circles:
+        d = np.minimum(d, np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r)
+    for cx, cy, hx, hy, yaw in world.boxes:
+        c, s = math.cos(yaw), math.sin(yaw)
+        lx = c * (points[:, 0] - cx) + s * (points[:, 1] - cy)
+        ly = -s * (points[:, 0] - cx) + c * (points[:, 1] - cy)
+        qx, qy = np.abs(lx) - hx, np.abs(ly) - hy
+        outside = np.hypot(np.maximum(qx, 0), np.maximum(qy, 0))
+        d = np.minimum(d, outside + np.minimum(np.maximum(qx, qy), 0.0))
+    return d
+
+
+def shortest_path_m(world: WorldSpec, start_xy: np.ndarray, goal_mask_fn, radius_m: float,
+                    resolution_m: float = 0.1) -> float:
+    """Length of the shortest 8-connected grid path from ``start_xy`` to a cell where
+    ``goal_mask_fn(points (n, 2)) -> bool (n,)`` holds, keeping ``radius_m`` clearance; inf if none."""
+    x0, y0, x1, y1 = world.bounds()
+    xs = np.arange(x0, x1 + resolution_m, resolution_m)
+    ys = np.arange(y0, y1 + resolution_m, resolution_m)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    free = (clearance_m(world, pts) >= radius_m).reshape(gx.shape)
+    goal = (goal_mask_fn(pts).reshape(gx.shape)) & free
+    if not goal.any():
+        return math.inf
+    j0 = int(np.clip(round((start_xy[1] - y0) / resolution_m), 0, len(ys) - 1))
+    i0 = int(np.clip(round((start_xy[0] - x0) / resolution_m), 0, len(xs) - 1))
+    start_offset = math.hypot(xs[i0] - start_xy[0], ys[j0] - start_xy[1])
+    ny, nx = free.shape
+    dist = np.full(free.shape, np.inf)
+    dist[j0, i0] = 0.0
+    heap = [(0.0, j0, i0)]
+    steps = [(dj, di, math.hypot(dj, di) * resolution_m) for dj in (-1, 0, 1) for di in (-1, 0, 1) if dj or di]
+    while heap:
+        d, j, i = heapq.heappop(heap)
+        if d > dist[j, i]:
+            continue
+        if goal[j, i]:
+            return d + start_offset
+        for dj, di, w in steps:
+            jj, ii = j + dj, i + di
+            if 0 <= jj < ny and 0 <= ii < nx and free[jj, ii] and d + w < dist[jj, ii]:
+                dist[jj, ii] = d + w
+                heapq.heappush(heap, (d + w, jj, ii))
+    return math.inf
