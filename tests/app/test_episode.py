@@ -1,0 +1,87 @@
+"""Episodes end to end: a seeded run reaches its goal with the oracle, its log replays to the
+same summary, and eval vln reads the same outcome back from the log alone."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cerlp_vln.app.episode import EpisodeConfig, judge_stop, object_distances
+from cerlp_vln.cli import main
+from cerlp_vln.sim.rooms import collision_world, generate_room
+from cerlp_vln.sim.world_spec import WorldSpec
+
+
+def test_judge_stop_needs_the_right_class_near_and_in_front():
+    world = WorldSpec(circles=np.array([[2.0, 0.0, 0.25]]), boxes=np.array([[0.0, 3.0, 0.3, 0.3, 0.0]]),
+                      labels=("potted plant", "chair"))
+    cfg = EpisodeConfig(reach_m=1.0, facing_deg=45.0)
+    # 1.0 m from the plant's centre, facing it: 0.75 m from its surface, straight ahead.
+    assert judge_stop(world, "potted plant", np.array([1.0, 0.0, 0.0]), cfg) == "reached"
+    # Same place facing away: not reached.
+    assert judge_stop(world, "potted plant", np.array([1.0, 0.0, math.pi]), cfg) == "wrong_object"
+    # Near the plant when the chair was asked for.
+    assert judge_stop(world, "chair", np.array([1.0, 0.0, 0.0]), cfg) == "wrong_object"
+    d, bearing = object_distances(world, np.array([0.0, 2.0, 0.0]))
+    # The chair's box spans y 2.7..3.3: 0.7 m straight left (bearing +90 deg).
+    assert d[1] == pytest.approx(0.7) and bearing[1] == pytest.approx(math.pi / 2)
+
+
+def test_collision_world_lets_a_short_robot_under_a_table_and_not_a_tall_one():
+    room = next(r for r in (generate_room(s, "table") for s in range(20)) if "table" in r.world.labels)
+    table_top_z = max(p.pos[2] + p.size[2] for p in room.scene.parts
+                      if p.shape == "box" and room.world.labels[p.object_id] == "table")
+    short = collision_world(room, 0.45)
+    tall = collision_world(room, table_top_z + 0.05)
+    # Short: the table's top is gone, its four legs remain (small boxes); tall: the top is back.
+    big = lambda w: int(np.sum(np.prod(w.boxes[:, 2:4], axis=1) > 0.05))
+    assert big(tall) > big(short)
+    assert short.n_objects > 0
+
+
+@pytest.mark.slow
+def test_seeded_run_reaches_the_chair_and_replays(tmp_path, capsys):
+    # Room seed 2 with DMR1: the chair is found and reached in ~19 s of simulated time.
+    rc = main(["run", "find a chair", "--scene", "2", "--robot", "dmr1", "--scorer", "oracle", "--planner", "dwa",
+               "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["outcome"] == "reached"
+    assert out["scorer"].startswith("oracle (PRIVILEGED")
+    assert out["steps"] > 20 and out["path_length_m"] > 1.0
+    log = out["log"]
+
+    assert main(["replay", log, "--json"]) == 0
+    back = json.loads(capsys.readouterr().out)
+    assert {k: back[k] for k in ("outcome", "steps", "sim_time_s", "path_length_m", "log")} == \
+           {k: out[k] for k in ("outcome", "steps", "sim_time_s", "path_length_m", "log")}
+
+    # Re-scoring with the same settings reproduces every decision; a stricter stop rule changes some.
+    assert main(["replay", log, "--rescore", "--json"]) == 0
+    same = json.loads(capsys.readouterr().out)
+    assert same["decisions"] > 3 and same["changed"] == 0
+    assert main(["replay", log, "--rescore", "--json", "--set", "stop.k=6"]) == 0
+    assert json.loads(capsys.readouterr().out)["changed"] >= 1
+
+    # The log alone gives eval vln the same outcome (and an SPL in (0, 1]).
+    assert main(["eval", "vln", "--logs", str(tmp_path), "--json", str(tmp_path / "ev.json")]) == 0
+    capsys.readouterr()
+    ev = json.loads((tmp_path / "ev.json").read_text())
+    assert ev["goal_reach"] == 1.0 and 0.0 < ev["spl"] <= 1.0
+
+    # A log cut short (the process died mid-write) is still summarised, as truncated.
+    data = open(log, "rb").read()
+    cut = tmp_path / "cut" / "cut.rrd"
+    cut.parent.mkdir()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["replay", str(cut), "--json"]) == 0
+    t = json.loads(capsys.readouterr().out)
+    assert t["outcome"] == "truncated" and 0 < t["steps"] < out["steps"]
+
+
+def test_run_rejects_what_the_rooms_cannot_hold(capsys):
+    assert main(["run", "find a giraffe", "--scorer", "oracle", "--planner", "dwa", "--no-log"]) == 2
+    assert "giraffe" in capsys.readouterr().err
