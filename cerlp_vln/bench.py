@@ -55,6 +55,58 @@ def bench_visual_to_scan(repeats: int = 200, reference: bool = True) -> list[dic
     return rows
 
 
+def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> list[dict]:
+    """Per-stage time of one 10 Hz tick in a generated room: render, simulated depth, scale
+    correction, visual-to-scan, local planner; one camera and the three-camera ring (DMR1).
+
+    The reference is the 100 ms budget of a 10 Hz tick (the goal: three cameras within 50 ms).
+    """
+    from cerlp_vln.app.episode import scaled_embodiment
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
+    from cerlp_vln.perception.scale import ScaleCorrection
+    from cerlp_vln.perception.visual_to_scan import VisualToScan
+    from cerlp_vln.planning import PlannerInput, make_planner
+    from cerlp_vln.sim.rooms import generate_room
+    from cerlp_vln.sim.scene3d import Scene3D
+
+    emb = scaled_embodiment(load_embodiment("dmr1"), width)
+    room = generate_room(0, target_class="chair")
+    model = SimulatedRelativeDepth(seed=0)
+    corr = {c.name: ScaleCorrection(*model.hidden_map(c.name)) for c in emb.cameras}
+    plan = make_planner(planner)
+    rows = []
+    with Scene3D(room.scene, emb.cameras[0].intrinsics.width, emb.cameras[0].intrinsics.height) as scene:
+        for n in (1, 3):
+            cams = emb.cameras[:n]
+            v2s = VisualToScan(dataclasses.replace(emb, cameras=cams))
+            stages: dict[str, list[float]] = {k: [] for k in ("render", "depth_model", "correction",
+                                                              "visual_to_scan", "planner")}
+            for k in range(repeats + 3):
+                pose = (room.start_pose[0], room.start_pose[1], room.start_pose[2] + 0.05 * k)
+                t = [time.perf_counter()]
+                frames = {c.name: scene.render(pose, c, segmentation=False) for c in cams}
+                t.append(time.perf_counter())
+                rel = {c.name: model(frames[c.name][0], depth_m=frames[c.name][1], camera=c.name) for c in cams}
+                t.append(time.perf_counter())
+                metric = {name: corr[name].metric_depth(r) for name, r in rel.items()}
+                t.append(time.perf_counter())
+                scan = v2s(metric)
+                t.append(time.perf_counter())
+                plan.command(PlannerInput(scan, np.array([3.0, 0.5]), 0.2, 0.0, emb.body, emb.limits, 0.1,
+                                          np.asarray(pose)))
+                t.append(time.perf_counter())
+                if k >= 3:
+                    for name, a, b in zip(stages, t[:-1], t[1:]):
+                        stages[name].append((b - a) * 1e3)
+            row = {"case": f"{width}x{cams[0].intrinsics.height} x{n} cam"}
+            row.update({f"{k}_ms": statistics.median(v) for k, v in stages.items()})
+            row["tick_ms"] = sum(statistics.median(v) for v in stages.values())
+            row["budget_share"] = row["tick_ms"] / 100.0
+            rows.append(row)
+    return rows
+
+
 def print_table(title: str, rows: list[dict]) -> None:
     print(title)
     if not rows:
@@ -73,6 +125,23 @@ def run_all(which: list[str] | None = None, quick: bool = False) -> None:
     import os
 
     print(f"cerlp-vln bench on {os.cpu_count()} CPU(s); numba kernels run single-threaded")
+    if not which or "sim" in which:
+        from cerlp_vln.sim.world2d.benchmark import bench_sim, format_result
+
+        print(format_result(bench_sim(steps=50 if quick else 200)))
+        print("  (goal: >= 30,000 env-steps/s for 128 envs x 360 beams in BARN worlds)")
+    if not which or "tick" in which:
+        rows = bench_tick(repeats=10 if quick else 30)
+        print_table("one tick, per stage (simulated depth, DWA planner; goal: three cameras at 320x240 "
+                    "within 50 ms; budget_share = tick / 100 ms)", rows)
+    if not which or "clip" in which:
+        from cerlp_vln.vln.benchmark import bench_clip_decision
+
+        r = bench_clip_decision(repeats=8 if quick else 20)
+        print(f"CLIP high-level decision, {r['model']} ({r['label']}), 3 crops of {r['image']} as one batch, "
+              f"{r['threads']} threads, load {r['load_1min']:.1f}: cached text {r['cached_ms']['median']:.0f} ms "
+              f"(goal <= 150 ms), text recomputed {r['uncached_ms']['median']:.0f} ms "
+              f"({r['ratio_uncached_over_cached']:.2f}x)")
     if not which or "render" in which:
         from cerlp_vln.sim.render_bench import bench_render
 
