@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench venv clean
+.PHONY: run demo test test-fast bench venv clean
 
 venv: $(STAMP)
 
@@ -15,7 +15,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[all,dev]'
 	touch $@
 
-## demo: the main job on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
+## run: the main job, one VLN episode in the simulator ("find a chair"), logged to logs/
+run: $(STAMP)
+	$(VENV)/bin/cerlp-vln run "find a chair"
+
+## demo: the first step alone on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
 demo: $(STAMP)
 	$(VENV)/bin/cerlp-vln scan --robot dmr6 --example --plot logs/scan_dmr6.png
 
