@@ -10,7 +10,6 @@ by the lidar's range noise, drawn from (seed, world, run), so a table is reprodu
 from __future__ import annotations
 
 import math
-import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
@@ -207,5 +206,4 @@ def config_of(specs: list[TrialSpec]) -> dict:
     d["worlds"] = sorted({s.world for s in specs})
     d["runs"] = max(s.run for s in specs) + 1
     d["simulator"] = "cerlp_vln 2D (numba), dt 0.1 s, exact rectangle vs cylinders"
-    d["pid"] = os.getpid()
     return d

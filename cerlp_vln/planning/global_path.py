@@ -102,7 +102,7 @@ class GlobalPathCfg:
     cost_scale: float = 10.0        # cost = 1 + lethal_cost * exp(-cost_scale * (d - inscribed))
     lethal_cost: float = 50.0
     replan_period_s: float = 0.5
-    lookahead_m: float = 1.0        # local goal: this far along the path from the robot
+    lookahead_m: float = 2.5        # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
     window_m: float = 2.5           # path points up to this far along it feed the path critic
 
 

@@ -1,7 +1,13 @@
 # DWA baseline (cerlp_vln/planning/dwa). Starting point: the BARN Challenge's move_base DWA
 # (shared/barn/README.md): sim_time 2.0 s, vx_samples 6, vtheta_samples 20,
 # occdist 0.1 : pdist 0.75 : gdist 1.0, inflation 0.30 m, global path from the scans seen so far.
-# Tuned on procedural worlds only (never on BARN); see the commit log for the tuning runs.
+# Tuned on procedural worlds only (never on BARN), benchmarks/tune_dwa.py --n 16 --v-max 1.0
+# (4 kinds x 4 seeds, difficulty 0.4-0.9): changed from the baseline's values
+#   lookahead 1.0 -> 2.5 m   SR 0.69 -> 0.88 with the escape below, mean success time 20.5 -> 15.8 s
+#   (a local goal nearer than v_max * sim_time makes the fastest rollouts overshoot it);
+#   adaptive_padding + escape_time_s: the robot no longer freezes in doorways (SR 0.69 -> 0.88).
+# Tried and rejected: padding 0.05 (SR 0.62), window_s 1.0 (no change), heading critic 0.3 / 0.6
+# (SR 0.75 / 0.62), obstacle weight 0.3 (same SR, slower).
 sim_time_s: 2.0
 sim_dt_s: 0.1
 v_samples: 6
@@ -28,5 +34,5 @@ global_path:
   cost_scale: 10.0
   lethal_cost: 50.0
   replan_period_s: 0.5
-  lookahead_m: 1.0
+  lookahead_m: 2.5
   window_m: 2.5

@@ -6,7 +6,7 @@ Each critic has ``weight`` and ``enabled`` under its own YAML block (nav2's crit
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
