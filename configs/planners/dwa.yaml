@@ -6,8 +6,10 @@
 #   lookahead 1.0 -> 2.5 m   SR 0.69 -> 0.88 with the escape below, mean success time 20.5 -> 15.8 s
 #   (a local goal nearer than v_max * sim_time makes the fastest rollouts overshoot it);
 #   adaptive_padding + escape_time_s: the robot no longer freezes in doorways (SR 0.69 -> 0.88).
-# Tried and rejected: padding 0.05 (SR 0.62), window_s 1.0 (no change), heading critic 0.3 / 0.6
-# (SR 0.75 / 0.62), obstacle weight 0.3 (same SR, slower).
+# Tried and rejected (same 16 episodes unless noted): heading critic 0.05 / 0.1 / 0.3 / 0.6
+# (SR 0.75 / 0.81 / 0.75 / 0.62), obstacle weight 0.3 (same SR, slower), rotate_shim_rad 1.57 / 2.0
+# (SR 0.81, one gap episode lost); before the escape existed (24 episodes, SR 0.75):
+# footprint_padding_m 0.05 (SR 0.62), window_s 1.0 (SR 0.75, slower).
 sim_time_s: 2.0
 sim_dt_s: 0.1
 v_samples: 6
@@ -19,6 +21,7 @@ adaptive_padding: true
 escape_v_mps: -0.2
 escape_time_s: 1.0
 goal_tolerance_m: 0.1
+rotate_shim_rad: 0.0
 critics:
   obstacle: {weight: 0.1, enabled: true, scale_m: 0.3}
   goal_dist: {weight: 1.0, enabled: true}

@@ -102,3 +102,11 @@ def test_backs_out_when_only_standing_still_is_admissible():
 def test_stops_at_the_goal():
     p = make_planner("dwa", overrides=["global_path.enabled=false"])
     assert p.command(inp(np.zeros((0, 2)), goal=(0.05, 0.0), v=0.5, w=0.2)) == pytest.approx((0.2, 0.0))
+
+
+def test_rotate_shim_turns_towards_a_goal_behind():
+    # Goal straight behind and a little to the left (bearing ~ +170 deg > 1.57): with the shim on,
+    # turn left on the spot (w limited to a_w dt = 0.3 from rest); with it off, DWA may not turn.
+    p = make_planner("dwa", overrides=["global_path.enabled=false", "rotate_shim_rad=1.57"])
+    assert p.command(inp(np.zeros((0, 2)), goal=(-2.0, 0.35))) == pytest.approx((0.0, 0.3))
+    assert p.last_shares == {"rotate": 1.0}

@@ -34,6 +34,8 @@ class DwaCfg:
     escape_v_mps: float = -0.2                                    # backing up when every rollout collides
     escape_time_s: float = 1.0                                    # keep backing this long once started
     goal_tolerance_m: float = 0.1                                 # stop when the goal is this close
+    rotate_shim_rad: float = 0.0      # > 0: turn on the spot first while the local goal is this far off
+                                      # the heading (nav2's RotationShimController); 0 disables it
     critics: critics.CriticsCfg = critics.CriticsCfg()
     global_path: GlobalPathCfg = GlobalPathCfg()
 
@@ -140,6 +142,13 @@ class DwaPlanner(LocalPlanner):
         near = np.ascontiguousarray(pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]) if len(pts) else np.zeros((0, 2))
         local_goal, path = self._local_goal(inp, pts)
         ctx = critics.CriticContext(local_goal, path, lim.v_max, lim.w_max)
+        bearing = float(np.arctan2(local_goal[1], local_goal[0]))
+        if c.rotate_shim_rad > 0 and abs(bearing) > c.rotate_shim_rad and self._escape_left_s <= 0.0:
+            # Goal behind: every end-point critic ties among turns on the spot, so turn explicitly.
+            turn = np.array([[0.0, np.sign(bearing) * lim.w_max]])
+            if self._clear(inp, near, turn)[0]:
+                self.last_shares = {"rotate": 1.0}
+                return self._limit(inp, 0.0, float(turn[0, 1]))
         targets = self._targets(inp)
         r = self._roll(inp, near, targets)
         total, shares = critics.score(r, ctx, c.critics)
@@ -157,16 +166,18 @@ class DwaPlanner(LocalPlanner):
         else:
             self.last_shares = {k: float(val[best]) for k, val in shares.items()}
             v, w = targets[best]
-        # The command is what one control period can reach (the sim enforces it too).
+        return self._limit(inp, float(v), float(w))
+
+    @staticmethod
+    def _limit(inp: PlannerInput, v: float, w: float) -> tuple[float, float]:
+        """What one control period can reach (the sim enforces it too), within the limits."""
+        lim = inp.limits
         v = float(np.clip(v, inp.v_mps - lim.a_v_max * inp.dt_s, inp.v_mps + lim.a_v_max * inp.dt_s))
         w = float(np.clip(w, inp.w_radps - lim.a_w_max * inp.dt_s, inp.w_radps + lim.a_w_max * inp.dt_s))
         return float(np.clip(v, -lim.v_max, lim.v_max)), float(np.clip(w, -lim.w_max, lim.w_max))
 
-    @staticmethod
-    def _brake(inp: PlannerInput) -> tuple[float, float]:
-        lim = inp.limits
-        return (float(np.clip(0.0, inp.v_mps - lim.a_v_max * inp.dt_s, inp.v_mps + lim.a_v_max * inp.dt_s)),
-                float(np.clip(0.0, inp.w_radps - lim.a_w_max * inp.dt_s, inp.w_radps + lim.a_w_max * inp.dt_s)))
+    def _brake(self, inp: PlannerInput) -> tuple[float, float]:
+        return self._limit(inp, 0.0, 0.0)
 
     def _clear(self, inp: PlannerInput, pts: np.ndarray, targets: np.ndarray) -> np.ndarray:
         return self._roll(inp, pts, targets).collide_step < 0
