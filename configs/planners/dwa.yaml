@@ -3,9 +3,10 @@
 # occdist 0.1 : pdist 0.75 : gdist 1.0, inflation 0.30 m, global path from the scans seen so far.
 # Tuned on procedural worlds only (never on BARN), benchmarks/tune_dwa.py --n 16 --v-max 1.0
 # (4 kinds x 4 seeds, difficulty 0.4-0.9): changed from the baseline's values
-#   lookahead 1.0 -> 2.5 m   SR 0.69 -> 0.88 with the escape below, mean success time 20.5 -> 15.8 s
-#   (a local goal nearer than v_max * sim_time makes the fastest rollouts overshoot it);
-#   adaptive_padding + escape_time_s: the robot no longer freezes in doorways (SR 0.69 -> 0.88).
+#   global_path.lookahead_m 1.0 -> 2.5: SR 0.69 both, mean success time 20.5 -> 12.0 s (a local goal
+#     nearer than v_max * sim_time makes the fastest rollouts overshoot it, so DWA crawled);
+#   escape (back out for escape_time_s when only standing still is admissible): SR 0.69 -> 0.88;
+#   adaptive_padding: no SR change on this set, kept for tight corridors (tests/planning/test_dwa.py).
 # Tried and rejected (same 16 episodes unless noted): heading critic 0.05 / 0.1 / 0.3 / 0.6
 # (SR 0.75 / 0.81 / 0.75 / 0.62), obstacle weight 0.3 (same SR, slower), rotate_shim_rad 1.57 / 2.0
 # (SR 0.81, one gap episode lost); before the escape existed (24 episodes, SR 0.75):
