@@ -58,12 +58,17 @@ def bench_sim(n_envs: int = 128, beams: int = 360, steps: int = 200, ref_steps: 
     t_ref = time.perf_counter() - t0
     fast = n_envs * steps / t_fast
     ref = n_envs * ref_steps / t_ref
+    import os
+
+    import numba
     return {"name": "sim.step", "worlds": source, "n_envs": n_envs, "beams": beams,
+            "numba_threads": numba.get_num_threads(), "load_avg_1min": os.getloadavg()[0],
             "env_steps_per_s": fast, "reference_env_steps_per_s": ref, "ratio": fast / ref}
 
 
 def format_result(r: dict) -> str:
     return (f"sim.step  {r['n_envs']} envs x {r['beams']} beams, {r['worlds']}\n"
+            f"  numba threads {r['numba_threads']}, machine load {r['load_avg_1min']:.2f} (shared machine: figures vary)\n"
             f"  numba kernels : {r['env_steps_per_s']:10.0f} env-steps/s\n"
             f"  numpy ref     : {r['reference_env_steps_per_s']:10.0f} env-steps/s\n"
             f"  ratio         : {r['ratio']:10.1f}x")
