@@ -1,1 +1,1 @@
-"""Applications: evaluation runners and (later) the Navigator."""
+"""The application: one tick (Navigator), episodes, recording and replay, evaluation."""
