@@ -41,19 +41,27 @@ class TrialSpec:
     range_noise_m: float = 0.01     # lidar range noise std (m); Hokuyo UST-10 is about +-0.04 m
     planner_overrides: tuple[str, ...] = ()
     plot_dir: str | None = None
+    sensor: str = "lidar"           # lidar | camera+lidar | camera (app/camera_sensor.py)
+    depth: str = "simulated"        # camera sensors: simulated | ground-truth | a depth model
 
 
 def robot_for(spec: TrialSpec) -> Embodiment:
     emb = load_embodiment(spec.robot, [f"limits.v_max={spec.v_max}"])
-    if emb.lidar is None:
-        raise InputError(f"robot {spec.robot!r} has no lidar: --sensor lidar needs one")
+    if emb.lidar is None:   # the 2D world's lidar also drives camera-only runs (it is just not shown)
+        raise InputError(f"robot {spec.robot!r} has no lidar: eval barn needs one (--sensor {spec.sensor})")
+    if spec.sensor != "lidar" and not emb.cameras:
+        raise InputError(f"robot {spec.robot!r} has no cameras: --sensor {spec.sensor} needs one")
     return emb
 
 
 def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
                 rng: np.random.Generator, range_noise_m: float = 0.0, success_m: float = barn.SUCCESS_RADIUS_M,
-                timeout_s: float = barn.TIMEOUT_S) -> tuple[str, float, np.ndarray]:
-    """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory)."""
+                timeout_s: float = barn.TIMEOUT_S, camera=None) -> tuple[str, float, np.ndarray]:
+    """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory).
+
+    ``camera``: a ``CameraScanner``; the planner's scan then comes from it (the lidar's only
+    through it), else from the lidar.
+    """
     lidar = emb.lidar
     sim = BatchedWorld([world], 1, lidar, dt_s=DT_S)
     start = np.asarray(start, dtype=float)
@@ -73,7 +81,10 @@ def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embo
             noisy = ranges + rng.normal(0.0, range_noise_m, ranges.shape).astype(np.float32)
             ranges = np.where(ranges >= lidar.range_max, lidar.range_max,
                               np.clip(noisy, lidar.range_min, lidar.range_max)).astype(np.float32)
-        inp = PlannerInput(scan=Scan(sim.grid, ranges), goal_base=se2_to_base(res.pose[0], goal),
+        scan = Scan(sim.grid, ranges)
+        if camera is not None:
+            scan = camera.scan(res.pose[0], scan)
+        inp = PlannerInput(scan=scan, goal_base=se2_to_base(res.pose[0], goal),
                            v_mps=float(res.velocity[0, 0]), w_radps=float(res.velocity[0, 1]),
                            body=emb.body, limits=emb.limits, dt_s=DT_S, pose_world=res.pose[0].copy())
         v, w = planner.command(inp)
@@ -103,8 +114,17 @@ def run_trial(spec: TrialSpec) -> dict:
     kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
     planner = make_planner(spec.planner, **kwargs)
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
-    status, t_act, traj = run_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
-                                      planner, rng, spec.range_noise_m)
+    camera = None
+    if spec.sensor != "lidar":
+        from cerlp_vln.app.camera_sensor import CameraScanner
+
+        camera = CameraScanner(emb, world.spec, spec.sensor, spec.depth, seed=spec.seed)
+    try:
+        status, t_act, traj = run_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
+                                          planner, rng, spec.range_noise_m, camera=camera)
+    finally:
+        if camera is not None:
+            camera.close()
     ok = status == "success"
     row = {"world": spec.world, "run": spec.run, "status": status, "time_s": round(t_act, 3),
            "path_length_m": world.path_length_m,
@@ -169,7 +189,7 @@ def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None =
 
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
             seed: int, range_noise_m: float = 0.01, plot_dir: str | None = None,
-            planner_overrides: tuple[str, ...] = ()) -> list[TrialSpec]:
+            planner_overrides: tuple[str, ...] = (), sensor: str = "lidar", depth: str = "simulated") -> list[TrialSpec]:
     """Validate everything a run needs up front (folder, worlds, files, robot, planner), then
     list the trials, so a bad input fails before the first trial rather than half-way."""
     if not Path(barn_dir).is_dir():
@@ -182,7 +202,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     if not v_max > 0:
         raise InputError(f"--v-max must be > 0, got {v_max}")
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
-                     tuple(planner_overrides), plot_dir)
+                     tuple(planner_overrides), plot_dir, sensor, depth)
     robot_for(base)
     make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
     return [replace(base, world=i, run=r) for i in ids for r in range(runs)]

@@ -24,7 +24,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="override a planner config key (repeatable)")
     b.add_argument("--robot", default="jackal", help="robot config name or ROBOT.yaml (default jackal)")
     b.add_argument("--v-max", type=float, default=0.5, help="v_max of the run (m/s); metric_paper uses it")
-    b.add_argument("--sensor", default="lidar", choices=["lidar"], help="what the planner sees")
+    b.add_argument("--sensor", default="lidar", choices=["lidar", "camera+lidar", "camera"],
+                   help="what the planner sees: the lidar; the robot's cameras (rendered by MuJoCo, depth model, "
+                        "scale correction, visual-to-scan) with the lidar outside their view; cameras only")
+    b.add_argument("--depth", default="simulated",
+                   help="camera sensors: simulated | ground-truth | a depth model (default: %(default)s)")
     b.add_argument("--range-noise", type=float, default=0.01, help="lidar range noise std (m)")
     b.add_argument("--workers", type=int, default=1, help="parallel processes")
     b.add_argument("--seed", type=int, default=0)
@@ -58,7 +62,7 @@ def _barn(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
-                       args.range_noise, args.plot, tuple(args.planner_set))
+                       args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth)
     t0 = time.perf_counter()
     rows = ev.run_trials(specs, workers=args.workers)
     wall_s = time.perf_counter() - t0
