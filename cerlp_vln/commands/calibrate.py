@@ -7,9 +7,9 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import load_image_npy
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 
@@ -65,13 +65,7 @@ def _load_samples(images_dir: Path, rel_dir: Path):
         rel_path = rel_dir / f"{p.stem}.npy"
         if not rel_path.is_file():
             raise InputError(f"{p.name}: its relative depth {rel_path} is missing")
-        try:
-            rel = np.load(rel_path, allow_pickle=False)
-        except ValueError as exc:
-            raise InputError(f"{rel_path}: not a .npy array ({exc})") from None
-        if rel.ndim != 2:
-            raise InputError(f"{rel_path}: must be an (H, W) array, got shape {rel.shape}")
-        samples.append((p.name, image, rel.astype(np.float32)))
+        samples.append((p.name, image, load_image_npy(rel_path, "relative depth")))
     return samples
 
 

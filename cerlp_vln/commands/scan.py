@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import load_image_npy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,18 +28,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the scan as one JSON object")
     p.add_argument("--plot", type=Path, help="draw the scan over the robot's footprint into this PNG")
     p.set_defaults(func=run)
-
-
-def _load_npy(path: Path, what: str) -> np.ndarray:
-    if not path.is_file():
-        raise InputError(f"{what} {path}: file not found")
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except ValueError as exc:
-        raise InputError(f"{what} {path}: not a .npy array ({exc})") from None
-    if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.number):
-        raise InputError(f"{what} {path}: must be a numeric (H, W) array, got {arr.dtype} {arr.shape}")
-    return arr.astype(np.float32)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -63,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
         depth = ScaleCorrection(ex.EXAMPLE_S1, ex.EXAMPLE_S2).metric_depth(rel)
         source = "synthetic example scene (analytic render, simulated relative depth + its calibration)"
     elif args.depth:
-        depth = _load_npy(args.depth, "--depth")
+        depth = load_image_npy(args.depth, "--depth")
         source = str(args.depth)
     else:
         if not args.calibration:
             raise InputError("--rel-depth needs --calibration CAL.yaml (from `cerlp-vln calibrate`)")
-        depth = load_calibration(args.calibration).correction.metric_depth(_load_npy(args.rel_depth, "--rel-depth"))
+        depth = load_calibration(args.calibration).correction.metric_depth(load_image_npy(args.rel_depth, "--rel-depth"))
         source = f"{args.rel_depth} corrected by {args.calibration}"
     sc = emb.scan
     v2s = VisualToScan(emb, ScanGrid(sc.bins, np.deg2rad(sc.fov_deg), sc.range_min, sc.range_max))

@@ -8,19 +8,12 @@ images in three passes (RGB, depth, segmentation), as a naive adapter would. Cal
 from __future__ import annotations
 
 import dataclasses
-import statistics
-import time
 
 
 def _median_ms(fn, repeats: int, warmup: int = 3) -> float:
-    for _ in range(warmup):
-        fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts) * 1e3
+    from cerlp_vln.bench import _median_s
+
+    return _median_s(fn, repeats, warmup) * 1e3
 
 
 def bench_render(repeats: int = 30, room_seed: int = 0) -> list[dict]:
