@@ -135,7 +135,7 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
         nav.high_level.scorer.set_scene(classes)
     w_max = max(c.intrinsics.width for c in embodiment.cameras)
     h_max = max(c.intrinsics.height for c in embodiment.cameras)
-    world = BatchedWorld([collision_world(room, embodiment.body.height)], 1, Lidar(beams=4),
+    world = BatchedWorld([collision_world(room, embodiment.body.height, embodiment.scan.h_min)], 1, Lidar(beams=4),
                          dt_s=cfg.control_period_s)
     res = world.reset([0], 0, np.array([room.start_pose]), np.array([room.start_pose[:2]]),
                       embodiment.body, embodiment.limits)

@@ -85,15 +85,17 @@ def table(fp: Footprint) -> list[Part]:
     return parts
 
 
-def collision_world(room: "Room", body_height_m: float) -> WorldSpec:
-    """What a robot of this height can hit: every rendered part below its top, as 2D footprints.
+def collision_world(room: "Room", body_height_m: float, h_min_m: float = 0.0) -> WorldSpec:
+    """What a robot of this height can hit: every rendered part between ``h_min_m`` and its top,
+    as 2D footprints (a part entirely below ``h_min_m``, a cone's 3 cm base plate, is driven over:
+    the height filter treats it as floor, by design).
 
     The labelled ``room.world`` keeps each object's whole footprint (for judging "reached");
     the 2D simulator collides against this one, built from the same primitives MuJoCo draws,
     so it matches what the height filter lets the robot see (paper Sec. IV-C): a short robot
     drives under a table top between its legs, and under the widest part of a plant's foliage.
     Boxes keep their yaw; cylinders, spheres and ellipsoids become circles of their widest
-    cross-section inside the band ``0 <= z <= body_height_m``.
+    cross-section inside the band ``h_min_m < z <= body_height_m``.
     """
     circles, boxes = [], []
     for p in room.scene.parts:
@@ -101,7 +103,7 @@ def collision_world(room: "Room", body_height_m: float) -> WorldSpec:
             continue
         zc, half_z = p.pos[2], _half_height(p)
         lo, hi = zc - half_z, zc + half_z
-        if lo > body_height_m or hi < 0.0:
+        if lo > body_height_m or hi <= h_min_m:
             continue
         if p.shape == "box":
             w, _, _, z = p.quat
