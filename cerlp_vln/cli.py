@@ -15,7 +15,7 @@ from cerlp_vln import __version__
 from cerlp_vln.errors import CerlpError
 
 # Subcommands, in the order `--help` lists them.
-COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "bench"]
+COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "bench", "ros", "sim-ros"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"cerlp-vln {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"cerlp_vln.commands.{name}").register(sub)
+        importlib.import_module(f"cerlp_vln.commands.{name.replace('-', '_')}").register(sub)
     return parser
 
 

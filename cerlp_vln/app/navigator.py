@@ -14,6 +14,7 @@ there is no goal, the goal is reached, or the planner failed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -87,20 +88,23 @@ class Navigator:
         self.v2s = VisualToScan(embodiment)
         self.goal_world: np.ndarray | None = None
         self.reached = False
+        self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
 
     def reset(self) -> None:
         self.planner.reset()
         self.goal_world = None
         self.reached = False
+        self._vln = False
         self._next_decision_s = -math.inf
         if self.high_level is not None:
             self.high_level.reset()
 
     def set_goal_world(self, goal_xy: np.ndarray) -> None:
-        """Point-to-point mode: drive to this world-frame goal."""
+        """Point-to-point mode: drive to this world-frame goal (ends VLN mode: the high level stops deciding)."""
         self.goal_world = np.asarray(goal_xy, dtype=float).reshape(2)
         self.reached = False
+        self._vln = False
 
     def set_instruction(self, instruction: str):
         """VLN mode: a new instruction (needs a high-level planner)."""
@@ -108,12 +112,20 @@ class Navigator:
             raise ValueError("this navigator has no high-level planner (VLN mode)")
         self.reached = False
         self.goal_world = None
+        self._vln = True
         self._next_decision_s = -math.inf
         return self.high_level.set_instruction(instruction)
 
+    def set_camera_intrinsics(self, name: str, intrinsics) -> None:
+        """Replace one camera's intrinsics (a robot's ``camera_info`` overrides the configured ones)."""
+        cams = tuple(dataclasses.replace(c, intrinsics=intrinsics) if c.name == name else c
+                     for c in self.embodiment.cameras)
+        self.embodiment = dataclasses.replace(self.embodiment, cameras=cams)
+        self.v2s.embodiment = self.embodiment  # its ray cache is keyed by the whole Camera: no stale rays
+
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
-        return self.high_level is not None and not self.reached and time_s >= self._next_decision_s
+        return self.high_level is not None and self._vln and not self.reached and time_s >= self._next_decision_s
 
     def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
         """Per camera metric depth: the depth model + its scale correction, or the given depth."""
@@ -154,7 +166,7 @@ class Navigator:
             status = "reached"
         else:
             goal_base = se2_to_base(inp.pose_world, self.goal_world)
-            if self.high_level is None and float(np.hypot(*goal_base)) < self.goal_tolerance_m:
+            if not self._vln and float(np.hypot(*goal_base)) < self.goal_tolerance_m:
                 self.reached, status = True, "reached"
             else:
                 lim = self.embodiment.limits

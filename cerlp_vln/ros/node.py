@@ -1,0 +1,211 @@
+"""The ROS 2 node: topics <-> ``Navigator`` (the only module of the node that imports rclpy).
+
+One callback per message type converts and stores the latest input (``ros/convert.py``); a
+timer at ``rate_hz`` runs one ``Navigator.tick`` on them and publishes the command, the
+virtual scan, a status line and markers. Safety, in the timer: a missing, stale (older than
+``stale_timeout_s`` on the node's clock) or bad input, or a pipeline that raises, publishes a
+zero command and names the cause in the status; every command passes ``safe_command``
+(finite, within the limits); shutdown publishes a zero command before the node goes.
+
+Markers without ``visualization_msgs`` (no wheel of it exists): the footprint is a
+``geometry_msgs/PolygonStamped`` (base frame), the goal a ``PoseStamped`` (odometry frame),
+the region scores a ``std_msgs/Float32MultiArray`` (left, center, right).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, LaserScan
+from std_msgs.msg import Float32MultiArray, String
+
+from cerlp_vln.app.navigator import safe_command
+from cerlp_vln.ros import convert
+from cerlp_vln.ros.params import NodeConfig, declare
+from cerlp_vln.ros.pipeline import LatestInputs, build_pipeline, required_inputs, tick_input
+from cerlp_vln.scan import ScanGrid
+
+
+class NavigatorNode(Node):
+    """``cerlp_vln``: cameras + odometry (+ lidar) -> cmd_vel, for one robot."""
+
+    def __init__(self, name: str = "cerlp_vln"):
+        super().__init__(name)
+        self.cfg = cfg = declare(self, NodeConfig)
+        self.nav, self.notes = nav, notes = build_pipeline(cfg)
+        self.bag = None
+        if cfg.bag:
+            from cerlp_vln.ros.bag_record import BagRecorder
+
+            self.bag = BagRecorder(cfg.bag)
+        self.inputs = LatestInputs(required_inputs(nav, cfg), cfg.stale_timeout_s)
+        self.instruction_error = ""
+        reliable = QoSProfile(depth=10)
+        sensor = qos_profile_sensor_data
+        self.pub_cmd = self.create_publisher(TwistStamped if cfg.twist_stamped else Twist, cfg.cmd_vel_topic, reliable)
+        self.pub_scan = self.create_publisher(LaserScan, cfg.scan_out_topic, sensor)
+        self.pub_status = self.create_publisher(String, cfg.status_topic, reliable)
+        self.pub_footprint = self.create_publisher(PolygonStamped, "cerlp/footprint", reliable)
+        self.pub_goal = self.create_publisher(PoseStamped, "cerlp/goal", reliable)
+        self.pub_scores = self.create_publisher(Float32MultiArray, "cerlp/region_scores", reliable)
+        for cam in nav.embodiment.cameras:
+            n = cam.name
+            if cfg.compressed:
+                self._sub(CompressedImage, cfg.camera_topic(cfg.image_topic, n) + "/compressed", f"image/{n}",
+                          lambda m, n=n: convert.compressed_to_rgb(m, self._hw(n)), sensor)
+            else:
+                self._sub(Image, cfg.camera_topic(cfg.image_topic, n), f"image/{n}",
+                          lambda m, n=n: convert.image_to_rgb(m, self._hw(n)), sensor)
+            if cfg.depth in ("ground-truth", "simulated"):
+                self._sub(Image, cfg.camera_topic(cfg.depth_topic, n), f"depth/{n}",
+                          lambda m, n=n: convert.image_to_depth_m(m, self._hw(n)), sensor)
+            if cfg.use_camera_info:
+                self.create_subscription(CameraInfo, cfg.camera_topic(cfg.camera_info_topic, n),
+                                         lambda m, n=n: self._on_camera_info(n, m), sensor)
+        self._sub(Odometry, cfg.odom_topic, "odom", convert.odometry_to_state, sensor)
+        lidar = nav.embodiment.lidar
+        if cfg.use_lidar and lidar is not None:
+            grid = ScanGrid(lidar.beams, math.radians(lidar.fov_deg), lidar.range_min, lidar.range_max)
+            self._sub(LaserScan, cfg.lidar_topic, "lidar", lambda m: convert.laserscan_to_scan(m, grid), sensor)
+        self.create_subscription(String, cfg.instruction_topic, self._on_instruction, reliable)
+        self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, reliable)
+        self.odom_frame = "odom"
+        self.ticks = 0
+        self.timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer)
+        self.get_logger().info("; ".join(notes))
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _hw(self, camera: str) -> tuple[int, int]:
+        intr = self.nav.embodiment.camera(camera).intrinsics
+        return intr.height, intr.width
+
+    def _sub(self, msg_type: Any, topic: str, name: str, conv, qos) -> None:
+        def callback(msg, topic=topic):
+            self._record(topic, msg)
+            if name == "odom" and getattr(msg.header, "frame_id", ""):
+                self.odom_frame = msg.header.frame_id
+            if not self.inputs.put(name, conv, msg, self._now_s()):
+                self.get_logger().warning(f"{topic}: {self.inputs.slots[name].error}", throttle_duration_sec=2.0)
+        self.create_subscription(msg_type, topic, callback, qos)
+
+    def _on_camera_info(self, camera: str, msg: CameraInfo) -> None:
+        try:
+            intr = convert.camera_info_to_intrinsics(msg)
+        except convert.MessageError as exc:
+            self.get_logger().warning(f"camera_info of {camera}: {exc}", throttle_duration_sec=5.0)
+            return
+        if intr != self.nav.embodiment.camera(camera).intrinsics:
+            self.nav.set_camera_intrinsics(camera, intr)
+            self.get_logger().info(f"camera {camera}: intrinsics from camera_info ({intr.width}x{intr.height}, "
+                                   f"fx {intr.fx:.1f})")
+
+    def _on_instruction(self, msg: String) -> None:
+        self._record(self.cfg.instruction_topic, msg)
+        try:
+            target = self.nav.set_instruction(msg.data)
+            self.instruction_error = "" if target.known else f"instruction {msg.data!r}: unknown target"
+            self.get_logger().info(f"instruction {msg.data!r} -> target {target.text!r}")
+        except ValueError as exc:
+            self.instruction_error = f"VLN unavailable ({exc}); send a goal_pose instead"
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        self._record(self.cfg.goal_topic, msg)
+        try:
+            self.nav.set_goal_world(convert.pose_to_goal_xy(msg))
+            self.instruction_error = ""
+        except convert.MessageError as exc:
+            self.instruction_error = str(exc)
+
+    # -- the tick -------------------------------------------------------------------------------
+    def _on_timer(self) -> None:
+        now_s = self._now_s()
+        problems = self.inputs.problems(now_s)
+        if problems:
+            self.publish_command(0.0, 0.0)
+            self._status("stopped", "; ".join(problems))
+            return
+        try:
+            t0 = time.perf_counter()
+            out = self.nav.tick(tick_input(self.inputs, self.nav, now_s))
+            tick_ms = (time.perf_counter() - t0) * 1e3
+        except Exception as exc:  # a failing pipeline stops the robot, it does not kill the node
+            self.publish_command(0.0, 0.0)
+            self._status("error", f"pipeline raised {type(exc).__name__}: {exc}")
+            self.get_logger().error(f"tick failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
+            return
+        lim = self.nav.embodiment.limits
+        v, w = safe_command(out.cmd, lim.v_max, lim.w_max)
+        self.publish_command(v, w)
+        stamp = self.get_clock().now().to_msg()
+        scan = convert.fill_laserscan(LaserScan(), out.scan, 1.0 / self.cfg.rate_hz)
+        scan.header.stamp, scan.header.frame_id = stamp, self.cfg.base_frame
+        self._publish(self.pub_scan, self.cfg.scan_out_topic, scan)
+        self._publish_markers(out, stamp)
+        state = "error" if self.instruction_error else out.status
+        detail = {"v_mps": round(v, 4), "w_radps": round(w, 4), "tick_ms": round(tick_ms, 1)}
+        if out.goal_world is not None:
+            detail["goal"] = [round(float(g), 3) for g in out.goal_world]
+        if self.instruction_error:
+            detail["error"] = self.instruction_error
+        self._status(state, json.dumps(detail))
+        self.ticks += 1
+
+    def _publish_markers(self, out, stamp) -> None:
+        if self.ticks % 10 == 0:
+            fp = PolygonStamped()
+            fp.header.stamp, fp.header.frame_id = stamp, self.cfg.base_frame
+            fp.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in self.nav.embodiment.body.corners_base()]
+            self._publish(self.pub_footprint, "cerlp/footprint", fp)
+        if out.goal_world is not None:
+            g = PoseStamped()
+            g.header.stamp, g.header.frame_id = stamp, self.odom_frame
+            g.pose.position.x, g.pose.position.y = float(out.goal_world[0]), float(out.goal_world[1])
+            g.pose.orientation.w = 1.0
+            self._publish(self.pub_goal, "cerlp/goal", g)
+        if out.high_level is not None:
+            self._publish(self.pub_scores, "cerlp/region_scores",
+                          Float32MultiArray(data=[float(s) for s in np.asarray(out.high_level.scores.scores)]))
+
+    # -- outputs --------------------------------------------------------------------------------
+    def publish_command(self, v: float, w: float) -> None:
+        lim = self.nav.embodiment.limits
+        v, w = safe_command((v, w), lim.v_max, lim.w_max)
+        if self.cfg.twist_stamped:
+            msg = convert.fill_twist(TwistStamped(), v, w)
+            msg.header.stamp, msg.header.frame_id = self.get_clock().now().to_msg(), self.cfg.base_frame
+        else:
+            msg = convert.fill_twist(Twist(), v, w)
+        self._publish(self.pub_cmd, self.cfg.cmd_vel_topic, msg)
+
+    def _status(self, state: str, detail: str) -> None:
+        self._publish(self.pub_status, self.cfg.status_topic, String(data=f"{state}: {detail}"))
+
+    def _publish(self, pub, topic: str, msg) -> None:
+        pub.publish(msg)
+        self._record(topic, msg)
+
+    def _record(self, topic: str, msg) -> None:
+        if self.bag is not None:
+            self.bag.write(topic, msg, self.get_clock().now().nanoseconds)
+
+    def stop(self) -> None:
+        """Zero the robot (a few times: the last messages of a dying process may be lost)."""
+        for _ in range(3):
+            self.publish_command(0.0, 0.0)
+        self._status("stopped", "shutdown")
+
+    def close(self) -> None:
+        if self.bag is not None:
+            self.bag.close()

@@ -1,0 +1,157 @@
+"""What the node and the bag replay share, without rclpy: the Navigator a ``NodeConfig`` names,
+and the latest inputs with their ages (the watchdog).
+
+A robot has no segmentation, so the only scorer here is CLIP; without its weights the node
+runs point-to-point only and says so. Depth: ``ground-truth`` uses a metric depth topic (an
+RGB-D camera, or sim-ros's simulator depth), ``simulated`` the simulator's relative-depth
+stand-in (calibrated in simulation, needs the depth topic), anything else a depth model with
+one ``calibrate`` YAML per camera.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from cerlp_vln.app.navigator import Navigator, TickInput
+from cerlp_vln.errors import CerlpError, ConfigError
+from cerlp_vln.ros.convert import MessageError
+from cerlp_vln.ros.params import NodeConfig
+
+
+def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
+    """The Navigator of ``cfg`` and notes on what it runs (depth label, VLN availability)."""
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.planning import make_planner
+    from cerlp_vln.vln.config import load_vln_config
+
+    emb = load_embodiment(cfg.robot)
+    if not emb.cameras:
+        raise ConfigError(cfg.robot, "cameras", "the node needs at least one camera")
+    vln_cfg = load_vln_config(cfg.vln_config)
+    notes: list[str] = []
+    high_level = None
+    if cfg.scorer not in ("auto", "clip", "none"):
+        raise ConfigError("parameters", "scorer", f"must be auto | clip | none (the oracle needs simulator "
+                                                  f"segmentation), got {cfg.scorer!r}")
+    if cfg.scorer != "none":
+        from cerlp_vln.vln.high_level import HighLevelPlanner
+        from cerlp_vln.vln.prompts import load_prompts
+        from cerlp_vln.vln.scorer import make_scorer
+
+        key = vln_cfg.scorer if vln_cfg.scorer.startswith("clip:") else "clip:ViT-B-32"
+        try:
+            kw = vln_cfg.scorer_kwargs() if vln_cfg.scorer.startswith("clip:") else {}
+            kw["pretrained"] = cfg.clip_weights or vln_cfg.pretrained
+            scorer = make_scorer(key, **kw)
+            cam = emb.camera(vln_cfg.camera) if any(c.name == vln_cfg.camera for c in emb.cameras) else emb.cameras[0]
+            high_level = HighLevelPlanner(vln_cfg, cam, scorer, load_prompts(vln_cfg.prompts))
+            notes.append(f"VLN: {scorer.label}")
+        except CerlpError as exc:
+            if cfg.scorer == "clip":
+                raise
+            notes.append(f"VLN unavailable (CLIP did not load: {str(exc).splitlines()[0]}); point-to-point only")
+    else:
+        notes.append("VLN off (scorer: none); point-to-point only")
+    planner = make_planner(cfg.planner)
+    model, corrections = None, None
+    if cfg.depth == "ground-truth":
+        notes.append("depth: metric depth topic used as is (RGB-D camera, or sim-ros: simulator ground truth)")
+    else:
+        from cerlp_vln.perception.depth import make_depth_model
+
+        if cfg.depth == "simulated":
+            from cerlp_vln.app.episode import calibrate_in_sim
+
+            model = make_depth_model("simulated", noise_std=0.01, seed=0)
+            corrections = calibrate_in_sim(emb, model)
+            notes.append(f"depth: {model.label}; scale calibrated in simulation (needs the depth topic)")
+        else:
+            from cerlp_vln.perception.scale import load_calibration
+
+            model = make_depth_model(cfg.depth)
+            corrections = {}
+            for entry in cfg.calibration:
+                name, sep, path = entry.partition("=")
+                if not sep:
+                    raise ConfigError("parameters", "calibration", f"entries are NAME=file.yaml, got {entry!r}")
+                corrections[name] = load_calibration(path).correction
+            missing = [c.name for c in emb.cameras if c.name not in corrections]
+            if missing:
+                raise ConfigError("parameters", "calibration", f"no scale correction for camera(s) {missing}: "
+                                                               "run `cerlp-vln calibrate` and pass NAME=file.yaml")
+            notes.append(f"depth: {getattr(model, 'label', cfg.depth)}")
+    nav = Navigator(emb, planner, model, corrections, high_level, 1.0 / vln_cfg.decision_rate_hz,
+                    1.0 / cfg.rate_hz, cfg.goal_tolerance_m)
+    return nav, notes
+
+
+@dataclass
+class _Latest:
+    value: Any = None
+    received_s: float = -math.inf
+    error: str = ""
+
+
+@dataclass
+class LatestInputs:
+    """The latest converted message of each input and when it arrived (on the consumer's clock).
+
+    ``required`` names what a tick cannot run without; ``problems`` says what is missing, stale
+    or bad, so the caller stops the robot and names it.
+    """
+
+    required: list[str]
+    stale_timeout_s: float
+    slots: dict[str, _Latest] = field(default_factory=dict)
+
+    def put(self, name: str, convert: Callable[[Any], Any], msg: Any, now_s: float) -> bool:
+        """Convert and keep ``msg``; a bad message is kept as this input's error (it replaces the value)."""
+        slot = self.slots.setdefault(name, _Latest())
+        try:
+            slot.value, slot.error = convert(msg), ""
+        except (MessageError, ValueError, TypeError, AttributeError) as exc:
+            slot.value, slot.error = None, f"{type(exc).__name__}: {exc}" if not isinstance(exc, MessageError) else str(exc)
+        slot.received_s = now_s
+        return not slot.error
+
+    def get(self, name: str) -> Any:
+        slot = self.slots.get(name)
+        return None if slot is None else slot.value
+
+    def problems(self, now_s: float) -> list[str]:
+        out = []
+        for name in self.required:
+            slot = self.slots.get(name)
+            if slot is None:
+                out.append(f"{name}: nothing received")
+            elif slot.error:
+                out.append(f"{name}: bad message ({slot.error})")
+            elif now_s - slot.received_s > self.stale_timeout_s:
+                out.append(f"{name}: stale ({now_s - slot.received_s:.2f} s > {self.stale_timeout_s} s)")
+        return out
+
+
+def required_inputs(nav: Navigator, cfg: NodeConfig) -> list[str]:
+    """Input names a tick needs: odometry, each camera's image (and depth topic), the lidar if fused."""
+    names = ["odom"]
+    for cam in nav.embodiment.cameras:
+        names.append(f"image/{cam.name}")
+        if cfg.depth in ("ground-truth", "simulated"):
+            names.append(f"depth/{cam.name}")
+    if cfg.use_lidar and nav.embodiment.lidar is not None:
+        names.append("lidar")
+    return names
+
+
+def tick_input(inputs: LatestInputs, nav: Navigator, time_s: float) -> TickInput:
+    """A ``TickInput`` from the latest inputs (call only when ``problems`` is empty)."""
+    pose, vel = inputs.get("odom")
+    rgb = {c.name: inputs.get(f"image/{c.name}") for c in nav.embodiment.cameras}
+    depth = {c.name: inputs.get(f"depth/{c.name}") for c in nav.embodiment.cameras
+             if inputs.get(f"depth/{c.name}") is not None}
+    return TickInput(time_s, np.asarray(pose, dtype=float), vel, rgb={k: v for k, v in rgb.items() if v is not None},
+                     depth_m=depth, lidar=inputs.get("lidar"))
