@@ -10,20 +10,34 @@ from cerlp_vln.errors import InputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("replay", help="summarise a logged episode (.rrd); --rescore re-runs its high level",
+    p = sub.add_parser("replay", help="summarise a logged episode (.rrd), or run the pipeline on a rosbag2 folder",
                        description="Read an episode's rerun recording back (a log cut short by a crash is "
                                    "read up to its last whole message) and print the summary that `run` printed. "
                                    "--rescore re-runs the high-level planner on the logged frames with another "
-                                   "scorer, prompts or thresholds and lists the decisions that change.")
-    p.add_argument("log", type=Path, help="an .rrd written by `cerlp-vln run`")
+                                   "scorer, prompts or thresholds and lists the decisions that change. "
+                                   "A rosbag2 folder (MCAP or sqlite3, e.g. of a real robot) instead runs the "
+                                   "node's pipeline on its messages and writes a rerun log of the scans and "
+                                   "commands it would have produced (topics and parameters: --params-file).")
+    p.add_argument("log", type=Path, help="an .rrd written by `cerlp-vln run`, or a rosbag2 folder")
     p.add_argument("--json", action="store_true", help="print JSON (the keys of `run --json`)")
     p.add_argument("--rescore", action="store_true", help="re-decide every logged decision")
-    p.add_argument("--scorer", default="oracle", help="re-scoring scorer: oracle | clip:<model> (default: %(default)s)")
+    p.add_argument("--scorer", help="re-scoring scorer: oracle | clip:<model> (default: oracle); "
+                                    "for a bag: auto | clip | none (default: the params file's, else auto)")
     p.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint (clip scorers)")
     p.add_argument("--prompts", help="prompt set name or YAML path (default: the run's)")
     p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a VLN config key, e.g. --set rules.s_turn=0.7 (repeatable)")
+    bag = p.add_argument_group("rosbag2 replay (LOG is a folder)")
+    bag.add_argument("--instruction", help='VLN instruction, e.g. "find a chair" (default: the bag\'s instruction topic)')
+    bag.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"),
+                     help="point-to-point goal in the odometry frame (default: the bag's goal topic)")
+    bag.add_argument("--params-file", type=Path, help="the node's ROS parameters YAML (topics, robot, depth, ...)")
+    bag.add_argument("--robot", help="robot config name or YAML")
+    bag.add_argument("--planner", help="local planner: dclp | dwa")
+    bag.add_argument("--depth", help="ground-truth | simulated | a depth model name / folder")
+    bag.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd (default: %(default)s)")
+    bag.add_argument("--no-log", action="store_true", help="do not write the rerun log")
     p.set_defaults(func=run)
 
 
@@ -31,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.replay_log import read_episode, summarize
 
     if args.log.is_dir():
-        raise InputError(f"{args.log}: is a folder; replaying rosbag2 folders needs the ROS extra (not yet available)")
+        return replay_bag_dir(args)
     log = read_episode(args.log)
     summary = summarize(log)
     if not args.rescore:
@@ -62,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
     emb = load_embodiment(robot)
     emb = scaled_embodiment(emb, width) if width else emb
     cam = emb.camera(cfg.camera) if any(c.name == cfg.camera for c in emb.cameras) else emb.cameras[0]
-    kw = {"fraction_scale": cfg.oracle.fraction_scale} if args.scorer == "oracle" else {"pretrained": args.clip_weights}
-    scorer = make_scorer(args.scorer, **kw)
+    name = args.scorer or "oracle"
+    kw = {"fraction_scale": cfg.oracle.fraction_scale} if name == "oracle" else {"pretrained": args.clip_weights}
+    scorer = make_scorer(name, **kw)
     diffs = rescore(log, HighLevelPlanner(cfg, cam, scorer, load_prompts(cfg.prompts)), cam.name)
     changed = [d for d in diffs if d.differs]
     if args.json:
@@ -75,4 +90,40 @@ def run(args: argparse.Namespace) -> int:
         mark = "*" if d.differs else " "
         print(f" {mark} tick {d.tick:4d}: {d.old:<26} -> {d.new:<26} "
               f"scores {tuple(round(v, 2) for v in d.old_scores)} -> {tuple(round(v, 2) for v in d.new_scores)}")
+    return 0
+
+
+def replay_bag_dir(args: argparse.Namespace) -> int:
+    """The node's pipeline over a rosbag2 folder, logged to rerun (``ros/bag_replay.py``)."""
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        raise InputError(f"{args.log}: replaying a rosbag2 folder needs rosbags (pip install 'cerlp-vln[ros]')") from None
+    from cerlp_vln.ros.bag_replay import replay_bag
+    from cerlp_vln.ros.params import NodeConfig, load_params_file, with_overrides
+
+    cfg = load_params_file(args.params_file, NodeConfig) if args.params_file else NodeConfig()
+    cfg = with_overrides(cfg, robot=args.robot, planner=args.planner, depth=args.depth, scorer=args.scorer,
+                         clip_weights=args.clip_weights)
+    recorder = None
+    if not args.no_log:
+        from cerlp_vln.app.recorder import EpisodeRecorder, log_path
+        from cerlp_vln.embodiment import load_embodiment
+
+        config = {"bag": str(args.log), "node": cfg, "instruction": args.instruction or ""}
+        recorder = EpisodeRecorder(log_path(args.out, "replay", load_embodiment(cfg.robot).name, args.log.name),
+                                   load_embodiment(cfg.robot), config, args.instruction or "")
+    res = replay_bag(args.log, cfg, args.instruction, args.goal, recorder)
+    d = res.summary.to_dict()
+    if args.json:
+        print(json.dumps({**d, "ticks_stopped": dict(res.stopped), "topics": res.topics, "notes": res.notes}))
+        return 0
+    moving = sum(1 for v, w in res.commands if v or w)
+    print(f"{args.log}: {res.ticks} ticks ({d['sim_time_s']:.1f} s of bag time), {moving} with a non-zero command, "
+          f"outcome {d['outcome']}")
+    for reason, n in res.stopped.most_common():
+        print(f"  {n:5d} ticks stopped: {reason}")
+    print("  " + "; ".join(res.notes))
+    if recorder is not None:
+        print(f"  log: {recorder.path}   (view: rerun {recorder.path})")
     return 0
