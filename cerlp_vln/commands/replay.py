@@ -110,7 +110,8 @@ def replay_bag_dir(args: argparse.Namespace) -> int:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
         from cerlp_vln.embodiment import load_embodiment
 
-        config = {"bag": str(args.log), "node": cfg, "instruction": args.instruction or ""}
+        config = {"bag": str(args.log), "robot": cfg.robot, "planner": cfg.planner, "depth": cfg.depth, "node": cfg,
+                  "instruction": args.instruction or ""}
         recorder = EpisodeRecorder(log_path(args.out, "replay", load_embodiment(cfg.robot).name, args.log.name),
                                    load_embodiment(cfg.robot), config, args.instruction or "")
     res = replay_bag(args.log, cfg, args.instruction, args.goal, recorder)

@@ -99,7 +99,7 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
                              "set the topic names with --params-file")
         t_start = reader.start_time * 1e-9
         t_end = reader.end_time * 1e-9
-        next_tick = t_start + period_s
+        k_tick = 1   # tick k runs at t_start + k * period_s on what arrived before it (as the node's timer)
 
         def tick(t: float) -> None:
             problems = inputs.problems(t)
@@ -141,9 +141,9 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
 
         for conn, stamp_ns, raw in reader.messages(connections=conns):
             t = stamp_ns * 1e-9
-            while t >= next_tick:
-                tick(next_tick)
-                next_tick += period_s
+            while t >= t_start + k_tick * period_s:
+                tick(t_start + k_tick * period_s)
+                k_tick += 1
             name, conv = handlers[_norm(conn.topic)]
             res.topics[conn.topic] = res.topics.get(conn.topic, 0) + 1
             msg = typestore.deserialize_cdr(raw, conn.msgtype)
@@ -164,9 +164,9 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
                     nav.set_goal_world(convert.pose_to_goal_xy(msg))
             else:
                 inputs.put(name, conv, msg, t)
-        while next_tick <= t_end + 1e-9:
-            tick(next_tick)
-            next_tick += period_s
+        while t_start + k_tick * period_s <= t_end + 1e-9:
+            tick(t_start + k_tick * period_s)
+            k_tick += 1
     outcome = "reached" if nav.reached else "replayed"
     res.summary = EpisodeSummary(outcome, res.ticks, res.ticks * period_s, path_length_m(np.asarray(poses)),
                                  hl_label, str(recorder.path) if recorder is not None else "")

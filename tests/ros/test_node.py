@@ -1,0 +1,210 @@
+"""The node on a real ROS graph (loopback, a domain of this run): one node process for the module.
+
+The test process publishes a camera image, its metric depth and odometry, and checks the
+node's cmd_vel and virtual scan against the pipeline run directly on the same frames; then
+bad messages, stopped images and shutdown, which must each give a zero command and a status
+that names the cause. The closed-loop test runs sim-ros + the node until a goal is reached.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tests.ros.conftest import GraphClient, start_cli, stop_process
+
+pytestmark = pytest.mark.usefixtures("ros_env")
+
+# The robot of the test: the Jackal config (one 320x240 camera, 75 deg), DWA, metric depth from
+# the depth topic, no lidar, no VLN (no CLIP weights here).
+NODE_ARGS = ["ros", "--robot", "jackal", "--planner", "dwa", "--depth", "ground-truth", "--scorer", "none",
+             "--ros-args", "-p", "use_lidar:=false", "-p", "stale_timeout_s:=0.5"]
+POSE = np.array([1.0, 2.0, 0.3])
+VEL = (0.1, 0.0)
+GOAL = POSE[:2] + 4.0 * np.array([math.cos(0.3), math.sin(0.3)])   # 4 m straight ahead
+
+
+def frames():
+    """A wall 2 m in front of the camera (depth 2 m everywhere: a plane normal to the optical axis)."""
+    rng = np.random.default_rng(0)
+    rgb = rng.integers(0, 256, (240, 320, 3), dtype=np.uint8)
+    depth = np.full((240, 320), 2.0, np.float32)
+    return rgb, depth
+
+
+@pytest.fixture(scope="module")
+def graph(tmp_path_factory):
+    from geometry_msgs.msg import PoseStamped, Twist
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Image, LaserScan
+    from std_msgs.msg import String
+
+    log = tmp_path_factory.mktemp("node") / "node.log"
+    proc = start_cli(*NODE_ARGS, log=log)
+    client = GraphClient({"cmd_vel": Twist, "virtual_scan": LaserScan, "cerlp/status": String},
+                         {"front/image_raw": Image, "front/depth/image_raw": Image, "odom": Odometry,
+                          "goal_pose": PoseStamped})
+    # Discovery (and the node's start-up): wait until the node subscribes, never a blind sleep.
+    ok = client.wait_matched("goal_pose", 90.0) and client.wait_matched("front/image_raw", 30.0)
+    client.wait_for(lambda: client.received["cerlp/status"], 60.0)
+    if not ok or proc.poll() is not None:
+        stop_process(proc)
+        pytest.fail(f"node did not come up:\n{log.read_text()}")
+    yield client, proc, log
+    stop_process(proc)
+    client.close()
+
+
+def _publish_inputs(client, rgb=None, depth=None, image_msg=None):
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Image
+
+    from cerlp_vln.ros import convert
+
+    if image_msg is not None:
+        client.pub("front/image_raw", image_msg)
+    elif rgb is not None:
+        client.pub("front/image_raw", convert.fill_image(Image(), rgb, "rgb8"))
+    if depth is not None:
+        client.pub("front/depth/image_raw", convert.fill_image(Image(), depth, "32FC1"))
+    client.pub("odom", convert.fill_odometry(Odometry(), POSE, VEL))
+
+
+def _status(client) -> str:
+    s = client.received["cerlp/status"]
+    return s[-1].data if s else ""
+
+
+def _fresh_status(client, start: int) -> list[str]:
+    return [m.data for m in client.received["cerlp/status"][start:]]
+
+
+def test_cmd_and_scan_match_the_pipeline_run_directly(graph):
+    from geometry_msgs.msg import PoseStamped
+
+    from cerlp_vln.app.navigator import TickInput
+    from cerlp_vln.ros.params import NodeConfig
+    from cerlp_vln.ros.pipeline import build_pipeline
+
+    client, proc, log = graph
+    rgb, depth = frames()
+    assert client.wait_for(lambda: _status(client).startswith("no goal"), 20.0,
+                           every=lambda: _publish_inputs(client, rgb, depth)), _status(client)
+    n_status, n_cmd, n_scan = (len(client.received[t]) for t in ("cerlp/status", "cmd_vel", "virtual_scan"))
+    goal = PoseStamped()
+    goal.header.frame_id = "odom"
+    goal.pose.position.x, goal.pose.position.y = float(GOAL[0]), float(GOAL[1])
+    client.pub("goal_pose", goal)
+    assert client.wait_for(lambda: any(s.startswith("ok") for s in _fresh_status(client, n_status)), 20.0,
+                           every=lambda: _publish_inputs(client, rgb, depth)), _status(client)
+
+    # The same frames through the pipeline directly: the first tick after the goal.
+    nav, _ = build_pipeline(NodeConfig(robot="jackal", planner="dwa", depth="ground-truth", scorer="none",
+                                       use_lidar=False))
+    nav.set_goal_world(GOAL)
+    out = nav.tick(TickInput(0.0, POSE.copy(), VEL, rgb={"front": rgb}, depth_m={"front": depth}))
+    first_ok = next(s for s in _fresh_status(client, n_status) if s.startswith("ok"))
+    detail = json.loads(first_ok.split(": ", 1)[1])
+    assert (detail["v_mps"], detail["w_radps"]) == pytest.approx(out.cmd, abs=1e-4)
+    cmds = [(m.linear.x, m.angular.z) for m in client.received["cmd_vel"][n_cmd:]]
+    assert any(c == pytest.approx(out.cmd, abs=1e-6) for c in cmds), (cmds[-5:], out.cmd)
+    assert out.cmd[0] > 0.0 or out.cmd[1] != 0.0   # it does move: a real comparison, not two zeros
+    # The scan is a pure function of the depth: every scan the node published equals it.
+    scans = client.received["virtual_scan"][n_scan:]
+    assert scans
+    np.testing.assert_array_equal(np.asarray(scans[-1].ranges, np.float32), out.scan.ranges)
+    # The wall (plane 2 m ahead of a camera 0.12 m ahead of the drive centre) is 2.12 m straight ahead.
+    assert float(out.scan.ranges[out.scan.grid.bin_index(np.array([0.0]))[0]]) == pytest.approx(2.12, abs=0.02)
+    assert scans[-1].header.frame_id == "base_link"
+
+
+def test_bad_messages_give_a_status_error_and_zero_velocity(graph):
+    from sensor_msgs.msg import Image
+
+    from cerlp_vln.ros import convert
+
+    client, proc, log = graph
+    rgb, depth = frames()
+    client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    wrong_encoding = convert.fill_image(Image(), rgb, "rgb8")
+    wrong_encoding.encoding = "yuv422"
+    wrong_size = convert.fill_image(Image(), rgb[:120, :160], "rgb8")
+    for bad, says in ((wrong_encoding, "encoding 'yuv422'"), (wrong_size, "is 160x120, the camera is 320x240")):
+        n_status, n_cmd = len(client.received["cerlp/status"]), len(client.received["cmd_vel"])
+        assert client.wait_for(lambda: any(says in s for s in _fresh_status(client, n_status)), 20.0,
+                               every=lambda: _publish_inputs(client, None, depth, image_msg=bad)), _status(client)
+        s = next(s for s in _fresh_status(client, n_status) if says in s)
+        assert s.startswith("stopped: image/front: bad message")
+        client.wait_for(lambda: len(client.received["cmd_vel"]) > n_cmd + 1, 5.0)
+        last = client.received["cmd_vel"][-1]
+        assert (last.linear.x, last.angular.z) == (0.0, 0.0)
+        assert proc.poll() is None   # no crash
+    # A good image again: moving again.
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+
+
+def test_watchdog_stops_the_robot_when_images_stop(graph):
+    client, proc, log = graph
+    rgb, depth = frames()
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    assert any(m.linear.x != 0.0 or m.angular.z != 0.0 for m in client.received["cmd_vel"][-5:])
+    n_status = len(client.received["cerlp/status"])
+    # Odometry keeps coming; the camera goes quiet.
+    assert client.wait_for(lambda: any("image/front: stale" in s for s in _fresh_status(client, n_status)), 10.0,
+                           every=lambda: _publish_inputs(client)), _status(client)
+    n_cmd = len(client.received["cmd_vel"])
+    client.wait_for(lambda: len(client.received["cmd_vel"]) > n_cmd + 1, 5.0, every=lambda: _publish_inputs(client))
+    last = client.received["cmd_vel"][-1]
+    assert (last.linear.x, last.angular.z) == (0.0, 0.0)
+    assert _status(client).startswith("stopped: ")
+
+
+def test_shutdown_publishes_a_zero_command(graph):
+    client, proc, log = graph
+    rgb, depth = frames()
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    n_status = len(client.received["cerlp/status"])
+    assert stop_process(proc) == 0, log.read_text()
+    client.wait_for(lambda: any("shutdown" in s for s in _fresh_status(client, n_status)), 5.0)
+    assert _status(client) == "stopped: shutdown"
+    last = client.received["cmd_vel"][-1]
+    assert (last.linear.x, last.angular.z) == (0.0, 0.0)
+
+
+@pytest.mark.slow
+def test_sim_ros_and_node_reach_a_goal_in_closed_loop(tmp_path):
+    """sim-ros (jackal: camera + lidar, room 1) and the node over ROS, driving to a free goal."""
+    from geometry_msgs.msg import PoseStamped
+    from std_msgs.msg import String
+
+    from cerlp_vln.ros.sim_bridge import free_goal
+    from cerlp_vln.sim.rooms import generate_room
+
+    room = generate_room(1)
+    goal_xy = free_goal(room, 0.21 + 0.3, seed=1)
+    sim = start_cli("sim-ros", "--robot", "jackal", "--seed", "1", log=tmp_path / "sim.log")
+    node = start_cli("ros", "--robot", "jackal", "--planner", "dwa", "--depth", "ground-truth", "--scorer", "none",
+                     "--use-sim-time", log=tmp_path / "node.log")
+    client = GraphClient({"cerlp/status": String, "sim/status": String}, {"goal_pose": PoseStamped})
+    try:
+        assert client.wait_matched("goal_pose", 90.0)
+        assert client.wait_for(lambda: _status(client).startswith("no goal"), 60.0), \
+            _status(client) + (tmp_path / "node.log").read_text()
+        goal = PoseStamped()
+        goal.header.frame_id = "odom"
+        goal.pose.position.x, goal.pose.position.y = float(goal_xy[0]), float(goal_xy[1])
+        client.pub("goal_pose", goal)
+        sim_state = lambda: json.loads(client.received["sim/status"][-1].data)  # noqa: E731
+        done = client.wait_for(lambda: _status(client).startswith("reached") or sim_state()["collided"], 90.0)
+        state = sim_state()
+        assert done and not state["collided"], (state, _status(client))
+        # Reached: within the node's goal tolerance (0.3 m) of the goal, by the simulator's own pose.
+        assert math.dist(state["pose"][:2], goal_xy) < 0.3 + 0.05, (state, goal_xy)
+        assert state["path_m"] >= math.dist(room.start_pose[:2], goal_xy) - 0.3
+    finally:
+        stop_process(node)
+        stop_process(sim)
+        client.close()
