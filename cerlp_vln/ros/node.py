@@ -79,6 +79,7 @@ class NavigatorNode(Node):
         self.create_subscription(String, cfg.instruction_topic, self._on_instruction, reliable)
         self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, reliable)
         self.odom_frame = "odom"
+        self.image_stamps: dict[str, float] = {}  # camera -> header stamp of its latest image (latency)
         self.ticks = 0
         self.timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer)
         self.get_logger().info("; ".join(notes))
@@ -96,6 +97,8 @@ class NavigatorNode(Node):
             self._record(topic, msg)
             if name == "odom" and getattr(msg.header, "frame_id", ""):
                 self.odom_frame = msg.header.frame_id
+            if name.startswith("image/"):
+                self.image_stamps[name] = convert.stamp_s(msg.header)
             if not self.inputs.put(name, conv, msg, self._now_s()):
                 self.get_logger().warning(f"{topic}: {self.inputs.slots[name].error}", throttle_duration_sec=2.0)
         self.create_subscription(msg_type, topic, callback, qos)
@@ -155,6 +158,8 @@ class NavigatorNode(Node):
         self._publish_markers(out, stamp)
         state = "error" if self.instruction_error else out.status
         detail = {"v_mps": round(v, 4), "w_radps": round(w, 4), "tick_ms": round(tick_ms, 1)}
+        if self.image_stamps:  # the oldest camera frame this command was computed from
+            detail["image_stamp_s"] = min(self.image_stamps.values())
         if out.goal_world is not None:
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
         if self.instruction_error:

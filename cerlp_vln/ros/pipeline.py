@@ -53,7 +53,9 @@ def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
         except CerlpError as exc:
             if cfg.scorer == "clip":
                 raise
-            notes.append(f"VLN unavailable (CLIP did not load: {str(exc).splitlines()[0]}); point-to-point only")
+            reason = str(exc).splitlines()[0]
+            reason = reason if len(reason) <= 90 else reason[:87] + "..."
+            notes.append(f"VLN unavailable (CLIP did not load: {reason}); point-to-point only")
     else:
         notes.append("VLN off (scorer: none); point-to-point only")
     planner = make_planner(cfg.planner)
