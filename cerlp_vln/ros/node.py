@@ -38,8 +38,8 @@ from cerlp_vln.scan import ScanGrid
 class NavigatorNode(Node):
     """``cerlp_vln``: cameras + odometry (+ lidar) -> cmd_vel, for one robot."""
 
-    def __init__(self, name: str = "cerlp_vln"):
-        super().__init__(name)
+    def __init__(self, name: str = "cerlp_vln", **node_kwargs: Any):
+        super().__init__(name, **node_kwargs)
         self.cfg = cfg = declare(self, NodeConfig)
         self.nav, self.notes = nav, notes = build_pipeline(cfg)
         self.bag = None
@@ -118,7 +118,7 @@ class NavigatorNode(Node):
         self._record(self.cfg.instruction_topic, msg)
         try:
             target = self.nav.set_instruction(msg.data)
-            self.instruction_error = "" if target.known else f"instruction {msg.data!r}: unknown target"
+            self.instruction_error = ""
             self.get_logger().info(f"instruction {msg.data!r} -> target {target.text!r}")
         except ValueError as exc:
             self.instruction_error = f"VLN unavailable ({exc}); send a goal_pose instead"
@@ -156,13 +156,13 @@ class NavigatorNode(Node):
         scan.header.stamp, scan.header.frame_id = stamp, self.cfg.base_frame
         self._publish(self.pub_scan, self.cfg.scan_out_topic, scan)
         self._publish_markers(out, stamp)
-        state = "error" if self.instruction_error else out.status
+        state = out.status
         detail = {"v_mps": round(v, 4), "w_radps": round(w, 4), "tick_ms": round(tick_ms, 1)}
         if self.image_stamps:  # the oldest camera frame this command was computed from
             detail["image_stamp_s"] = min(self.image_stamps.values())
         if out.goal_world is not None:
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
-        if self.instruction_error:
+        if self.instruction_error:  # a rejected instruction or goal: the robot keeps its current task
             detail["error"] = self.instruction_error
         self._status(state, json.dumps(detail))
         self.ticks += 1

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.ros.conftest import GraphClient, start_cli, stop_process
+from cerlp_vln.ros.client import GraphClient, start_cli, stop_process
 
 pytestmark = pytest.mark.usefixtures("ros_env")
 
@@ -176,7 +176,8 @@ def test_shutdown_publishes_a_zero_command(graph):
 
 @pytest.mark.slow
 def test_sim_ros_and_node_reach_a_goal_in_closed_loop(tmp_path):
-    """sim-ros (jackal: camera + lidar, room 1) and the node over ROS, driving to a free goal."""
+    """sim-ros (jackal: camera + lidar, room 1) and the node over ROS, driving to a free goal;
+    sim-ros records a bag of its topics, which then replays (MCAP) into the same outcome."""
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import String
 
@@ -184,8 +185,9 @@ def test_sim_ros_and_node_reach_a_goal_in_closed_loop(tmp_path):
     from cerlp_vln.sim.rooms import generate_room
 
     room = generate_room(1)
-    goal_xy = free_goal(room, 0.21 + 0.3, seed=1)
-    sim = start_cli("sim-ros", "--robot", "jackal", "--seed", "1", log=tmp_path / "sim.log")
+    goal_xy = free_goal(room, 0.25 + 0.3, seed=1)   # what sim-ros prints: max(l_front, l_rear, width / 2) + 0.3
+    sim = start_cli("sim-ros", "--robot", "jackal", "--seed", "1", "--bag", str(tmp_path / "sim_bag"),
+                    log=tmp_path / "sim.log")
     node = start_cli("ros", "--robot", "jackal", "--planner", "dwa", "--depth", "ground-truth", "--scorer", "none",
                      "--use-sim-time", log=tmp_path / "node.log")
     client = GraphClient({"cerlp/status": String, "sim/status": String}, {"goal_pose": PoseStamped})
@@ -206,5 +208,69 @@ def test_sim_ros_and_node_reach_a_goal_in_closed_loop(tmp_path):
         assert state["path_m"] >= math.dist(room.start_pose[:2], goal_xy) - 0.3
     finally:
         stop_process(node)
-        stop_process(sim)
+        sim_rc = stop_process(sim)
+        client.close()
+    assert sim_rc == 0, (tmp_path / "sim.log").read_text()
+    from cerlp_vln.ros.bag_replay import replay_bag
+    from cerlp_vln.ros.params import NodeConfig
+
+    res = replay_bag(tmp_path / "sim_bag", NodeConfig(robot="jackal", planner="dwa", depth="ground-truth",
+                                                      scorer="none"), goal_xy=goal_xy)
+    assert {"/odom", "/front/image_raw", "/front/camera_info", "/front/depth/image_raw", "/scan"} <= set(res.topics)
+    assert res.ticks > 30 and res.summary.outcome == "reached"
+
+
+def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
+    """In this process (no transport to wait for): the planner answers NaN, then far over the
+    limits, then the pipeline raises. cmd_vel must be zero, clipped, zero; the status says which."""
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from cerlp_vln.ros import convert
+    from cerlp_vln.ros.node import NavigatorNode
+
+    client = GraphClient({"cmd_vel": Twist, "cerlp/status": String}, {})
+    node = NavigatorNode(parameter_overrides=[
+        Parameter("robot", value="jackal"), Parameter("planner", value="dwa"), Parameter("depth", value="ground-truth"),
+        Parameter("scorer", value="none"), Parameter("use_lidar", value=False)])
+    client.executor.add_node(node)
+    rgb, depth = frames()
+    odom = convert.fill_odometry(Odometry(), POSE, VEL)
+
+    def feed():
+        now = node._now_s()
+        node.inputs.put("odom", convert.odometry_to_state, odom, now)
+        node.inputs.put("image/front", lambda _: rgb, None, now)
+        node.inputs.put("depth/front", lambda _: depth, None, now)
+
+    def last_cmd():
+        m = client.received["cmd_vel"][-1]
+        return m.linear.x, m.angular.z
+
+    try:
+        node.nav.set_goal_world(GOAL)
+        assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=feed), _status(client)
+        node.nav.planner.command = lambda inp: (float("nan"), 1.0)
+        n = len(client.received["cmd_vel"])
+        client.wait_for(lambda: len(client.received["cmd_vel"]) > n + 2, 10.0, every=feed)
+        assert last_cmd() == (0.0, 0.0)
+        node.nav.planner.command = lambda inp: (10.0, -10.0)
+        n = len(client.received["cmd_vel"])
+        client.wait_for(lambda: len(client.received["cmd_vel"]) > n + 2, 10.0, every=feed)
+        # Jackal limits: v_max 0.5 m/s, w_max 1.5708 rad/s
+        assert last_cmd() == pytest.approx((0.5, -1.5708))
+
+        def boom(_):
+            raise RuntimeError("boom")
+        node.nav.tick = boom
+        n = len(client.received["cerlp/status"])
+        assert client.wait_for(lambda: any("pipeline raised RuntimeError: boom" in s
+                                           for s in _fresh_status(client, n)), 10.0, every=feed)
+        assert _status(client).startswith("error: ")
+        assert last_cmd() == (0.0, 0.0)
+    finally:
+        client.executor.remove_node(node)
+        node.destroy_node()
         client.close()
