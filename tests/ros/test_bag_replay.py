@@ -113,3 +113,24 @@ def test_replay_names_missing_topics(tmp_path):
     write_bag(bag, "sqlite3")
     with pytest.raises(InputError, match="no odometry topic 'robot/odom'.*the bag has: /front/depth"):
         replay_bag(bag, with_overrides(CFG, odom_topic="robot/odom"))
+
+
+def test_cli_replay_of_a_bag_folder(tmp_path, capsys):
+    import json
+
+    from cerlp_vln.cli import main
+
+    bag = tmp_path / "bag"
+    write_bag(bag, "mcap")
+    params = tmp_path / "params.yaml"
+    params.write_text("cerlp_vln:\n  ros__parameters:\n    robot: jackal\n    planner: dwa\n    use_lidar: false\n")
+    rc = main(["replay", str(bag), "--params-file", str(params), "--depth", "ground-truth", "--scorer", "none",
+               "--out", str(tmp_path / "logs"), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["steps"] == 11 and out["outcome"] == "replayed" and out["ticks_stopped"] == {}
+    assert out["topics"]["/goal_pose"] == 1 and out["topics"]["/front/image_raw"] == N_FRAMES
+    assert list((tmp_path / "logs").glob("replay__jackal__bag__*.rrd"))
+    # the .rrd path of `replay` is unchanged: the written log summarises
+    rc = main(["replay", out["log"], "--json"])
+    assert rc == 0 and json.loads(capsys.readouterr().out)["steps"] == 11

@@ -42,8 +42,10 @@ def graph(tmp_path_factory):
     from sensor_msgs.msg import Image, LaserScan
     from std_msgs.msg import String
 
-    log = tmp_path_factory.mktemp("node") / "node.log"
-    proc = start_cli(*NODE_ARGS, log=log)
+    folder = tmp_path_factory.mktemp("node")
+    log = folder / "node.log"
+    i = NODE_ARGS.index("--ros-args")
+    proc = start_cli(*NODE_ARGS[:i], "--bag", str(folder / "node_bag"), *NODE_ARGS[i:], log=log)
     client = GraphClient({"cmd_vel": Twist, "virtual_scan": LaserScan, "cerlp/status": String},
                          {"front/image_raw": Image, "front/depth/image_raw": Image, "odom": Odometry,
                           "goal_pose": PoseStamped})
@@ -162,7 +164,7 @@ def test_watchdog_stops_the_robot_when_images_stop(graph):
     assert _status(client).startswith("stopped: ")
 
 
-def test_shutdown_publishes_a_zero_command(graph):
+def test_shutdown_publishes_a_zero_command_and_closes_the_bag(graph):
     client, proc, log = graph
     rgb, depth = frames()
     assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
@@ -172,6 +174,18 @@ def test_shutdown_publishes_a_zero_command(graph):
     assert _status(client) == "stopped: shutdown"
     last = client.received["cmd_vel"][-1]
     assert (last.linear.x, last.angular.z) == (0.0, 0.0)
+    # The node recorded its topics, in and out; its last command in the bag is the zero of shutdown.
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(log.parent / "node_bag") as reader:
+        topics = {c.topic for c in reader.connections}
+        cmd_conn = [c for c in reader.connections if c.topic == "/cmd_vel"]
+        cmds = [ts.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(connections=cmd_conn)]
+    assert {"/cmd_vel", "/virtual_scan", "/cerlp/status", "/front/image_raw", "/odom", "/goal_pose"} <= topics
+    assert (cmds[-1].linear.x, cmds[-1].angular.z) == (0.0, 0.0)
+    assert any(c.linear.x != 0.0 for c in cmds)
 
 
 @pytest.mark.slow
@@ -261,6 +275,11 @@ def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
         client.wait_for(lambda: len(client.received["cmd_vel"]) > n + 2, 10.0, every=feed)
         # Jackal limits: v_max 0.5 m/s, w_max 1.5708 rad/s
         assert last_cmd() == pytest.approx((0.5, -1.5708))
+
+        # No CLIP weights here: an instruction is refused, named in the status; the robot keeps its goal.
+        node._on_instruction(String(data="find a chair"))
+        n = len(client.received["cerlp/status"])
+        assert client.wait_for(lambda: any("VLN unavailable" in s for s in _fresh_status(client, n)), 10.0, every=feed)
 
         def boom(_):
             raise RuntimeError("boom")
