@@ -33,7 +33,9 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 rclpy.init(); n = rclpy.create_node('echo')
 pub = n.create_publisher(String, 'echo', QoSProfile(depth=10))
-n.create_subscription(Image, 'front/image_raw', lambda m: pub.publish(String(data=str(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec))), qos_profile_sensor_data)
+def echo(m):
+    pub.publish(String(data=str(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)))
+n.create_subscription(Image, 'front/image_raw', echo, qos_profile_sensor_data)
 rclpy.spin(n)
 """
 

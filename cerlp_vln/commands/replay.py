@@ -29,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a VLN config key, e.g. --set rules.s_turn=0.7 (repeatable)")
     bag = p.add_argument_group("rosbag2 replay (LOG is a folder)")
-    bag.add_argument("--instruction", help='VLN instruction, e.g. "find a chair" (default: the bag\'s instruction topic)')
+    bag.add_argument("--instruction",
+                     help='VLN instruction, e.g. "find a chair" (default: the bag\'s instruction topic)')
     bag.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"),
                      help="point-to-point goal in the odometry frame (default: the bag's goal topic)")
     bag.add_argument("--params-file", type=Path, help="the node's ROS parameters YAML (topics, robot, depth, ...)")
@@ -98,7 +99,8 @@ def replay_bag_dir(args: argparse.Namespace) -> int:
     try:
         import rosbags  # noqa: F401
     except ImportError:
-        raise InputError(f"{args.log}: replaying a rosbag2 folder needs rosbags (pip install 'cerlp-vln[ros]')") from None
+        raise InputError(f"{args.log}: replaying a rosbag2 folder needs rosbags "
+                         "(pip install 'cerlp-vln[ros]')") from None
     from cerlp_vln.ros.bag_replay import replay_bag
     from cerlp_vln.ros.params import NodeConfig, load_params_file, with_overrides
 

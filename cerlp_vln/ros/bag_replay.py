@@ -68,7 +68,8 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
             handlers[_norm(cfg.camera_topic(cfg.image_topic, n)) + "/compressed"] = (
                 f"image/{n}", lambda m, n=n: convert.compressed_to_rgb(m, hw(n)))
         else:
-            handlers[_norm(cfg.camera_topic(cfg.image_topic, n))] = (f"image/{n}", lambda m, n=n: convert.image_to_rgb(m, hw(n)))
+            handlers[_norm(cfg.camera_topic(cfg.image_topic, n))] = (
+                f"image/{n}", lambda m, n=n: convert.image_to_rgb(m, hw(n)))
         if cfg.depth in ("ground-truth", "simulated"):
             handlers[_norm(cfg.camera_topic(cfg.depth_topic, n))] = (
                 f"depth/{n}", lambda m, n=n: convert.image_to_depth_m(m, hw(n)))

@@ -97,8 +97,8 @@ def camera_info_to_intrinsics(msg: Any) -> Intrinsics:
     if k.size != 9 or not np.all(np.isfinite(k)) or k[0] <= 0 or k[4] <= 0 or w <= 0 or h <= 0:
         raise MessageError(f"camera_info is unusable: {w}x{h}, k = {k.tolist()}")
     d = tuple(float(v) for v in np.asarray(msg.d, dtype=float).reshape(-1))
-    return Intrinsics(w, h, float(k[0]), float(k[4]), float(k[2]), float(k[5]), str(msg.distortion_model or "plumb_bob"),
-                      d if any(d) else ())
+    model = str(msg.distortion_model or "plumb_bob")
+    return Intrinsics(w, h, float(k[0]), float(k[4]), float(k[2]), float(k[5]), model, d if any(d) else ())
 
 
 def fill_camera_info(msg: Any, intr: Intrinsics) -> Any:

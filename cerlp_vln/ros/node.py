@@ -171,7 +171,8 @@ class NavigatorNode(Node):
         if self.ticks % 10 == 0:
             fp = PolygonStamped()
             fp.header.stamp, fp.header.frame_id = stamp, self.cfg.base_frame
-            fp.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in self.nav.embodiment.body.corners_base()]
+            corners = self.nav.embodiment.body.corners_base()
+            fp.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in corners]
             self._publish(self.pub_footprint, "cerlp/footprint", fp)
         if out.goal_world is not None:
             g = PoseStamped()

@@ -23,7 +23,8 @@ class NodeConfig:
 
     robot: str = "dmr1"                  # robot config name or YAML (configs/robots)
     planner: str = "dclp"                # local planner: dclp | dwa
-    depth: str = "depth-anything-v2-small"  # ground-truth (metric depth topic: RGB-D camera or sim-ros) | simulated | a depth model / folder
+    # ground-truth (the metric depth topic: an RGB-D camera, or sim-ros) | simulated | a depth model name / folder
+    depth: str = "depth-anything-v2-small"
     calibration: tuple[str, ...] = ()  # per camera "NAME=cal.yaml" from `cerlp-vln calibrate` (depth models)
     scorer: str = "auto"                 # auto (CLIP if its weights load, else point-to-point only) | clip | none
     clip_weights: str = ""               # open_clip pretrained tag or local checkpoint

@@ -116,7 +116,8 @@ class LatestInputs:
         try:
             slot.value, slot.error = convert(msg), ""
         except (MessageError, ValueError, TypeError, AttributeError) as exc:
-            slot.value, slot.error = None, f"{type(exc).__name__}: {exc}" if not isinstance(exc, MessageError) else str(exc)
+            slot.value = None
+            slot.error = str(exc) if isinstance(exc, MessageError) else f"{type(exc).__name__}: {exc}"
         slot.received_s = now_s
         return not slot.error
 

@@ -87,8 +87,10 @@ class SimBridge(Node):
             self.pub_cam[c.name] = (
                 self.create_publisher(Image, cfg.image_topic.format(camera=c.name), sensor),
                 self.create_publisher(CameraInfo, cfg.camera_info_topic.format(camera=c.name), sensor),
-                self.create_publisher(Image, cfg.depth_topic.format(camera=c.name), sensor) if cfg.publish_depth else None)
-        self.create_subscription(TwistStamped if cfg.twist_stamped else Twist, cfg.cmd_vel_topic, self._on_cmd, reliable)
+                self.create_publisher(Image, cfg.depth_topic.format(camera=c.name), sensor)
+                if cfg.publish_depth else None)
+        self.create_subscription(TwistStamped if cfg.twist_stamped else Twist, cfg.cmd_vel_topic, self._on_cmd,
+                                 reliable)
         self.cmd, self.cmd_s = (0.0, 0.0), -math.inf
         self.t_s, self.steps, self.collided = 0.0, 0, False
         self.cmd_error = ""

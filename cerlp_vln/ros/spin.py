@@ -23,7 +23,8 @@ def ros_missing_hint() -> str:
     return ("install the ROS extra (pip install 'cerlp-vln[ros]') or source /opt/ros/jazzy/setup.bash")
 
 
-def spin_node(make_node: Callable[[], object], ros_args: list[str], ready: Callable[[object], None] | None = None) -> int:
+def spin_node(make_node: Callable[[], object], ros_args: list[str],
+              ready: Callable[[object], None] | None = None) -> int:
     """Create the node with ``ros_args`` (``--ros-args ...``), spin it, stop it cleanly; exit code."""
     rclpy.init(args=["cerlp-vln", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()

@@ -145,13 +145,15 @@ def test_bad_messages_give_a_status_error_and_zero_velocity(graph):
         assert (last.linear.x, last.angular.z) == (0.0, 0.0)
         assert proc.poll() is None   # no crash
     # A good image again: moving again.
-    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0,
+                           every=lambda: _publish_inputs(client, rgb, depth))
 
 
 def test_watchdog_stops_the_robot_when_images_stop(graph):
     client, proc, log = graph
     rgb, depth = frames()
-    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0,
+                           every=lambda: _publish_inputs(client, rgb, depth))
     assert any(m.linear.x != 0.0 or m.angular.z != 0.0 for m in client.received["cmd_vel"][-5:])
     n_status = len(client.received["cerlp/status"])
     # Odometry keeps coming; the camera goes quiet.
@@ -167,7 +169,8 @@ def test_watchdog_stops_the_robot_when_images_stop(graph):
 def test_shutdown_publishes_a_zero_command_and_closes_the_bag(graph):
     client, proc, log = graph
     rgb, depth = frames()
-    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0, every=lambda: _publish_inputs(client, rgb, depth))
+    assert client.wait_for(lambda: _status(client).startswith("ok"), 20.0,
+                           every=lambda: _publish_inputs(client, rgb, depth))
     n_status = len(client.received["cerlp/status"])
     assert stop_process(proc) == 0, log.read_text()
     client.wait_for(lambda: any("shutdown" in s for s in _fresh_status(client, n_status)), 5.0)
