@@ -1,0 +1,43 @@
+"""Navigator modes: an instruction starts VLN mode, a goal pose ends it (the ROS node takes both)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cerlp_vln.app.navigator import Navigator, TickInput
+from cerlp_vln.embodiment import load_embodiment
+from cerlp_vln.planning import make_planner
+from cerlp_vln.vln.config import load_vln_config
+from cerlp_vln.vln.high_level import HighLevelPlanner
+from cerlp_vln.vln.scorer import make_scorer
+
+
+def _nav() -> Navigator:
+    emb = load_embodiment("jackal")
+    hl = HighLevelPlanner(load_vln_config(), emb.cameras[0], make_scorer("oracle"))
+    return Navigator(emb, make_planner("dwa"), None, None, hl, 1.0, 0.1, goal_tolerance_m=0.3)
+
+
+def test_goal_pose_ends_vln_mode():
+    nav = _nav()
+    assert not nav.decision_due(0.0)          # no instruction yet: the high level has nothing to do
+    nav.set_instruction("find a chair")
+    assert nav.decision_due(0.0)
+    nav.set_goal_world(np.array([0.2, 0.1]))
+    assert not nav.decision_due(0.0)          # point-to-point now: the high level must not move the goal
+    # 0.2236 m from the goal (hypot(0.2, 0.1)) < 0.3 m tolerance: reached, stopped, goal kept.
+    depth = np.full((240, 320), 5.0, np.float32)
+    out = nav.tick(TickInput(0.0, np.zeros(3), (0.0, 0.0), depth_m={"front": depth}))
+    assert out.status == "reached" and out.cmd == (0.0, 0.0) and out.high_level is None
+    np.testing.assert_array_equal(out.goal_world, [0.2, 0.1])
+
+
+def test_camera_intrinsics_from_camera_info_reach_the_scan():
+    nav = _nav()
+    half = nav.embodiment.cameras[0].intrinsics.scaled(160, 120)
+    nav.set_camera_intrinsics("front", half)
+    assert nav.embodiment.camera("front").intrinsics == half
+    assert nav.v2s.embodiment is nav.embodiment
+    # A wall 2 m ahead of the camera (0.12 m ahead of the drive centre) seen at the new size: 2.12 m.
+    scan = nav.v2s({"front": np.full((120, 160), 2.0, np.float32)})
+    assert abs(float(scan.ranges[scan.grid.bin_index(np.array([0.0]))[0]]) - 2.12) < 0.02
