@@ -30,7 +30,7 @@ def frame(k: int):
     return np.array([0.05 * k, 0.0, 0.0]), rgb, depth
 
 
-def write_bag(path, storage: str) -> None:
+def write_bag(path, storage: str, compressed: bool = False) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -45,7 +45,8 @@ def write_bag(path, storage: str) -> None:
 
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(path, version=9, storage_plugin=plugin) as w:
-        c_img = w.add_connection("/front/image_raw", "sensor_msgs/msg/Image", typestore=ts)
+        img_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
+        c_img = w.add_connection("/front/image_raw" + ("/compressed" if compressed else ""), img_type, typestore=ts)
         c_dep = w.add_connection("/front/depth/image_raw", "sensor_msgs/msg/Image", typestore=ts)
         c_odom = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts)
         c_goal = w.add_connection("/goal_pose", "geometry_msgs/msg/PoseStamped", typestore=ts)
@@ -56,8 +57,14 @@ def write_bag(path, storage: str) -> None:
         for k in range(N_FRAMES):
             t = t0 + OFFSET_S + 0.1 * k
             pose, rgb, depth = frame(k)
-            img = T["sensor_msgs/msg/Image"](header=header(t, "front"), height=240, width=320, encoding="rgb8",
-                                             is_bigendian=0, step=960, data=rgb.reshape(-1))
+            if compressed:
+                import cv2
+
+                jpeg = cv2.imencode(".jpg", rgb[..., ::-1])[1].reshape(-1)
+                img = T[img_type](header=header(t, "front"), format="rgb8; jpeg compressed bgr8", data=jpeg)
+            else:
+                img = T[img_type](header=header(t, "front"), height=240, width=320, encoding="rgb8",
+                                  is_bigendian=0, step=960, data=rgb.reshape(-1))
             dep = T["sensor_msgs/msg/Image"](header=header(t, "front"), height=240, width=320, encoding="32FC1",
                                              is_bigendian=0, step=1280, data=depth.view(np.uint8).reshape(-1))
             odom = T["nav_msgs/msg/Odometry"](
@@ -67,7 +74,7 @@ def write_bag(path, storage: str) -> None:
                     covariance=np.zeros(36)),
                 twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=T["geometry_msgs/msg/Twist"](
                     linear=V3(x=0.5, y=0.0, z=0.0), angular=V3(x=0.0, y=0.0, z=0.0)), covariance=np.zeros(36)))
-            for c, m, tp in ((c_img, img, "sensor_msgs/msg/Image"), (c_dep, dep, "sensor_msgs/msg/Image"),
+            for c, m, tp in ((c_img, img, img_type), (c_dep, dep, "sensor_msgs/msg/Image"),
                              (c_odom, odom, "nav_msgs/msg/Odometry")):
                 w.write(c, int(round(t * 1e9)), ts.serialize_cdr(m, tp))
 
@@ -134,3 +141,18 @@ def test_cli_replay_of_a_bag_folder(tmp_path, capsys):
     # the .rrd path of `replay` is unchanged: the written log summarises
     rc = main(["replay", out["log"], "--json"])
     assert rc == 0 and json.loads(capsys.readouterr().out)["steps"] == 11
+
+
+def test_compressed_images_replay(tmp_path):
+    """A robot's bag of jpeg CompressedImage (image_transport's /compressed): decoded, same scans
+    (they come from the depth topic; the jpeg only feeds the high level and the log)."""
+    from cerlp_vln.ros.bag_replay import replay_bag
+    from cerlp_vln.ros.params import with_overrides
+
+    bag = tmp_path / "jpeg_bag"
+    write_bag(bag, "mcap", compressed=True)
+    res = replay_bag(bag, with_overrides(CFG, compressed=True))
+    assert res.ticks == 11 and not res.stopped
+    assert res.topics["/front/image_raw/compressed"] == N_FRAMES
+    ahead = build_pipeline(CFG)[0].v2s.grid.bin_index(np.array([0.0]))[0]
+    assert res.scans[0][ahead] == pytest.approx(2.12, abs=0.02)   # the wall of frame 0, as in the raw replay
