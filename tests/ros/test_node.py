@@ -296,3 +296,26 @@ def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
         client.executor.remove_node(node)
         node.destroy_node()
         client.close()
+
+
+def test_twist_stamped_by_parameter(ros_env):
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.parameter import Parameter
+
+    from cerlp_vln.ros.node import NavigatorNode
+
+    client = GraphClient({"cmd_vel": TwistStamped}, {})
+    node = NavigatorNode(parameter_overrides=[
+        Parameter("robot", value="jackal"), Parameter("planner", value="dwa"), Parameter("depth", value="ground-truth"),
+        Parameter("scorer", value="none"), Parameter("twist_stamped", value=True)])
+    client.executor.add_node(node)
+    try:
+        # No inputs at all: the node's timer publishes zeros; this one is over the limit (v_max 0.5).
+        assert client.wait_for(lambda: any(m.twist.linear.x == 0.5 for m in client.received["cmd_vel"]), 10.0,
+                               every=lambda: node.publish_command(10.0, 0.25))
+        m = next(m for m in client.received["cmd_vel"] if m.twist.linear.x == 0.5)
+        assert m.twist.angular.z == 0.25 and m.header.frame_id == "base_link"
+    finally:
+        client.executor.remove_node(node)
+        node.destroy_node()
+        client.close()
