@@ -140,14 +140,16 @@ class NavigatorNode(Node):
             self._status("stopped", "; ".join(problems))
             return
         try:
-            t0 = time.perf_counter()
-            out = self.nav.tick(tick_input(self.inputs, self.nav, now_s))
-            tick_ms = (time.perf_counter() - t0) * 1e3
+            self._tick(now_s)
         except Exception as exc:  # a failing pipeline stops the robot, it does not kill the node
             self.publish_command(0.0, 0.0)
             self._status("error", f"pipeline raised {type(exc).__name__}: {exc}")
             self.get_logger().error(f"tick failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
-            return
+
+    def _tick(self, now_s: float) -> None:
+        t0 = time.perf_counter()
+        out = self.nav.tick(tick_input(self.inputs, self.nav, now_s))
+        tick_ms = (time.perf_counter() - t0) * 1e3
         lim = self.nav.embodiment.limits
         v, w = safe_command(out.cmd, lim.v_max, lim.w_max)
         self.publish_command(v, w)
@@ -156,7 +158,6 @@ class NavigatorNode(Node):
         scan.header.stamp, scan.header.frame_id = stamp, self.cfg.base_frame
         self._publish(self.pub_scan, self.cfg.scan_out_topic, scan)
         self._publish_markers(out, stamp)
-        state = out.status
         detail = {"v_mps": round(v, 4), "w_radps": round(w, 4), "tick_ms": round(tick_ms, 1)}
         if self.image_stamps:  # the oldest camera frame this command was computed from
             detail["image_stamp_s"] = min(self.image_stamps.values())
@@ -164,7 +165,7 @@ class NavigatorNode(Node):
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
         if self.instruction_error:  # a rejected instruction or goal: the robot keeps its current task
             detail["error"] = self.instruction_error
-        self._status(state, json.dumps(detail))
+        self._status(out.status, json.dumps(detail))
         self.ticks += 1
 
     def _publish_markers(self, out, stamp) -> None:

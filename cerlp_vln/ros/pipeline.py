@@ -115,7 +115,7 @@ class LatestInputs:
         slot = self.slots.setdefault(name, _Latest())
         try:
             slot.value, slot.error = convert(msg), ""
-        except (MessageError, ValueError, TypeError, AttributeError) as exc:
+        except Exception as exc:  # whatever a malformed message makes a converter raise, it is a bad input
             slot.value = None
             slot.error = str(exc) if isinstance(exc, MessageError) else f"{type(exc).__name__}: {exc}"
         slot.received_s = now_s
