@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 
 ## run: the main job, one VLN episode in the simulator ("find a chair"), logged to logs/
 run: $(STAMP)
-	$(VENV)/bin/cerlp-vln run "find a chair"
+	$(VENV)/bin/cerlp-vln run "find a chair" --scene 3
 
 ## demo: the first step alone on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
 demo: $(STAMP)
