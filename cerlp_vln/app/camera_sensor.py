@@ -32,7 +32,8 @@ def camera_bins(emb: Embodiment, grid: ScanGrid) -> np.ndarray:
 class CameraScanner:
     """Per tick: pose -> the planner's scan from cameras (+ lidar outside their view)."""
 
-    def __init__(self, emb: Embodiment, world_spec, sensor: str, depth: str = "simulated", seed: int = 0):
+    def __init__(self, emb: Embodiment, world_spec, sensor: str, depth: str = "simulated", seed: int = 0,
+                 noise_seed=None):
         from cerlp_vln.app.episode import calibrate_in_sim
         from cerlp_vln.perception.depth import make_depth_model
         from cerlp_vln.perception.visual_to_scan import VisualToScan
@@ -53,6 +54,8 @@ class CameraScanner:
             if key not in _CALIBRATIONS:
                 _CALIBRATIONS[key] = calibrate_in_sim(emb, self.model)
             self.corrections = _CALIBRATIONS[key]
+            if hasattr(self.model, "reseed_noise"):   # the trial's frames must not depend on the trial order
+                self.model.reseed_noise(noise_seed if noise_seed is not None else seed)
         self.v2s = VisualToScan(emb)
         self.grid = self.v2s.grid
         self.lidar_mask = ~camera_bins(emb, self.grid)   # bins left to the lidar

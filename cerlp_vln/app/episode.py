@@ -122,6 +122,8 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
 
     t_wall = time.perf_counter()
     nav: Navigator = navigator_factory(embodiment, None)
+    if hasattr(nav.depth_model, "reseed_noise"):   # same frames whatever ran before in this process
+        nav.depth_model.reseed_noise([room_seed, 1])
     target = nav.set_instruction(instruction)
     if not target.known:
         raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {target.text!r} "

@@ -118,7 +118,8 @@ def run_trial(spec: TrialSpec) -> dict:
     if spec.sensor != "lidar":
         from cerlp_vln.app.camera_sensor import CameraScanner
 
-        camera = CameraScanner(emb, world.spec, spec.sensor, spec.depth, seed=spec.seed)
+        camera = CameraScanner(emb, world.spec, spec.sensor, spec.depth, seed=spec.seed,
+                               noise_seed=[spec.seed, spec.world, spec.run])
     try:
         status, t_act, traj = run_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
                                           planner, rng, spec.range_noise_m, camera=camera)

@@ -52,5 +52,11 @@ def test_camera_scan_sees_the_barn_cylinders_where_the_lidar_does(barn_dir):
 
 @pytest.mark.slow
 def test_one_camera_plus_lidar_barn_trial_end_to_end(barn_dir):
-    row = run_trial(TrialSpec(str(barn_dir), 1, 0, "dwa", "jackal", 0.5, 0, sensor="camera+lidar"))
+    from cerlp_vln.app import camera_sensor
+
+    spec = TrialSpec(str(barn_dir), 1, 0, "dwa", "jackal", 0.5, 0, sensor="camera+lidar")
+    row = run_trial(spec)
     assert row["status"] == "success" and row["metric_paper"] > 0.3
+    # A trial is the same whether the process calibrated just before it or long ago.
+    camera_sensor._CALIBRATIONS.clear()
+    assert run_trial(spec) == row

@@ -43,6 +43,11 @@ class SimulatedRelativeDepth:
         self.seed = seed
         self._rng = np.random.default_rng(seed)
 
+    def reseed_noise(self, seed) -> None:
+        """Restart the noise stream (the hidden maps stay): an episode seeded this way sees the
+        same noise whatever ran before it in the process (a calibration, other episodes)."""
+        self._rng = np.random.default_rng(seed)
+
     def hidden_map(self, camera: str | None) -> tuple[float, float]:
         """The (s1, s2) of ``camera`` (for evaluation only: calibration must not read it)."""
         key = camera or ""
