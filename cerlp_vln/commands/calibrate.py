@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 
 from cerlp_vln.errors import InputError
 from cerlp_vln.fileio import load_image_npy
@@ -26,7 +27,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="marker side length in metres (black square); required without --sim (default there: 0.5)")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="ArUco dictionary (default: %(default)s)")
     p.add_argument("--rel-depth", type=Path,
-                   help="required without --sim: folder holding NAME.npy, the depth model's relative inverse depth, for each image NAME")
+                   help="folder holding NAME.npy, the depth model's relative inverse depth, for each image NAME")
+    p.add_argument("--depth-model",
+                   help="instead of --rel-depth: run this depth model on each image (depth-anything-v2-small|base|large "
+                        "from the local cache, or a local checkpoint folder)")
     p.add_argument("--ridge", type=float, default=1e-3, help="ridge lambda; 0 = plain least squares (default: %(default)s)")
     p.add_argument("--min-spread", type=float, default=0.5,
                    help="the marker depths must span at least this many metres (default: %(default)s)")
@@ -47,12 +51,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _load_samples(images_dir: Path, rel_dir: Path):
+def _load_samples(images_dir: Path, rel_dir: Path | None, depth_model=None):
+    """(name, BGR image, relative inverse depth) per image: from NAME.npy in ``rel_dir``, or
+    computed by ``depth_model`` (RGB in)."""
     import cv2
 
     if not images_dir.is_dir():
         raise InputError(f"--images {images_dir}: not a folder")
-    if not rel_dir.is_dir():
+    if depth_model is None and not rel_dir.is_dir():
         raise InputError(f"--rel-depth {rel_dir}: not a folder")
     paths = sorted(p for p in images_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
     if not paths:
@@ -62,6 +68,9 @@ def _load_samples(images_dir: Path, rel_dir: Path):
         image = cv2.imread(str(p), cv2.IMREAD_COLOR)
         if image is None:
             raise InputError(f"{p}: cannot be read as an image")
+        if depth_model is not None:
+            samples.append((p.name, image, depth_model(np.ascontiguousarray(image[..., ::-1]))))
+            continue
         rel_path = rel_dir / f"{p.stem}.npy"
         if not rel_path.is_file():
             raise InputError(f"{p.name}: its relative depth {rel_path} is missing")
@@ -73,7 +82,9 @@ def run(args: argparse.Namespace) -> int:
     if args.sim:
         return run_sim(args)
     missing = [flag for flag, v in (("--camera", args.camera), ("--images", args.images),
-                                    ("--marker-size", args.marker_size), ("--rel-depth", args.rel_depth)) if v is None]
+                                    ("--marker-size", args.marker_size)) if v is None]
+    if (args.rel_depth is None) == (args.depth_model is None):
+        missing.append("exactly one of --rel-depth / --depth-model")
     if missing:
         raise InputError(f"{', '.join(missing)} required (or --sim to calibrate simulated cameras)")
     from cerlp_vln.embodiment import load_camera_info
@@ -82,7 +93,12 @@ def run(args: argparse.Namespace) -> int:
 
     intr = load_camera_info(args.camera)
     detector = MarkerDetector(intr, args.marker_size, args.dictionary)
-    samples = _load_samples(args.images, args.rel_depth)
+    model = None
+    if args.depth_model:
+        from cerlp_vln.perception.depth import make_depth_model
+
+        model = make_depth_model(args.depth_model)
+    samples = _load_samples(args.images, args.rel_depth, model)
     for name, image, _ in samples:
         if image.shape[:2] != (intr.height, intr.width):
             raise InputError(f"{name}: image is {image.shape[1]}x{image.shape[0]} but {args.camera} says "
@@ -91,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     summary = res.summary()
     if args.out:
         save_calibration(args.out, CalibrationFile(
-            s1=res.correction.s1, s2=res.correction.s2, camera=str(args.camera), depth_source=str(args.rel_depth),
+            s1=res.correction.s1, s2=res.correction.s2, camera=str(args.camera), depth_source=str(args.depth_model or args.rel_depth),
             n_images=res.n_images, n_corners=res.n_corners, depth_min_m=res.depth_min_m,
             depth_max_m=res.depth_max_m, rmse_inv_depth=res.rmse_inv_depth, rmse_depth_m=res.rmse_depth_m,
             ridge=res.ridge))

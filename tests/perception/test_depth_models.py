@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,32 @@ def test_depth_anything_small_architecture_random_weights(tmp_path):
     empty.mkdir()
     with pytest.raises(CerlpError, match="--local-dir DIR"):
         make_depth_model(str(empty))  # a folder without a checkpoint
+
+
+@pytest.mark.slow
+def test_calibrate_runs_a_depth_model_on_the_images(tmp_path, capsys):
+    """`calibrate --depth-model DIR`: the model (real architecture, random weights: the fit is
+    meaningless, the wiring is not) runs on every image instead of reading --rel-depth."""
+    pytest.importorskip("transformers")
+    torch = pytest.importorskip("torch")
+    import cv2
+
+    from cerlp_vln.cli import main
+    from cerlp_vln.config import CONFIG_ROOT
+    from cerlp_vln.embodiment import load_camera_info
+    from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2, small_config
+    from cerlp_vln.perception.synthetic_scenes import board_facing_camera, render_aruco_view
+
+    torch.manual_seed(0)
+    DepthAnythingV2.from_config(small_config(), input_size=70, device="cpu").model.save_pretrained(tmp_path / "da")
+    cam = CONFIG_ROOT / "cameras" / "flea3_75deg.yaml"
+    intr = load_camera_info(cam)
+    (tmp_path / "img").mkdir()
+    for i, z in enumerate([0.8, 2.5]):
+        img, _ = render_aruco_view(intr, [board_facing_camera(0, 0.3, 0.0, 0.0, z)])
+        cv2.imwrite(str(tmp_path / "img" / f"v{i}.png"), img)
+    rc = main(["calibrate", "--camera", str(cam), "--images", str(tmp_path / "img"), "--marker-size", "0.3",
+               "--depth-model", str(tmp_path / "da"), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n_images"] == 2 and out["n_corners"] == 8 and np.isfinite(out["s1"])
