@@ -27,7 +27,8 @@ class EpisodeSpec:
     planner: str = "dclp"
     scorer: str = "oracle"
     depth: str = "simulated"
-    policy: str = "paper"
+    policy: str | None = None        # None: the VLN config's
+    vln_config: str = "default"
     max_time_s: float = 90.0
     log_dir: str | None = None
     clip_weights: str | None = None
@@ -66,10 +67,10 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.vln.config import load_vln_config
 
     cfg = EpisodeConfig(max_time_s=spec.max_time_s, depth=spec.depth)
-    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy)
+    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
-        vln_cfg = load_vln_config("default", [f"policy={spec.policy}"])
+        vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = build_scorer(spec.scorer, vln_cfg, spec.clip_weights)
         nav, depth_label = build_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg)
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
@@ -93,7 +94,8 @@ def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_l
     p = summary["path_length_m"]
     spl = float(success) * shortest_m / max(p, shortest_m) if math.isfinite(shortest_m) and shortest_m > 0 else float(success)
     return {"robot": spec["robot"], "room_seed": spec["room_seed"], "target": spec["target"],
-            "planner": spec["planner"], "policy": spec.get("policy", "paper"), "outcome": summary["outcome"],
+            "planner": spec["planner"], "policy": spec.get("policy") or spec.get("vln_config", "default"),
+            "outcome": summary["outcome"],
             "steps": summary["steps"], "sim_time_s": summary["sim_time_s"], "path_length_m": p,
             "shortest_m": round(shortest_m, 3) if math.isfinite(shortest_m) else None, "spl": round(spl, 4),
             "wall_s": round(wall_s, 2), "scorer": scorer_label, "depth": depth_label, "log": summary.get("log", "")}

@@ -43,8 +43,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint")
     v.add_argument("--planner", default="dclp", help="local planner (default: %(default)s)")
     v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
-    v.add_argument("--policy", default="paper", choices=["paper", "look_around"],
-                   help="high-level policy: the paper's rules or our look-around extension (default: %(default)s)")
+    v.add_argument("--vln-config", default="default",
+                   help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
+    v.add_argument("--policy", default=None, choices=["paper", "look_around"],
+                   help="override the config's high-level policy")
     v.add_argument("--max-time", type=float, default=90.0, help="simulated seconds per episode")
     v.add_argument("--workers", type=int, default=1, help="parallel processes")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
@@ -98,14 +100,15 @@ def _vln(args: argparse.Namespace) -> int:
         for r in robots:
             load_embodiment(r)  # bad names fail here, before any episode runs
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
-                                 depth=args.depth, policy=args.policy, max_time_s=args.max_time,
+                                 depth=args.depth, policy=args.policy, vln_config=args.vln_config,
+                                 max_time_s=args.max_time,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights)
         rows_path = Path(args.json).with_suffix(".rows.jsonl") if args.json else None
         if rows_path and rows_path.exists():
             rows_path.unlink()
         rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty())
         what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
-                f"policy {args.policy}, depth {args.depth}")
+                f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "") + f", depth {args.depth}")
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
     title = f"eval vln: {what} ({wall_s:.0f} s wall, {args.workers} workers)"

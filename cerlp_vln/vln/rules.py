@@ -46,6 +46,10 @@ class RulesConfig:
     d_mid_m: float = field(default=2.0, metadata=non_negative())            # d = d_mid_m + d_mid_gain_m S
     d_mid_gain_m: float = 0.5
     d_explore_m: float = field(default=3.0, metadata=positive())            # S_max <= s_turn: straight ahead
+    # Ours, not the paper's (0 = the paper): the center counts as best when its score is within this
+    # of the maximum. A target filling the whole view scores ~1 in every region; without a margin the
+    # argmax among near-equal scores flips sides and the stop rule (center best) never fires.
+    center_margin: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
 
     def __post_init__(self) -> None:
         if not self.s_near >= self.s_turn:
@@ -140,16 +144,19 @@ def check_scores(scores: np.ndarray) -> np.ndarray:
     return s
 
 
-def best_region(scores: np.ndarray) -> int:
-    """Index of the highest score; ties prefer the center, then left, then right."""
+def best_region(scores: np.ndarray, center_margin: float = 0.0) -> int:
+    """Index of the highest score; ties prefer the center, then left, then right. With a
+    ``center_margin`` (ours; 0 is the paper), the center wins when within it of the maximum."""
     s = check_scores(scores)
+    if center_margin > 0 and s[_CENTER] >= s.max() - center_margin:
+        return _CENTER
     return max(_TIE_ORDER, key=lambda i: (s[i], -_TIE_ORDER.index(i)))
 
 
 def paper_command(scores: np.ndarray, headings_rad: np.ndarray, cfg: RulesConfig = RulesConfig()) -> HighLevelCommand:
     """The paper's piecewise rules, exactly (strict '>' at both thresholds, as in the paper)."""
     s = check_scores(scores)
-    best = best_region(s)
+    best = best_region(s, cfg.center_margin)
     s_max = float(s[best])
     theta = float(headings_rad[best]) if s_max > cfg.s_turn else 0.0
     if s_max > cfg.s_near:

@@ -216,3 +216,12 @@ def test_make_policy_default_is_the_paper():
     # The paper's policy never turns on a low score, however long it lasts.
     pol = make_policy("paper")
     assert {pol.decide(np.array([0.1, 0.2, 0.3]), HEAD).rule for _ in range(10)} == {"explore"}
+
+
+def test_center_margin_lets_the_center_win_near_ties_and_defaults_to_the_paper():
+    from cerlp_vln.vln.rules import best_region
+
+    near_tie = np.array([0.2, 0.97, 0.99])
+    assert best_region(near_tie) == 2                       # the paper: plain argmax, right
+    assert best_region(near_tie, center_margin=0.05) == 1   # ours: 0.97 >= 0.99 - 0.05
+    assert best_region(np.array([0.2, 0.90, 0.99]), center_margin=0.05) == 2   # 0.90 < 0.94: not a tie
