@@ -15,7 +15,7 @@ from cerlp_vln import __version__
 from cerlp_vln.errors import CerlpError
 
 # Subcommands, in the order `--help` lists them.
-COMMANDS = ["calibrate", "scan", "eval", "bench"]
+COMMANDS = ["calibrate", "scan", "eval", "bench", "train"]
 
 
 def build_parser() -> argparse.ArgumentParser:

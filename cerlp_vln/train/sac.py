@@ -73,8 +73,11 @@ class Sac:
         a = self.actor.deterministic(p, s) if deterministic else self.actor.sample(p, s, self.gen)[0]
         return a.float().cpu().numpy()
 
-    def update(self, b: ReplaySamples) -> dict[str, float]:
-        """One gradient step of critics, actor and temperature on batch ``b``; returns the losses."""
+    def update(self, b: ReplaySamples, update_actor: bool = True) -> dict[str, float]:
+        """One gradient step of critics, actor and temperature on batch ``b``; returns the losses.
+
+        ``update_actor=False`` steps the critics only (warming them up under a pretrained actor,
+        so that their first, random gradients do not undo the imitation warm start)."""
         b = to_torch(b, self.device)
         alpha = self.log_alpha.detach().exp()
 
@@ -99,13 +102,14 @@ class Sac:
         if self.cfg.actor_l2 > 0:
             actor_loss = actor_loss + self.cfg.actor_l2 * sum(p.pow(2).sum() for p in self.actor.parameters())
         self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        self.actor_opt.step()
+        if update_actor:
+            actor_loss.backward()
+            self.actor_opt.step()
         self.critic.requires_grad_(True)
 
         # Temperature: drive the entropy toward target_entropy (SAC v2; SB3 sac.py).
         alpha_loss = torch.zeros(())
-        if self.alpha_opt is not None:
+        if self.alpha_opt is not None and update_actor:
             alpha_loss = -(self.log_alpha * (logp.detach() + self.cfg.target_entropy)).mean()
             self.alpha_opt.zero_grad(set_to_none=True)
             alpha_loss.backward()

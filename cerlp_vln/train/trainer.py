@@ -30,6 +30,7 @@ from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
 from cerlp_vln.planning.features import FeatureConfig, point_features
 from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, check_curriculum
 from cerlp_vln.train.env import Obs, VecEnv
+from cerlp_vln.train.imitation import ImitationConfig
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
 from cerlp_vln.train.replay import ReplayBuffer
 from cerlp_vln.train.sac import Sac, SacConfig
@@ -47,6 +48,7 @@ class LoopConfig:
     checkpoint_every_env_steps: int = field(default=50_000, metadata={"min": 1})
     episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
     save_replay: bool = True                                           # with each checkpoint (resume keeps data)
+    critic_warmup_updates: int = field(default=0, metadata={"min": 0})   # critic-only updates (after --init-actor)
     device: str = "cpu"
     torch_threads: int = field(default=2, metadata={"min": 1})
 
@@ -62,6 +64,7 @@ class TrainConfig:
     loop: LoopConfig = LoopConfig()
     curriculum: CurriculumConfig = CurriculumConfig(stages=())
     allow_reverse: bool = True
+    imitation: ImitationConfig = ImitationConfig()
 
 
 def load_train_config(path: str | Path, overrides: list[str] | None = None) -> TrainConfig:
@@ -85,7 +88,8 @@ def _points(obs: Obs) -> np.ndarray:
 
 
 def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = False, progress: bool = True,
-          rerun: bool = False, extra_sinks: list[MetricSink] | None = None) -> dict[str, Any]:
+          rerun: bool = False, extra_sinks: list[MetricSink] | None = None, init_actor: str | Path | None = None,
+          minutes: float | None = None) -> dict[str, Any]:
     """Run SAC on ``env`` until ``cfg.loop.total_env_steps``; outputs in ``out_dir``.
 
     Writes ``config.json`` (the resolved config), ``metrics.csv`` (and ``metrics.rrd`` with
@@ -105,6 +109,12 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
     curriculum = Curriculum(cfg.curriculum)
     rng = np.random.default_rng(cfg.seed + 3)                 # warm-up actions
     env_steps, owed, n_resets = 0, 0.0, 0
+    if init_actor is not None and not resume:
+        from cerlp_vln.planning.dclp.policy import load_actor
+
+        pretrained, _, _ = load_actor(init_actor)      # checks checksum and shapes
+        agent.actor.load_state_dict(pretrained.state_dict())
+    deadline = None if minutes is None else time.perf_counter() + 60.0 * minutes
     if resume:
         ck = torch.load(ckpt_path, map_location=agent.device, weights_only=False)
         agent.load_state_dict(ck["agent"])
@@ -142,7 +152,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
     next_log = (env_steps // loop.log_every_env_steps + 1) * loop.log_every_env_steps
     next_ckpt = (env_steps // loop.checkpoint_every_env_steps + 1) * loop.checkpoint_every_env_steps
     try:
-        while env_steps < loop.total_env_steps:
+        while env_steps < loop.total_env_steps and (deadline is None or time.perf_counter() < deadline):
             warm = env_steps < loop.warmup_env_steps
             if warm:
                 actions = rng.uniform(-1.0, 1.0, (n, 2)).astype(np.float32)
@@ -166,7 +176,8 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
             if not warm and len(buffer) >= cfg.sac.batch_size:
                 owed += n * loop.updates_per_step
                 while owed >= 1.0:
-                    losses = agent.update(buffer.sample(cfg.sac.batch_size))
+                    losses = agent.update(buffer.sample(cfg.sac.batch_size),
+                                          update_actor=agent.n_updates >= loop.critic_warmup_updates)
                     owed -= 1.0
             if env_steps >= next_log:
                 now = time.perf_counter()

@@ -81,3 +81,26 @@ curriculum:
       a_w_max_radps2: [0.5236, 6.2832]
       world_difficulty: 1.0
       promote_success: 1.0           # last stage: never left
+# DAgger warm start of the actor (cerlp_vln/train/imitation.py): the shipped policy's recipe.
+# Measured on this 2-core machine with other jobs running: one BC step at batch 256 costs
+# ~75 ms on 1 torch thread with bf16 autocast (~100 ms fp32; 2 threads: 130-740 ms, contention).
+imitation:
+  n_envs: 32
+  n_worlds: 48
+  steps_per_iter: 4096
+  updates_per_iter: 400
+  batch_size: 256
+  lr: 1.0e-3
+  lr_final: 1.0e-4
+  max_iters: 80
+  beta0: 1.0
+  beta_decay: 0.7
+  beta_min: 0.1
+  student_noise: 0.1
+  capacity: 400000
+  max_iters_per_stage: 8
+  eval_every: 4
+  eval_episodes: 64
+  eval_seed: 7000000
+  margin_m: 0.03
+  bf16: true

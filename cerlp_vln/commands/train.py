@@ -1,0 +1,77 @@
+"""``cerlp-vln train``: train the DCLP policy in the batched 2D simulator (procedural worlds only).
+
+Phases: ``dagger`` (behaviour cloning of a privileged expert with DAgger, ``train.imitation``;
+the shipped policy's recipe) and ``sac`` (the SAC trainer, ``train.trainer``, optionally
+warm-started from a DAgger policy with ``--init-actor``). Outputs go to ``--out``; ``--resume``
+continues a run from its checkpoint there; ``--minutes`` is a wall-clock budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from cerlp_vln.config import CONFIG_ROOT
+from cerlp_vln.errors import InputError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("train", help="train the DCLP policy (DAgger warm start, SAC) in the 2D simulator")
+    p.add_argument("--config", default=str(CONFIG_ROOT / "train" / "dclp.yaml"), help="training config YAML")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
+    p.add_argument("--out", default="runs/dclp", help="output folder (checkpoints, metrics.csv, policy.pt)")
+    p.add_argument("--phase", choices=["dagger", "sac"], default="dagger")
+    p.add_argument("--seed", type=int, default=None, help="overrides the config's seed")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
+    p.add_argument("--minutes", type=float, default=None, help="stop (with a checkpoint) after this wall time")
+    p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    p.add_argument("--init-actor", default=None, metavar="POLICY.pt", help="sac: start the actor from these weights")
+    p.add_argument("--rerun", action="store_true", help="also log the curves to a rerun .rrd file")
+    p.set_defaults(func=_train)
+
+
+def _train(args: argparse.Namespace) -> int:
+    import numba
+    import torch
+
+    from cerlp_vln.fileio import atomic_write_json
+    from cerlp_vln.planning.dclp.network import Actor
+    from cerlp_vln.planning.dclp.policy import DclpConfig
+    from cerlp_vln.train.curriculum import Curriculum
+    from cerlp_vln.train.trainer import load_train_config
+
+    overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    overrides += [f"loop.device={args.device}"]
+    cfg = load_train_config(args.config, overrides)
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise InputError("--device cuda: no CUDA device is available here")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.loop.torch_threads)
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    command = "cerlp-vln " + " ".join(sys.argv[1:]) if sys.argv[0].endswith(("cerlp-vln", "__main__.py")) else " ".join(sys.argv)
+    atomic_write_json(out / f"command_{args.phase}.json", {"command": command, "argv": sys.argv, "overrides": overrides})
+    t0 = time.perf_counter()
+    progress = sys.stderr.isatty()
+    if args.phase == "dagger":
+        from cerlp_vln.train.imitation import dagger
+
+        torch.manual_seed(cfg.seed)
+        actor = Actor(cfg.network)
+        summary = dagger(actor, DclpConfig(cfg.features, cfg.network, cfg.allow_reverse), Curriculum(cfg.curriculum),
+                         cfg.imitation, out, seed=cfg.seed, minutes=args.minutes, resume=args.resume,
+                         progress=progress, rerun=args.rerun)
+    else:
+        from cerlp_vln.train.sim_env import SimVecEnv
+        from cerlp_vln.train.trainer import train
+
+        env = SimVecEnv(cfg.imitation.n_envs, seed=cfg.seed, n_worlds=cfg.imitation.n_worlds,
+                        allow_reverse=cfg.allow_reverse, features=cfg.features)
+        summary = train(cfg, env, out, resume=args.resume, progress=progress, rerun=args.rerun,
+                        init_actor=args.init_actor, minutes=args.minutes)
+    summary["wall_s_this_call"] = time.perf_counter() - t0
+    print(json.dumps(summary, indent=1, default=str))
+    return 0

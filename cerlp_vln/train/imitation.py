@@ -1,0 +1,270 @@
+"""Warm-starting the DCLP actor by imitation: behaviour cloning with DAgger (Ross et al. 2011).
+
+Why: one SAC update costs ~30 ms on this 2-core CPU (DCLP-FACTS sec. 9), so the paper's ~1M
+updates are out of reach; a privileged expert (``train.expert``: the true map, a global
+cost-to-go and footprint-checked arcs) gives a supervised label for every state instead of a
+scalar reward per episode. DAgger: each iteration rolls out, in every environment and per
+episode, the expert with probability ``beta`` and the student otherwise; every visited state
+is labelled with the expert's action and added to one aggregated data set; the actor is then
+trained on it by maximum likelihood (its GMM ``log_prob``). ``beta`` decays, so the data come
+more and more from the student's own mistakes (the states the expert never visits).
+
+Labels are the expert's target (v/v_max, w/w_max) on a grid of candidates; they are jittered by
+half a grid step so the mixture fits a density rather than collapsing onto grid points.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from cerlp_vln.fileio import atomic_write_json
+from cerlp_vln.planning.dclp.network import Actor
+from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
+from cerlp_vln.planning.features import point_features
+from cerlp_vln.train.curriculum import Curriculum, Stage
+from cerlp_vln.train.env import Obs
+from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
+from cerlp_vln.train.sim_env import SimVecEnv, V_FRACS, W_FRACS
+
+LABEL_CLIP = 0.97     # atanh(0.97) = 2.09: the likelihood stays finite at the action bounds
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    n_envs: int = field(default=32, metadata={"min": 1})
+    n_worlds: int = field(default=48, metadata={"min": 1})
+    steps_per_iter: int = field(default=8192, metadata={"min": 1})     # env steps collected per iteration
+    updates_per_iter: int = field(default=600, metadata={"min": 1})   # BC gradient steps per iteration
+    batch_size: int = field(default=256, metadata={"min": 1})
+    lr: float = 1e-3
+    lr_final: float = 1e-4                                          # cosine over max_iters
+    max_iters: int = field(default=200, metadata={"min": 1})
+    beta0: float = 1.0               # first iteration: expert only (plain behaviour cloning)
+    beta_decay: float = 0.7          # beta_i = beta0 * decay^i ...
+    beta_min: float = 0.1            # ... never below this (keeps expert-quality states in the mix)
+    student_noise: float = 0.1       # std of Gaussian noise on the student's action (exploration)
+    capacity: int = field(default=400_000, metadata={"min": 1})
+    max_iters_per_stage: int = field(default=8, metadata={"min": 1})
+    eval_every: int = field(default=5, metadata={"min": 1})
+    eval_episodes: int = field(default=64, metadata={"min": 1})
+    eval_seed: int = 7_000_000        # held-out procedural worlds: never a training seed
+    margin_m: float = 0.03
+    bf16: bool = True                 # bfloat16 autocast of the forward pass (CPU AMX): 75 vs 100 ms/step
+
+
+class Dataset:
+    """Aggregated (observation, expert action) pairs, oldest overwritten past ``capacity``."""
+
+    def __init__(self, capacity: int, n_sectors: int, seed: int):
+        self.ranges = np.zeros((capacity, n_sectors), np.float32)
+        self.body = np.zeros((capacity, 3), np.float32)
+        self.state = np.zeros((capacity, 8), np.float32)
+        self.action = np.zeros((capacity, 2), np.float32)
+        self.size = self.pos = 0
+        self.capacity = capacity
+        self.rng = np.random.default_rng(seed)
+
+    def add(self, obs: Obs, action: np.ndarray) -> None:
+        n = len(action)
+        idx = (self.pos + np.arange(n)) % self.capacity
+        self.ranges[idx], self.body[idx], self.state[idx], self.action[idx] = obs.ranges, obs.body, obs.state, action
+        self.pos = (self.pos + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
+    def sample(self, b: int):
+        i = self.rng.integers(0, self.size, b)
+        return point_features(self.ranges[i], self.body[i]), self.state[i], self.action[i]
+
+    def __len__(self) -> int:
+        return self.size
+
+
+def act_student(actor: Actor, obs: Obs) -> np.ndarray:
+    with torch.inference_mode():
+        a = actor.deterministic(torch.from_numpy(point_features(obs.ranges, obs.body)), torch.from_numpy(obs.state))
+    return a.numpy()
+
+
+def jitter_labels(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    half = np.array([np.diff(V_FRACS).min(), np.diff(W_FRACS).min()], np.float32) / 2
+    return np.clip(a + rng.uniform(-half, half, a.shape).astype(np.float32), -LABEL_CLIP, LABEL_CLIP)
+
+
+def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_episodes: int, seed: int,
+             n_worlds: int = 32, **env_kw) -> dict[str, float]:
+    """One seeded episode per env (same worlds, bodies, starts for every policy given the seed):
+    success / collision / timeout rates and the mean episode length (steps)."""
+    env = SimVecEnv(n_episodes, seed=seed, n_worlds=n_worlds, **env_kw)
+    env.set_stage(stage)
+    obs = env.reset(seed)
+    outcome = np.zeros(n_episodes, dtype=np.int64)      # 0 running, 1 success, 2 collision, 3 timeout
+    length = np.zeros(n_episodes, dtype=np.int64)
+    while (outcome == 0).any():
+        res = env.step(policy(env, obs))
+        run = outcome == 0
+        length[run] += 1
+        outcome[run & res.reached] = 1
+        outcome[run & res.terminated & ~res.reached] = 2
+        outcome[run & res.truncated] = 3
+        obs = res.obs
+    return {"success": float(np.mean(outcome == 1)), "collision": float(np.mean(outcome == 2)),
+            "timeout": float(np.mean(outcome == 3)), "length": float(length.mean())}
+
+
+def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: ImitationConfig, out_dir: str | Path,
+           seed: int = 0, minutes: float | None = None, resume: bool = False, progress: bool = True,
+           rerun: bool = False, eval_stage: Stage | None = None, sinks: list[MetricSink] | None = None) -> dict[str, Any]:
+    """Run DAgger until ``max_iters`` or ``minutes`` of wall time; outputs in ``out_dir``.
+
+    Writes ``imitation.pt`` (actor, optimiser, curriculum, counters: resume continues from it),
+    ``imitation_metrics.csv`` (+ ``.rrd`` with ``rerun``), ``policy.pt``/``policy.json`` of the
+    best held-out policy and ``imitation_summary.json``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ck_path = out / "imitation.pt"
+    opt = torch.optim.Adam(actor.parameters(), lr=cfg.lr)
+    rng = np.random.default_rng(seed + 11)
+    data = Dataset(cfg.capacity, dclp_cfg.features.n_sectors, seed + 12)
+    it, env_steps, updates, wall_before, best = 0, 0, 0, 0.0, -1.0
+    if resume and ck_path.is_file():
+        ck = torch.load(ck_path, map_location="cpu", weights_only=False)
+        actor.load_state_dict(ck["actor"])
+        opt.load_state_dict(ck["opt"])
+        curriculum.load_state_dict(ck["curriculum"])
+        it, env_steps, updates, wall_before, best = ck["it"], ck["env_steps"], ck["updates"], ck["wall_s"], ck["best"]
+        rng.bit_generator.state = ck["rng"]
+        if (out / "imitation_data.npz").is_file():
+            z = np.load(out / "imitation_data.npz")
+            for k in ("ranges", "body", "state", "action"):
+                getattr(data, k)[: len(z[k])] = z[k]
+            data.size, data.pos = int(z["size"]), int(z["pos"])
+    cols = ["iter", "beta", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
+            "student_collision", "student_episodes", "heldout_success", "heldout_collision", "heldout_timeout"]
+    sinks = list(sinks or []) + [CsvMetrics(out / "imitation_metrics.csv", cols, env_steps if resume else None)]
+    if rerun:
+        sinks.append(RerunMetrics(out / ("imitation.rrd" if not resume else f"imitation_resume{it}.rrd"),
+                                  f"imitation_seed{seed}"))
+    env = SimVecEnv(cfg.n_envs, seed=seed + it, n_worlds=cfg.n_worlds, margin_m=cfg.margin_m,
+                    allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
+    env.set_stage(curriculum.stage)
+    obs = env.reset(seed + 1000 * (it + 1))
+    eval_stage = eval_stage or curriculum.cfg.stages[-1]
+    t0 = time.perf_counter()
+    deadline = None if minutes is None else t0 + 60.0 * minutes
+    from tqdm import tqdm
+    bar = tqdm(total=cfg.max_iters, initial=it, desc="dagger", unit="iter", disable=not progress)
+
+    def save(final: bool = False) -> None:
+        tmp = out / ".imitation.pt.tmp"
+        torch.save({"actor": actor.state_dict(), "opt": opt.state_dict(), "curriculum": curriculum.state_dict(),
+                    "it": it, "env_steps": env_steps, "updates": updates, "best": best,
+                    "wall_s": wall_before + time.perf_counter() - t0, "rng": rng.bit_generator.state}, tmp)
+        tmp.replace(ck_path)
+        np.savez(out / ".imitation_data.tmp.npz", ranges=data.ranges[: data.size], body=data.body[: data.size],
+                 state=data.state[: data.size], action=data.action[: data.size], size=data.size, pos=data.pos)
+        (out / ".imitation_data.tmp.npz").replace(out / "imitation_data.npz")
+
+    row: dict[str, float] = {}
+    stage_iters = 0
+    if it == 0 and not (out / "expert_heldout.json").is_file():
+        ev = evaluate(lambda e, _o: e.expert_actions(), eval_stage, cfg.eval_episodes, cfg.eval_seed,
+                      allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
+        atomic_write_json(out / "expert_heldout.json", ev)
+    try:
+        while it < cfg.max_iters and (deadline is None or time.perf_counter() < deadline):
+            beta = max(cfg.beta_min, cfg.beta0 * cfg.beta_decay ** it)
+            use_expert = rng.random(cfg.n_envs) < beta
+            stu_done = []
+            actor.eval()
+            for _ in range(max(1, cfg.steps_per_iter // cfg.n_envs)):
+                a_exp = env.expert_actions()
+                data.add(obs, jitter_labels(a_exp, rng))
+                if use_expert.all():
+                    a = a_exp
+                else:
+                    a_stu = act_student(actor, obs)
+                    a_stu = np.clip(a_stu + rng.normal(0, cfg.student_noise, a_stu.shape), -1, 1).astype(np.float32)
+                    a = np.where(use_expert[:, None], a_exp, a_stu)
+                res = env.step(a)
+                done = res.terminated | res.truncated
+                for e in np.flatnonzero(done & ~use_expert):
+                    stu_done.append((bool(res.reached[e]), bool(res.terminated[e] and not res.reached[e])))
+                if done.any():
+                    k = np.flatnonzero(done)
+                    use_expert[k] = rng.random(len(k)) < beta
+                obs = res.obs
+                env_steps += cfg.n_envs
+            # Promotion: the student's success over the stage's recent episodes (Curriculum), or
+            # ``max_iters_per_stage`` iterations in it, so that a time-boxed run sees every stage.
+            stage_iters += 1
+            promoted = bool(stu_done) and curriculum.record(np.array([s for s, _ in stu_done]))
+            if not promoted and stage_iters >= cfg.max_iters_per_stage and curriculum.index + 1 < len(curriculum.cfg.stages):
+                curriculum.index += 1
+                curriculum.window.clear()
+                promoted = True
+            if promoted:
+                stage_iters = 0
+                env.set_stage(curriculum.stage)
+            # Behaviour cloning on the aggregated data (cosine learning rate).
+            actor.train()
+            frac = min(it / max(cfg.max_iters - 1, 1), 1.0)
+            for g in opt.param_groups:
+                g["lr"] = cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + np.cos(np.pi * frac))
+            losses = []
+            for _ in range(cfg.updates_per_iter):
+                p, s, a = data.sample(cfg.batch_size)
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+                    loss = -actor.log_prob(torch.from_numpy(p), torch.from_numpy(s), torch.from_numpy(a)).mean()
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(actor.parameters(), 10.0)
+                opt.step()
+                losses.append(float(loss.detach()))
+                updates += 1
+            actor.eval()
+            it += 1
+            sr = np.array(stu_done, dtype=float).reshape(-1, 2)
+            row = {"iter": it, "beta": beta, "stage": curriculum.index, "env_steps": env_steps, "updates": updates,
+                   "wall_s": wall_before + time.perf_counter() - t0, "bc_loss": float(np.mean(losses)),
+                   "student_success": float(sr[:, 0].mean()) if len(sr) else float("nan"),
+                   "student_collision": float(sr[:, 1].mean()) if len(sr) else float("nan"),
+                   "student_episodes": len(sr), "heldout_success": float("nan"),
+                   "heldout_collision": float("nan"), "heldout_timeout": float("nan")}
+            if it % cfg.eval_every == 0 or it == cfg.max_iters:
+                ev = evaluate(lambda _e, o: act_student(actor, o), eval_stage, cfg.eval_episodes, cfg.eval_seed,
+                              allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
+                row.update(heldout_success=ev["success"], heldout_collision=ev["collision"], heldout_timeout=ev["timeout"])
+                if ev["success"] >= best:
+                    best = ev["success"]
+                    save_policy(actor, dclp_cfg, out / "policy.pt",
+                                {"phase": "dagger", "iter": it, "env_steps": env_steps, "updates": updates,
+                                 "wall_s": row["wall_s"], "seed": seed, "heldout": ev,
+                                 "imitation_config": dataclasses.asdict(cfg)})
+                save()
+            for s in sinks:
+                s.log(env_steps, row)
+            bar.update(1)
+            bar.set_postfix(beta=f"{beta:.2f}", st=curriculum.index, loss=f"{row['bc_loss']:.2f}",
+                            stu=f"{row['student_success']:.2f}", ho=f"{row['heldout_success']:.2f}")
+    except KeyboardInterrupt:
+        save()
+        raise
+    finally:
+        bar.close()
+        for s in sinks:
+            s.close()
+    save()
+    save_policy(actor, dclp_cfg, out / "policy_last.pt", {"phase": "dagger", "iter": it, "env_steps": env_steps,
+                                                          "updates": updates, "seed": seed})
+    summary = {"iters": it, "env_steps": env_steps, "updates": updates, "best_heldout_success": best,
+               "wall_s": wall_before + time.perf_counter() - t0, "stage": curriculum.index, **row}
+    atomic_write_json(out / "imitation_summary.json", summary)
+    return summary

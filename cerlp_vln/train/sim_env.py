@@ -1,0 +1,211 @@
+"""``SimVecEnv``: the training environments on the batched 2D simulator (``train.env.VecEnv``).
+
+Every environment runs its own episode: a procedural world from the stage's pool (BARN-like
+cylinder fields, clutter, corridors with doorways, gap walls; never a BARN world, BARN is the
+held-out evaluation), a body and limits drawn from the curriculum stage, a start with room
+for that body and a goal the body can reach (checked on the expert's navigation function).
+Control period 0.1 s and lidar noise as in ``app.evaluate_barn``; the lidar is 360 deg
+(DRL-DCLP's, DCLP-FACTS sec. 1). Finished episodes are reset at once (auto-reset).
+
+The env also answers ``expert_actions()``: the privileged planner's action (``train.expert``)
+for the current state of every env, in the policy's action space, for imitation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cerlp_vln.embodiment import Lidar, Mount
+from cerlp_vln.planning.command import limit_command, scale_action
+from cerlp_vln.planning.features import FeatureConfig, pool_sectors, state_features
+from cerlp_vln.sim.world2d import procedural
+from cerlp_vln.sim.world2d.world import BatchedWorld
+from cerlp_vln.embodiment import Body
+from cerlp_vln.train import expert
+from cerlp_vln.train.curriculum import Stage, sample_bodies, sample_limits
+from cerlp_vln.train.env import Obs, StepResult, dclp_reward
+
+DT_S = 0.1
+JACKAL_LIDAR = Lidar(beams=360, fov_deg=360.0, range_min=0.1, range_max=30.0, mount=Mount())
+KIND_WEIGHTS = {"barn_like": 0.45, "clutter": 0.35, "corridor": 0.1, "gaps": 0.1}
+V_FRACS = np.array([-0.3, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
+W_FRACS = np.linspace(-1.0, 1.0, 13)
+
+
+def make_world(kind: str, seed: int, difficulty: float, widest_m: float):
+    """A procedural world; ``gaps`` and ``corridor`` are sized for the stage's widest body."""
+    nominal = Body(0.3, 0.3, widest_m, 0.4)
+    return procedural.episode(kind, seed, difficulty, nominal)
+
+
+class SimVecEnv:
+    """``n_envs`` seeded episodes in a pool of ``n_worlds`` procedural worlds per stage."""
+
+    def __init__(self, n_envs: int, seed: int = 0, n_worlds: int = 32, features: FeatureConfig = FeatureConfig(),
+                 lidar: Lidar = JACKAL_LIDAR, range_noise_m: float = 0.01, allow_reverse: bool = True,
+                 kinds: dict[str, float] | None = None, margin_m: float = 0.03, fixed_bodies: np.ndarray | None = None,
+                 fixed_limits: np.ndarray | None = None):
+        self.n_envs = int(n_envs)
+        self.n_worlds = int(n_worlds)
+        self.features = features
+        self.lidar = lidar
+        self.range_noise_m = float(range_noise_m)
+        self.allow_reverse = allow_reverse
+        self.kinds = kinds or KIND_WEIGHTS
+        self.margin_m = margin_m
+        self.fixed_bodies, self.fixed_limits = fixed_bodies, fixed_limits
+        self.stage: Stage | None = None
+        self._pending = False
+        self.rng = np.random.default_rng(seed)
+        self.world_seed = seed * 100_003
+
+    # --- stage and worlds -------------------------------------------------------------
+    def set_stage(self, stage: Stage) -> None:
+        self.stage = stage
+        self._pending = True
+
+    def _build(self) -> None:
+        st = self.stage
+        widest = 2.0 * st.half_width_m[1]
+        names = list(self.kinds)
+        p = np.array([self.kinds[k] for k in names])
+        kinds = self.rng.choice(names, self.n_worlds, p=p / p.sum())
+        self.episodes = []
+        # Each world's difficulty is drawn from [d/2, d]: a stage keeps some easier worlds.
+        diffs = self.rng.uniform(0.5 * st.world_difficulty, st.world_difficulty, self.n_worlds)
+        for k, d in zip(kinds, diffs):
+            self.world_seed += 1
+            self.episodes.append((str(k), make_world(str(k), self.world_seed, float(d), widest)))
+        self.grids = [expert.NavGrid(ep.world, np.stack([ep.start[:2], ep.goal, ep.goal + 2.0, ep.goal - 2.0]))
+                      for _, ep in self.episodes]
+        self.sim = BatchedWorld([ep.world for _, ep in self.episodes], self.n_envs, self.lidar, dt_s=DT_S)
+        ny = max(g.ny for g in self.grids)
+        nx = max(g.nx for g in self.grids)
+        self.fields = np.zeros((self.n_envs, ny, nx), dtype=np.float32)
+        self.field_geo = np.zeros((self.n_envs, 5))
+        self.limit_steps = np.zeros(self.n_envs, dtype=np.int64)
+        self.t = np.zeros(self.n_envs, dtype=np.int64)
+        self._pending = False
+
+    def _sample(self, e: int) -> None:
+        """Draw world, body, limits, start, goal for env ``e`` until the body fits and can reach."""
+        st = self.stage
+        for _ in range(50):
+            w = int(self.rng.integers(self.n_worlds))
+            kind, ep = self.episodes[w]
+            grid = self.grids[w]
+            body = (self.fixed_bodies[e] if self.fixed_bodies is not None else sample_bodies(st, 1, self.rng)[0])
+            lim = (self.fixed_limits[e] if self.fixed_limits is not None else sample_limits(st, 1, self.rng)[0])
+            lf, lr, hw = (float(x) for x in body)
+            radius = math.hypot(max(lf, lr), hw)
+            start, goal = self._start_goal(kind, ep, grid, radius, hw)
+            if start is None:
+                continue
+            fld = grid.field(goal, hw)
+            sij = grid.cell(start[:2])
+            c0 = float(fld[sij[1], sij[0]])
+            if c0 >= expert.REACHABLE_MAX:
+                continue
+            self.fields[e, : grid.ny, : grid.nx] = fld
+            self.field_geo[e] = (grid.x0, grid.y0, grid.res_m, grid.nx, grid.ny)
+            # Timeout: 3x the cost-to-go at v_max, at least 20 s, at most 100 s (BARN's).
+            self.limit_steps[e] = int(np.clip(3.0 * c0 / lim[0] / DT_S + 100, 200, 1000))
+            self.t[e] = 0
+            self.sim.reset([e], w, start[None], goal[None],
+                           Body(lf, lr, 2.0 * hw, 0.4),
+                           _limits(lim))
+            return
+        raise RuntimeError("could not sample a feasible episode in 50 tries (stage too hard for its bodies?)")
+
+    def _start_goal(self, kind, ep, grid, radius, hw):
+        r = self.rng
+        if kind == "barn_like":
+            start = np.array([r.uniform(-3.6, -0.9), r.uniform(1.0, 4.0), r.uniform(0.8, 2.3)])
+            goal = np.array([r.uniform(-4.0, -0.5), r.uniform(10.5, 14.0)])
+        elif kind == "clutter":
+            start = np.r_[r.uniform(0.5, 7.5, 2), r.uniform(-math.pi, math.pi)]
+            goal = r.uniform(0.5, 7.5, 2)
+            if np.hypot(*(goal - start[:2])) < 3.0:
+                return None, None
+        else:
+            start = ep.start + np.r_[r.uniform(-0.3, 0.3, 2), r.uniform(-0.4, 0.4)]
+            goal = ep.goal + r.uniform(-0.3, 0.3, 2)
+        if grid.clearance(start[:2]) <= radius + 0.05 or grid.clearance(goal) <= hw + 0.05:
+            return None, None
+        return start, goal
+
+    # --- the VecEnv protocol ------------------------------------------------------------
+    def reset(self, seed: int) -> Obs:
+        self.rng = np.random.default_rng(seed)
+        self.world_seed = seed * 100_003
+        self._build()
+        for e in range(self.n_envs):
+            self._sample(e)
+        self.d_prev = self.sim.dist.copy()
+        return self._obs()
+
+    def _obs(self, ids: np.ndarray | None = None) -> Obs:
+        s = self.sim
+        ranges = s.ranges if ids is None else s.ranges[ids]
+        if self.range_noise_m > 0:
+            noisy = ranges + self.rng.normal(0.0, self.range_noise_m, ranges.shape).astype(np.float32)
+            ranges = np.where(ranges >= self.lidar.range_max, self.lidar.range_max,
+                              np.clip(noisy, self.lidar.range_min, self.lidar.range_max)).astype(np.float32)
+        sl = slice(None) if ids is None else ids
+        pose, goal, vel = s.pose[sl], s.goal[sl], s.vel[sl]
+        c, si = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        d = goal - pose[:, :2]
+        goal_base = np.stack([c * d[:, 0] + si * d[:, 1], -si * d[:, 0] + c * d[:, 1]], axis=1)
+        body = np.stack([s.body[sl, 0], s.body[sl, 1], 0.5 * s.body[sl, 2]], axis=1).astype(np.float32)
+        return Obs(pool_sectors(ranges, s.grid, self.features), body,
+                   state_features(goal_base, vel, s.limits[sl]))
+
+    def commands(self, actions: np.ndarray) -> np.ndarray:
+        """(n, 2) actions in [-1, 1] -> (n, 2) (v, w) the robot executes (as ``DclpPlanner``)."""
+        desired = scale_action(actions, self.sim.limits, self.allow_reverse)
+        return limit_command(desired, self.sim.vel, self.sim.limits, DT_S, self.allow_reverse)
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        cmd = self.commands(actions)
+        res = self.sim.step(cmd[:, 0], cmd[:, 1])
+        reward, terminated, reached = dclp_reward(self.d_prev, res.dist_to_goal, res.collided)
+        self.t += 1
+        truncated = (self.t >= self.limit_steps) & ~terminated
+        obs = self._obs()
+        final_obs = obs
+        done = terminated | truncated
+        if self._pending:                 # new stage: every episode restarts in the new worlds
+            truncated = truncated | ~terminated
+            done[:] = True
+        if done.any():
+            final_obs = Obs(*(a.copy() for a in obs))
+            if self._pending:
+                self._build()
+            for e in np.flatnonzero(done):
+                self._sample(int(e))
+            ids = np.flatnonzero(done)
+            new = self._obs(ids)
+            for a, b in zip(obs, new):
+                a[ids] = b
+        self.d_prev = self.sim.dist.copy()
+        return StepResult(obs, reward, terminated, truncated, final_obs, reached)
+
+    # --- the privileged expert ------------------------------------------------------------
+    def expert_actions(self) -> np.ndarray:
+        """(n, 2) the expert's action in [-1, 1] for the current state of every env."""
+        s = self.sim
+        horizon = np.clip(np.ceil((1.2 * s.limits[:, 0] / s.limits[:, 2] + 1.5) / DT_S), 15, 40).astype(np.int64)
+        out = np.zeros((self.n_envs, 2))
+        expert.expert_commands(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, self.fields, self.field_geo,
+                               V_FRACS, W_FRACS, horizon, DT_S, self.margin_m, 0.3, *s.packed.args(), out)
+        a = out / s.limits[:, :2]
+        if not self.allow_reverse:
+            a[:, 0] = 2.0 * a[:, 0] - 1.0
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def _limits(lim: np.ndarray):
+    from cerlp_vln.embodiment import Limits
+    return Limits(float(lim[0]), float(lim[1]), float(lim[2]), float(lim[3]))
