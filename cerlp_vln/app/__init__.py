@@ -1,5 +1,1 @@
-<<<<<<< HEAD
 """The application: one tick (Navigator), episodes, recording and replay, evaluation."""
-=======
-"""Applications: evaluation runners and (later) the Navigator."""
->>>>>>> sim
