@@ -55,6 +55,7 @@ class ImitationConfig:
     eval_every: int = field(default=5, metadata={"min": 1})
     eval_episodes: int = field(default=64, metadata={"min": 1})
     eval_seed: int = 7_000_000        # held-out procedural worlds: never a training seed
+    eval_max_steps: int | None = None  # cap on held-out episodes (tests); None: the env's time limits
     margin_m: float = 0.03
     bf16: bool = True                 # bfloat16 autocast of the forward pass (CPU AMX): 75 vs 100 ms/step
 
@@ -98,16 +99,21 @@ def jitter_labels(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_episodes: int, seed: int,
-             n_worlds: int = 32, **env_kw) -> dict[str, float]:
+             n_worlds: int = 32, max_steps: int | None = None, **env_kw) -> dict[str, float]:
     """One seeded episode per env (same worlds, bodies, starts for every policy given the seed):
-    success / collision / timeout rates and the mean episode length (steps)."""
+    success / collision / timeout rates and the mean episode length (steps). ``max_steps``
+    shortens every episode's time limit (a timeout) when given."""
     env = SimVecEnv(n_episodes, seed=seed, n_worlds=n_worlds, **env_kw)
     env.set_stage(stage)
     obs = env.reset(seed)
     outcome = np.zeros(n_episodes, dtype=np.int64)      # 0 running, 1 success, 2 collision, 3 timeout
     length = np.zeros(n_episodes, dtype=np.int64)
+    steps = 0
     while (outcome == 0).any():
         res = env.step(policy(env, obs))
+        steps += 1
+        if max_steps is not None and steps >= max_steps:
+            res = res._replace(truncated=res.truncated | ~res.terminated)
         run = outcome == 0
         length[run] += 1
         outcome[run & res.reached] = 1
@@ -176,7 +182,7 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
     stage_iters = 0
     if it == 0 and not (out / "expert_heldout.json").is_file():
         ev = evaluate(lambda e, _o: e.expert_actions(), eval_stage, cfg.eval_episodes, cfg.eval_seed,
-                      allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
+                      max_steps=cfg.eval_max_steps, allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
         atomic_write_json(out / "expert_heldout.json", ev)
     try:
         while it < cfg.max_iters and (deadline is None or time.perf_counter() < deadline):
@@ -240,7 +246,7 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
                    "heldout_collision": float("nan"), "heldout_timeout": float("nan")}
             if it % cfg.eval_every == 0 or it == cfg.max_iters:
                 ev = evaluate(lambda _e, o: act_student(actor, o), eval_stage, cfg.eval_episodes, cfg.eval_seed,
-                              allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
+                              max_steps=cfg.eval_max_steps, allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
                 row.update(heldout_success=ev["success"], heldout_collision=ev["collision"], heldout_timeout=ev["timeout"])
                 if ev["success"] >= best:
                     best = ev["success"]

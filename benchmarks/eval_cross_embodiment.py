@@ -1,0 +1,44 @@
+"""Cross-embodiment table (issue 4): DCLP zero-shot vs DWA on every shipped robot's body.
+
+    python benchmarks/eval_cross_embodiment.py --episodes 30 --workers 2 \
+        --json benchmarks/results/cross_embodiment.json [--weights PATH.pt]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's cerlp_vln
+from cerlp_vln.app.cross_embodiment import SUCCESS_M, format_table, run_table  # noqa: E402
+from cerlp_vln.fileio import atomic_write_json  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=30, help="episodes per robot")
+    ap.add_argument("--seed", type=int, default=12345)
+    ap.add_argument("--difficulty", type=float, default=0.5)
+    ap.add_argument("--robots", default=None, help="comma list (default: every robot in configs/robots)")
+    ap.add_argument("--planners", default="dclp,dwa")
+    ap.add_argument("--weights", default=None, help="DCLP weights (default: the shipped file)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    planners = {p: ({"weights": a.weights} if p == "dclp" and a.weights else {}) for p in a.planners.split(",")}
+    t0 = time.perf_counter()
+    res = run_table(a.robots.split(",") if a.robots else None, planners, a.episodes, a.seed, a.difficulty, a.workers)
+    wall = time.perf_counter() - t0
+    print(f"cross-embodiment: {a.episodes} seeded procedural episodes per robot (barn_like + clutter, difficulty "
+          f"{a.difficulty}, seed {a.seed}), success within {SUCCESS_M} m, timeout 100 s ({wall:.0f} s wall)")
+    print(format_table(res))
+    if a.json:
+        atomic_write_json(Path(a.json), {"config": vars(a), "wall_s": wall, "results": res})
+        print(f"wrote {a.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

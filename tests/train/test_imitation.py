@@ -1,0 +1,49 @@
+"""DAgger on the real simulator: a short run really trains the actor; seeded evaluation repeats."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.policy import DclpConfig, load_actor  # noqa: E402
+from cerlp_vln.train.curriculum import Curriculum, load_curriculum  # noqa: E402
+from cerlp_vln.train.imitation import ImitationConfig, act_student, dagger, evaluate  # noqa: E402
+
+NET = NetworkConfig(point_layer="linear")
+torch.set_num_threads(1)     # a shared 2-core machine: one thread is the fastest at these batch sizes
+
+
+@pytest.mark.slow
+def test_short_dagger_run_updates_the_actor_and_resumes(tmp_path):
+    torch.manual_seed(0)
+    actor = Actor(NET)
+    before = {k: v.clone() for k, v in actor.state_dict().items()}
+    cfg = ImitationConfig(n_envs=8, n_worlds=3, steps_per_iter=160, updates_per_iter=15, batch_size=64,
+                          max_iters=2, eval_every=2, eval_episodes=2, eval_max_steps=100)
+    cur = Curriculum(load_curriculum())
+    s = dagger(actor, DclpConfig(network=NET), cur, cfg, tmp_path, seed=0, progress=False,
+               eval_stage=cur.cfg.stages[0])
+    # 2 iterations x 160 env steps (8 envs x 20 steps), 2 x 15 BC updates
+    assert s["env_steps"] == 320 and s["updates"] == 30
+    changed = [k for k in before if not torch.equal(before[k], actor.state_dict()[k])]
+    assert len(changed) >= len(before) - 1          # every layer moved (rho of beta may not)
+    loaded, _, trained = load_actor(tmp_path / "policy.pt")
+    assert trained["phase"] == "dagger" and trained["updates"] == 30
+    rows = (tmp_path / "imitation_metrics.csv").read_text().strip().splitlines()
+    assert len(rows) == 3                           # header + one row per iteration
+    # resume: continues the counters, one more iteration
+    cfg3 = ImitationConfig(**{**cfg.__dict__, "max_iters": 3})
+    s3 = dagger(Actor(NET), DclpConfig(network=NET), Curriculum(load_curriculum()), cfg3, tmp_path, seed=0,
+                resume=True, progress=False, eval_stage=cur.cfg.stages[0])
+    assert s3["iters"] == 3 and s3["env_steps"] == 480 and s3["updates"] == 45
+
+
+def test_seeded_policy_rollout_is_deterministic():
+    torch.manual_seed(1)
+    actor = Actor(NET)
+    stage = load_curriculum().stages[0]
+    a = evaluate(lambda _e, o: act_student(actor, o), stage, 3, seed=11, n_worlds=2, max_steps=150)
+    b = evaluate(lambda _e, o: act_student(actor, o), stage, 3, seed=11, n_worlds=2, max_steps=150)
+    assert a == b
+    assert np.isclose(a["success"] + a["collision"] + a["timeout"], 1.0)
