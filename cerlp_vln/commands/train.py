@@ -9,6 +9,7 @@ continues a run from its checkpoint there; ``--minutes`` is a wall-clock budget.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -53,7 +54,9 @@ def _train(args: argparse.Namespace) -> int:
     torch.set_num_threads(cfg.loop.torch_threads)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
     command = "cerlp-vln " + " ".join(sys.argv[1:]) if sys.argv[0].endswith(("cerlp-vln", "__main__.py")) else " ".join(sys.argv)
-    atomic_write_json(out / f"command_{args.phase}.json", {"command": command, "argv": sys.argv, "overrides": overrides})
+    atomic_write_json(out / f"command_{args.phase}.json", {"command": command, "argv": sys.argv, "overrides": overrides,
+                                                          "config_file": str(args.config)})
+    atomic_write_json(out / f"config_{args.phase}.json", dataclasses.asdict(cfg))
     t0 = time.perf_counter()
     progress = sys.stderr.isatty()
     if args.phase == "dagger":

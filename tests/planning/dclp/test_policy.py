@@ -120,3 +120,26 @@ def test_importing_the_planning_package_does_not_import_torch():
     code = "import cerlp_vln.planning, cerlp_vln.planning.features, sys; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("robot", list_configs("robots"))
+def test_shipped_policy_loads_by_default_and_commands_every_robot(robot):
+    if not SHIPPED_WEIGHTS.is_file():
+        pytest.skip("no trained policy shipped in this checkout")
+    planner = make_planner("dclp")                  # no weights=: the shipped file
+    assert planner.source == str(SHIPPED_WEIGHTS)
+    emb = load_embodiment(robot)
+    rng = np.random.default_rng(2)
+    v0, w0, dt = 0.0, 0.0, 0.1
+    inp = PlannerInput(_scan(emb, rng), np.array([4.0, 0.5]), v0, w0, emb.body, emb.limits, dt)
+    v, w = planner.command(inp)
+    lim = emb.limits
+    assert math.isfinite(v) and math.isfinite(w)
+    assert abs(v) <= min(lim.v_max, lim.a_v_max * dt) + 1e-9 and abs(w) <= min(lim.w_max, lim.a_w_max * dt) + 1e-9
+
+
+def test_shipped_weights_record_how_they_were_trained():
+    if not SHIPPED_WEIGHTS.is_file():
+        pytest.skip("no trained policy shipped in this checkout")
+    _, _, trained = load_actor(SHIPPED_WEIGHTS)
+    assert trained["command_dagger"]["command"] and trained["updates"] > 0 and trained["env_steps"] > 0
