@@ -26,11 +26,21 @@ def main() -> int:
     ap.add_argument("--weights", default=None, help="DCLP weights (default: the shipped file)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--merge", default=None, metavar="OLD.json",
+                    help="add the rows of an earlier run (same episodes: same --episodes, --seed, --difficulty)")
     a = ap.parse_args()
     planners = {p: ({"weights": a.weights} if p == "dclp" and a.weights else {}) for p in a.planners.split(",")}
     t0 = time.perf_counter()
     res = run_table(a.robots.split(",") if a.robots else None, planners, a.episodes, a.seed, a.difficulty, a.workers)
     wall = time.perf_counter() - t0
+    if a.merge:
+        import json
+
+        old = json.loads(Path(a.merge).read_text())
+        c = old["config"]
+        if (c["episodes"], c["seed"], c["difficulty"]) != (a.episodes, a.seed, a.difficulty):
+            raise SystemExit(f"--merge {a.merge}: made with other episodes ({c})")
+        res = [r for r in old["results"] if r["planner"] not in planners] + res
     print(f"cross-embodiment: {a.episodes} seeded procedural episodes per robot (barn_like + clutter, difficulty "
           f"{a.difficulty}, seed {a.seed}), success within {SUCCESS_M} m, timeout 100 s ({wall:.0f} s wall)")
     print(format_table(res))

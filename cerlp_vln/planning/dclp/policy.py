@@ -142,12 +142,13 @@ class DclpPlanner(LocalPlanner):
         return float(v), float(w)
 
 
-def make_dclp(weights: str | Path | None = None, torch_threads: int | None = None) -> DclpPlanner:
+def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1) -> DclpPlanner:
     """The ``dclp`` planner from ``weights`` (default: the shipped file).
 
     Args:
-        torch_threads: if given, ``torch.set_num_threads`` (process-wide); one thread is the
-            fastest at batch 1 on a small CPU.
+        torch_threads: if given, ``torch.set_num_threads`` (process-wide; None leaves it). Default 1:
+            the fastest at batch 1, and on this shared 2-core machine two threads per evaluator
+            worker made a batch-1 pass ~10x slower (measured during training).
     """
     path = Path(weights) if weights is not None else SHIPPED_WEIGHTS
     if weights is None and not path.is_file():
