@@ -123,6 +123,14 @@ class Navigator:
         self.embodiment = dataclasses.replace(self.embodiment, cameras=cams)
         self.v2s.embodiment = self.embodiment  # its ray cache is keyed by the whole Camera: no stale rays
 
+    def _clear_goal(self, goal_world: np.ndarray, pose_world: np.ndarray, scan: Scan) -> np.ndarray:
+        clearance = getattr(self.high_level.cfg, "goal_clearance_m", 0.0)
+        if clearance <= 0:
+            return goal_world
+        from cerlp_vln.geometry import se2_to_world
+
+        return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance))
+
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
         return self.high_level is not None and self._vln and not self.reached and time_s >= self._next_decision_s
@@ -155,7 +163,7 @@ class Navigator:
             if cam in inp.rgb:
                 hl_step = self.high_level.step(inp.rgb[cam], inp.pose_world, inp.segmentation.get(cam))
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
-                self.goal_world = hl_step.goal_world
+                self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
                 self.reached = hl_step.reached
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
         t3 = time.perf_counter()
@@ -175,6 +183,21 @@ class Navigator:
                 cmd = safe_command(self.planner.command(pin), lim.v_max, lim.w_max)
         timings["planner"] = (time.perf_counter() - t3) * 1e3
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status)
+
+
+def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17) -> np.ndarray:
+    """The goal moved back along its bearing to ``clearance_m`` before the nearest return within
+    +-``half_cone_rad`` of it (never behind the robot: at least 0.1 m out)."""
+    dist = float(np.hypot(*goal_base))
+    if dist <= 1e-6:
+        return goal_base
+    bearing = math.atan2(goal_base[1], goal_base[0])
+    d_ang = (scan.grid.angles() - bearing + math.pi) % (2 * math.pi) - math.pi
+    near = scan.ranges[np.abs(d_ang) <= half_cone_rad]
+    free = float(near.min()) - clearance_m if near.size else dist
+    if free >= dist:
+        return goal_base
+    return goal_base * (max(free, 0.1) / dist)
 
 
 def safe_command(cmd: tuple[float, float], v_max: float, w_max: float) -> tuple[float, float]:

@@ -43,6 +43,9 @@ class VlnConfig:
     camera: str = "front"               # camera whose image is scored
     decision_rate_hz: float = field(default=1.0, metadata=positive())
     policy: str = "paper"               # paper | look_around
+    # Ours (0 = the paper): pull a decision's goal back to this far in front of the first obstacle
+    # the scan shows along its heading, so the local planner is never sent into a wall or an object.
+    goal_clearance_m: float = field(default=0.0, metadata={"min": 0.0})
     rules: RulesConfig = RulesConfig()
     stop: StopConfig = StopConfig()
     look_around: LookAroundConfig = LookAroundConfig()

@@ -4,3 +4,4 @@
 scorer: clip:ViT-B-32
 policy: look_around
 rules: {center_margin: 0.05}
+goal_clearance_m: 0.6          # ours: goals stop 0.6 m short of the first obstacle the scan shows on their heading

@@ -57,3 +57,15 @@ def test_reached_goal_and_misbehaving_planner_give_zero():
 def test_safe_command():
     assert safe_command((math.inf, 0.0), 1.0, 1.0) == (0.0, 0.0)
     assert safe_command((-3.0, 0.5), 1.0, 1.0) == (-1.0, 0.5)
+
+
+def test_goal_is_pulled_back_in_front_of_the_first_obstacle():
+    from cerlp_vln.app.navigator import clear_goal_base
+    from cerlp_vln.scan import ScanGrid, scan_from_points
+
+    scan = scan_from_points(np.array([[2.0, 0.0]]), ScanGrid(360, 2 * math.pi, 0.0, 10.0))
+    # A goal 3 m ahead behind a return at 2 m: 2.0 - 0.6 clearance = 1.4 m ahead.
+    np.testing.assert_allclose(clear_goal_base(np.array([3.0, 0.0]), scan, 0.6), [1.4, 0.0], atol=1e-6)
+    # A goal short of the obstacle, or off to the side (90 deg), is left alone.
+    np.testing.assert_allclose(clear_goal_base(np.array([1.0, 0.0]), scan, 0.6), [1.0, 0.0])
+    np.testing.assert_allclose(clear_goal_base(np.array([0.0, 3.0]), scan, 0.6), [0.0, 3.0])
