@@ -15,9 +15,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[all,dev]'
 	touch $@
 
-## run: the main job, one VLN episode in the simulator ("find a chair"), logged to logs/
+## run: the main job, one VLN episode in the simulator ("find a chair"), logged to logs/ (DWA: see README)
 run: $(STAMP)
-	$(VENV)/bin/cerlp-vln run "find a chair" --scene 3
+	$(VENV)/bin/cerlp-vln run "find a chair" --scene 3 --planner dwa
 
 ## demo: the first step alone on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
 demo: $(STAMP)
