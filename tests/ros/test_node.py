@@ -216,7 +216,9 @@ def test_sim_ros_and_node_reach_a_goal_in_closed_loop(tmp_path):
         goal.header.frame_id = "odom"
         goal.pose.position.x, goal.pose.position.y = float(goal_xy[0]), float(goal_xy[1])
         client.pub("goal_pose", goal)
-        sim_state = lambda: json.loads(client.received["sim/status"][-1].data)  # noqa: E731
+        # sim/status may not have arrived yet when the first predicate runs: no news is no collision.
+        sim_state = lambda: (json.loads(client.received["sim/status"][-1].data)  # noqa: E731
+                             if client.received["sim/status"] else {"collided": False})
         done = client.wait_for(lambda: _status(client).startswith("reached") or sim_state()["collided"], 90.0)
         state = sim_state()
         assert done and not state["collided"], (state, _status(client))
