@@ -45,14 +45,14 @@ def ros_arguments(args: argparse.Namespace, names: list[str]) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cerlp_vln.errors import CerlpError
 
     try:
         from cerlp_vln.ros.node import NavigatorNode
         from cerlp_vln.ros.spin import spin_node
     except ImportError as exc:
-        raise CerlpError(f"rclpy is not importable ({exc}): install the ROS extra (pip install 'cerlp-vln[ros]') "
-                         "or source /opt/ros/jazzy/setup.bash") from None
+        from cerlp_vln.ros import rclpy_missing
+
+        raise rclpy_missing(exc) from None
 
     def ready(node) -> None:
         print(f"cerlp_vln node up: robot {node.nav.embodiment.name}, planner {node.cfg.planner}; "

@@ -25,14 +25,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cerlp_vln.commands.ros import ros_arguments
-    from cerlp_vln.errors import CerlpError
 
     try:
         from cerlp_vln.ros.sim_bridge import SimBridge, free_goal
         from cerlp_vln.ros.spin import spin_node
     except ImportError as exc:
-        raise CerlpError(f"rclpy is not importable ({exc}): install the ROS extra (pip install 'cerlp-vln[ros]') "
-                         "or source /opt/ros/jazzy/setup.bash") from None
+        from cerlp_vln.ros import rclpy_missing
+
+        raise rclpy_missing(exc) from None
 
     def ready(node) -> None:
         b = node.emb.body
