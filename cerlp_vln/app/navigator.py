@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
-from cerlp_vln.geometry import se2_to_base
+from cerlp_vln.geometry import se2_to_base, se2_to_world
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
@@ -124,11 +124,9 @@ class Navigator:
         self.v2s.embodiment = self.embodiment  # its ray cache is keyed by the whole Camera: no stale rays
 
     def _clear_goal(self, goal_world: np.ndarray, pose_world: np.ndarray, scan: Scan) -> np.ndarray:
-        clearance = getattr(self.high_level.cfg, "goal_clearance_m", 0.0)
+        clearance = self.high_level.cfg.goal_clearance_m
         if clearance <= 0:
             return goal_world
-        from cerlp_vln.geometry import se2_to_world
-
         return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance))
 
     def decision_due(self, time_s: float) -> bool:
