@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from cerlp_vln.embodiment import load_embodiment
+from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.vln.rules import StopRule, make_policy, region_headings_rad
 from cerlp_vln.vln.config import load_vln_config
 
@@ -35,8 +36,7 @@ def region_scores(pose, target, cam, fraction_scale, noise, rng) -> np.ndarray:
     k = cam.intrinsics
     d = target - pose[:2]
     r = float(np.hypot(*d))
-    bearing = math.atan2(d[1], d[0]) - pose[2]
-    bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+    bearing = float(wrap_angle(math.atan2(d[1], d[0]) - pose[2]))
     half = math.asin(min(1.0, TARGET_R_M / r))
     f = np.zeros(3)
     if abs(bearing) - half < math.pi / 2 - 1e-3:

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
-from cerlp_vln.geometry import se2_to_base, se2_to_world
+from cerlp_vln.geometry import se2_to_base, se2_to_world, wrap_angle
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
@@ -190,7 +190,7 @@ def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_
     if dist <= 1e-6:
         return goal_base
     bearing = math.atan2(goal_base[1], goal_base[0])
-    d_ang = (scan.grid.angles() - bearing + math.pi) % (2 * math.pi) - math.pi
+    d_ang = wrap_angle(scan.grid.angles() - bearing)
     near = scan.ranges[np.abs(d_ang) <= half_cone_rad]
     free = float(near.min()) - clearance_m if near.size else dist
     if free >= dist:

@@ -11,6 +11,8 @@ from typing import Callable
 
 import numpy as np
 
+from cerlp_vln.geometry import wrap_angle
+
 
 @dataclass(frozen=True)
 class Rollouts:
@@ -63,7 +65,7 @@ def heading(r: Rollouts, ctx: CriticContext, cfg: CriticCfg) -> np.ndarray:
     """|bearing of the local goal from the rollout's end pose| / pi, in [0, 1]."""
     end = r.traj[:, -1]
     bearing = np.arctan2(ctx.local_goal_base[1] - end[:, 1], ctx.local_goal_base[0] - end[:, 0])
-    return np.abs((bearing - end[:, 2] + np.pi) % (2 * np.pi) - np.pi) / np.pi
+    return np.abs(wrap_angle(bearing - end[:, 2])) / np.pi
 
 
 def speed(r: Rollouts, ctx: CriticContext, cfg: CriticCfg) -> np.ndarray:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cerlp_vln.geometry import wrap_angle
+
 from cerlp_vln.sim.world_spec import WorldSpec
 
 
@@ -21,7 +23,7 @@ def integrate_reference(pose: np.ndarray, vel: np.ndarray, v_cmd: np.ndarray, w_
     ws = np.where(straight, 1.0, w)
     dx = np.where(straight, v * dt * np.cos(th), v / ws * (np.sin(th + w * dt) - np.sin(th)))
     dy = np.where(straight, v * dt * np.sin(th), -v / ws * (np.cos(th + w * dt) - np.cos(th)))
-    out = np.stack([pose[:, 0] + dx, pose[:, 1] + dy, (th + w * dt + np.pi) % (2 * np.pi) - np.pi], 1)
+    out = np.stack([pose[:, 0] + dx, pose[:, 1] + dy, wrap_angle(th + w * dt)], 1)
     return out, np.stack([v, w], 1)
 
 
