@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's cerlp_vln
-from cerlp_vln.app.cross_embodiment import SUCCESS_M, format_table, run_table  # noqa: E402
+from cerlp_vln.evaluation.cross_embodiment import SUCCESS_M, format_table, run_table  # noqa: E402
 from cerlp_vln.fileio import atomic_write_json  # noqa: E402
 
 

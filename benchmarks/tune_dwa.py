@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's 
 
 import numpy as np  # noqa: E402
 
-from cerlp_vln.app.evaluate_barn import run_episode  # noqa: E402
+from cerlp_vln.evaluation.barn import run_barn_episode  # noqa: E402
 from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.planning import make_planner  # noqa: E402
 from cerlp_vln.sim.world2d import procedural  # noqa: E402
@@ -27,12 +27,12 @@ def evaluate(overrides: list[str], n: int, v_max: float, kinds: list[str], plot_
         kind = kinds[k % len(kinds)]
         ep = procedural.episode(kind, seed=1000 + k, difficulty=0.4 + 0.5 * (k / max(n - 1, 1)), body=emb.body)
         planner = make_planner("dwa", overrides=overrides) if overrides else make_planner("dwa")
-        status, t, traj = run_episode(ep.world, ep.start, ep.goal, emb, planner, np.random.default_rng(k), 0.01,
+        status, t, traj = run_barn_episode(ep.world, ep.start, ep.goal, emb, planner, np.random.default_rng(k), 0.01,
                                    success_m=0.5 if kind != "barn_like" else 1.0, timeout_s=60.0)
         counts[status] += 1
         per_kind[kind].append(status[0])
         if plot_dir and status != "success":
-            from cerlp_vln.app.barn_plot import plot_episode
+            from cerlp_vln.evaluation.barn_plot import plot_episode
             plot_episode(Path(plot_dir) / f"{kind}_{k}.png", ep.world, emb.body, traj, ep.start, ep.goal, status,
                          f"{kind} seed {1000 + k}: {status}", 0.5 if kind != "barn_like" else 1.0)
         if status == "success":

@@ -15,8 +15,8 @@ import yaml
 from cerlp_vln.cli import main
 from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.embodiment import load_camera_info, load_embodiment
-from cerlp_vln.perception.synthetic_scenes import (Box, board_facing_camera, relative_from_metric,
-                                                   render_aruco_view, render_depth)
+from cerlp_vln.aruco_boards import board_facing_camera
+from cerlp_vln.perception.synthetic_scenes import Box, relative_from_metric, render_aruco_view, render_depth
 
 CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
 

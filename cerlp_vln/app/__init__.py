@@ -1,1 +1,1 @@
-"""The application: one tick (Navigator), episodes, recording and replay, evaluation."""
+"""The application: the assembly point, one tick (Navigator), episodes, recording and replay."""

@@ -11,7 +11,6 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -20,7 +19,7 @@ from cerlp_vln.app.navigator import Navigator, TickInput
 from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord, path_length_m
 from cerlp_vln.embodiment import Embodiment, Lidar
 from cerlp_vln.errors import InputError
-from cerlp_vln.perception.scale import ScaleCorrection
+from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.sim.world_spec import WorldSpec
 
 
@@ -33,9 +32,6 @@ class EpisodeConfig:
     reach_m: float = 1.0            # stop within this of the target object's surface
     facing_deg: float = 45.0        # ... with the object within this of the heading
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
-    depth: str = "simulated"        # simulated | ground-truth | a depth model name / folder
-    depth_noise: float = 0.01       # simulated depth: relative noise
-    decision_period_s: float = 1.0  # high-level decisions (CLIP is the costly model)
     log_images_every: int = 5       # camera frames into the recording every N ticks
 
 
@@ -81,7 +77,7 @@ def object_distances(world: WorldSpec, pose_world: np.ndarray) -> tuple[np.ndarr
         nearest.append((cx + c * qx - s * qy, cy + s * qx + c * qy))
     nearest_arr = np.asarray(nearest).reshape(-1, 2)
     bearing = np.arctan2(nearest_arr[:, 1] - y, nearest_arr[:, 0] - x) - yaw
-    return np.asarray(d), (bearing + np.pi) % (2 * np.pi) - np.pi
+    return np.asarray(d), wrap_angle(bearing)
 
 
 def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: EpisodeConfig) -> str:
@@ -91,27 +87,10 @@ def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: Episo
     return "reached" if ok.any() else "wrong_object"
 
 
-def calibrate_in_sim(emb: Embodiment, depth_model) -> dict[str, ScaleCorrection]:
-    """Alg. 1 for every camera on simulated ArUco boards at a near and a far distance."""
-    from cerlp_vln.perception.calibration import MarkerDetector, calibrate
-    from cerlp_vln.perception.sim_calibration import SimCalibrationConfig, render_calibration_views
-
-    cfg = SimCalibrationConfig()
-    out = {}
-    for cam in emb.cameras:
-        samples = []
-        for name, bgr, depth in render_calibration_views(cam, [cfg.near_m, cfg.far_m], cfg):
-            rel = depth_model(np.ascontiguousarray(bgr[..., ::-1]), depth_m=depth, camera=cam.name)
-            samples.append((name, bgr, rel))
-        res = calibrate(samples, MarkerDetector(cam.intrinsics, cfg.marker_size_m, cfg.dictionary), cfg.ridge)
-        out[cam.name] = res.correction
-    return out
-
-
-def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, navigator_factory: Callable,
-                cfg: EpisodeConfig = EpisodeConfig(), recorder=None, scorer_label: str = "",
-                progress: Callable[[float], None] | None = None) -> EpisodeResult:
-    """Run one episode; ``navigator_factory(embodiment, segment_classes) -> Navigator``.
+def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, nav: Navigator,
+                    cfg: EpisodeConfig = EpisodeConfig(), recorder=None, scorer_label: str = "",
+                    progress: Callable[[float], None] | None = None) -> EpisodeResult:
+    """Run one VLN episode with ``nav`` (from ``app.assembly``) in the seeded room.
 
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
     reproducible from (instruction, room seed, config, planner weights).
@@ -121,7 +100,6 @@ def run_episode(instruction: str, room_seed: int, embodiment: Embodiment, naviga
     from cerlp_vln.sim.world2d.world import BatchedWorld
 
     t_wall = time.perf_counter()
-    nav: Navigator = navigator_factory(embodiment, None)
     if hasattr(nav.depth_model, "reseed_noise"):   # same frames whatever ran before in this process
         nav.depth_model.reseed_noise([room_seed, 1])
     target = nav.set_instruction(instruction)

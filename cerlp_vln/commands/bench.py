@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cerlp_vln.bench import run_all
+    from cerlp_vln.evaluation.bench import run_all
     from cerlp_vln.errors import InputError
 
     unknown = sorted(set(args.which) - set(BENCHMARKS))

@@ -131,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
 def run_sim(args: argparse.Namespace) -> int:
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
-    from cerlp_vln.perception.sim_calibration import SimCalibrationConfig, run_sim_calibration
+    from cerlp_vln.app.assembly import SimCalibrationConfig
+    from cerlp_vln.evaluation.sim_calibration import run_sim_calibration
 
     if args.test_rooms < 1:
         raise InputError(f"--test-rooms must be >= 1, got {args.test_rooms}")

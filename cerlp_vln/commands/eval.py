@@ -58,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _barn(args: argparse.Namespace) -> int:
-    from cerlp_vln.app import evaluate_barn as ev
+    from cerlp_vln.evaluation import barn as ev
     from cerlp_vln.fileio import atomic_write_json
 
     if args.workers < 1:
@@ -84,7 +84,7 @@ def _barn(args: argparse.Namespace) -> int:
 def _vln(args: argparse.Namespace) -> int:
     import sys
 
-    from cerlp_vln.app import evaluate_vln as ev
+    from cerlp_vln.evaluation import vln as ev
     from cerlp_vln.fileio import atomic_write_json
 
     if args.workers < 1 or args.episodes < 1:

@@ -60,12 +60,11 @@ def run(args: argparse.Namespace) -> int:
                   f"planner {log.config.get('planner', '?')}")
         return 0
 
+    from cerlp_vln.app.assembly import build_high_level
+    from cerlp_vln.app.episode import scaled_embodiment
     from cerlp_vln.app.rescore import rescore
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.app.episode import scaled_embodiment
     from cerlp_vln.vln.config import load_vln_config
-    from cerlp_vln.vln.high_level import HighLevelPlanner
-    from cerlp_vln.vln.prompts import load_prompts
     from cerlp_vln.vln.scorer import make_scorer
 
     overrides = list(args.set) + ([f"prompts={args.prompts}"] if args.prompts else [])
@@ -76,11 +75,11 @@ def run(args: argparse.Namespace) -> int:
     width = log.config.get("episode", {}).get("render_width")
     emb = load_embodiment(robot)
     emb = scaled_embodiment(emb, width) if width else emb
-    cam = emb.camera(cfg.camera) if any(c.name == cfg.camera for c in emb.cameras) else emb.cameras[0]
     name = args.scorer or "oracle"
     kw = {"fraction_scale": cfg.oracle.fraction_scale} if name == "oracle" else {"pretrained": args.clip_weights}
     scorer = make_scorer(name, **kw)
-    diffs = rescore(log, HighLevelPlanner(cfg, cam, scorer, load_prompts(cfg.prompts)), cam.name)
+    high_level = build_high_level(emb, cfg, scorer)
+    diffs = rescore(log, high_level, high_level.camera.name)
     changed = [d for d in diffs if d.differs]
     if args.json:
         print(json.dumps({"log": str(args.log), "scorer": scorer.label, "decisions": len(diffs),

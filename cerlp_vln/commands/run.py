@@ -51,19 +51,19 @@ def _room_seed(scene: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cerlp_vln.app.episode import EpisodeConfig, run_episode, scaled_embodiment
-    from cerlp_vln.app.factory import build_navigator, build_scorer
+    from cerlp_vln.app.assembly import sim_navigator, sim_scorer
+    from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
 
     seed = _room_seed(args.scene)
-    cfg = EpisodeConfig(max_time_s=args.max_time, depth=args.depth)
+    cfg = EpisodeConfig(max_time_s=args.max_time)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
     vln_cfg = load_vln_config(args.vln_config, args.set)
-    scorer, note = build_scorer(args.scorer, vln_cfg, args.clip_weights)
+    scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
-    nav, depth_label = build_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed)
+    nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed)
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, room seed {seed}, cameras at {cfg.render_width} px wide")
 
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         bar = tqdm(total=args.max_time, unit="sim s", desc="episode", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} sim s")
     progress = (lambda t: bar.update(t + cfg.control_period_s - bar.n)) if bar else None
     try:
-        res = run_episode(args.instruction, seed, emb, lambda e, _: nav, cfg, recorder, scorer.label, progress)
+        res = run_vln_episode(args.instruction, seed, emb, nav, cfg, recorder, scorer.label, progress)
     finally:
         if bar:
             bar.close()

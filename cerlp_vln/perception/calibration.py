@@ -14,18 +14,10 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from cerlp_vln.aruco_boards import aruco_dictionary
 from cerlp_vln.embodiment import Intrinsics
 from cerlp_vln.errors import InputError
 from cerlp_vln.perception.scale import ScaleCorrection
-
-ARUCO_DICTIONARIES = sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_"))
-
-
-def aruco_dictionary(name: str) -> "cv2.aruco.Dictionary":
-    if name not in ARUCO_DICTIONARIES:
-        raise InputError(f"--dictionary: unknown ArUco dictionary {name!r} (e.g. DICT_4X4_50, DICT_5X5_100, DICT_6X6_250)")
-    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
-
 
 def marker_object_points(size_m: float) -> np.ndarray:
     """(4, 3) corners in the marker frame, in ArUco's order (clockwise from top-left), paper Eq. 6."""

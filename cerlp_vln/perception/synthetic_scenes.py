@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from cerlp_vln.aruco_boards import ArucoBoard, aruco_dictionary, board_texture
 from cerlp_vln.embodiment import Camera, Intrinsics
-from cerlp_vln.perception.calibration import aruco_dictionary
 from cerlp_vln.perception.visual_to_scan import CameraRays, normalized_rays
 
 
@@ -53,28 +53,6 @@ def render_depth(camera: Camera, boxes: list[Box], floor: bool = True, shape: tu
     return best.reshape(rays.shape).astype(np.float32)
 
 
-@dataclass(frozen=True)
-class ArucoBoard:
-    """A marker printed in the middle of a white square board, posed in the camera optical frame."""
-
-    marker_id: int
-    marker_size_m: float
-    rotation: np.ndarray        # (3, 3) optical_from_board; board normal = +z of the board frame
-    translation_m: np.ndarray   # (3,) board centre in the optical frame
-    board_scale: float = 1.6    # board side / marker side (the white quiet zone)
-
-
-def board_facing_camera(marker_id: int, size_m: float, x: float, y: float, z: float,
-                        yaw_rad: float = 0.0, pitch_rad: float = 0.0) -> ArucoBoard:
-    """A board at (x, y, z) of the optical frame, turned by yaw (about y) and pitch (about x)."""
-    # Board frame: x right, y up, z towards the camera  ->  optical: x right, y down, z forward.
-    base = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-    cy, sy, cp, sp = np.cos(yaw_rad), np.sin(yaw_rad), np.cos(pitch_rad), np.sin(pitch_rad)
-    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cp, -sp], [0.0, sp, cp]])
-    return ArucoBoard(marker_id, size_m, ry @ rx @ base, np.array([x, y, z], float))
-
-
 def render_aruco_view(intr: Intrinsics, boards: list[ArucoBoard], dictionary: str = "DICT_4X4_50",
                       background_depth_m: float = 12.0, background_gray: int = 90,
                       supersample: int = 4) -> tuple[np.ndarray, np.ndarray]:
@@ -87,11 +65,8 @@ def render_aruco_view(intr: Intrinsics, boards: list[ArucoBoard], dictionary: st
     depth = np.full(rays.shape[0], background_depth_m)
     # Far boards first, so nearer ones paint over them.
     for b in sorted(boards, key=lambda b: -b.translation_m[2]):
-        tex_px = 400
-        marker_px = int(round(tex_px / b.board_scale))
-        tex = np.full((tex_px, tex_px), 255, np.uint8)
-        off = (tex_px - marker_px) // 2
-        tex[off:off + marker_px, off:off + marker_px] = cv2.aruco.generateImageMarker(dic, b.marker_id, marker_px)
+        tex, marker_px = board_texture(b, dic)
+        tex_px = tex.shape[0]
         ppm = marker_px / b.marker_size_m  # texture pixels per metre
         c = (tex_px - 1) / 2.0
         # texture pixel (a, b) -> board plane (x, y): x = (a - c)/ppm, y = -(b - c)/ppm

@@ -17,78 +17,54 @@ from typing import Any, Callable
 import numpy as np
 
 from cerlp_vln.app.navigator import Navigator, TickInput
-from cerlp_vln.errors import CerlpError, ConfigError
+from cerlp_vln.errors import ConfigError
+from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.ros.convert import MessageError
 from cerlp_vln.ros.params import NodeConfig
 
 
 def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
-    """The Navigator of ``cfg`` and notes on what it runs (depth label, VLN availability)."""
+    """The Navigator of ``cfg`` (through ``app.assembly``) and notes on what it runs (depth label,
+    VLN availability)."""
+    from cerlp_vln.app import assembly
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.planning import make_planner
     from cerlp_vln.vln.config import load_vln_config
 
     emb = load_embodiment(cfg.robot)
     if not emb.cameras:
         raise ConfigError(cfg.robot, "cameras", "the node needs at least one camera")
     vln_cfg = load_vln_config(cfg.vln_config)
-    notes: list[str] = []
-    high_level = None
-    if cfg.scorer not in ("auto", "clip", "none"):
-        raise ConfigError("parameters", "scorer", f"must be auto | clip | none (the oracle needs simulator "
-                                                  f"segmentation), got {cfg.scorer!r}")
-    if cfg.scorer != "none":
-        from cerlp_vln.vln.high_level import HighLevelPlanner
-        from cerlp_vln.vln.prompts import load_prompts
-        from cerlp_vln.vln.scorer import make_scorer
-
-        key = vln_cfg.scorer if vln_cfg.scorer.startswith("clip:") else "clip:ViT-B-32"
-        try:
-            kw = vln_cfg.scorer_kwargs() if vln_cfg.scorer.startswith("clip:") else {}
-            kw["pretrained"] = cfg.clip_weights or vln_cfg.pretrained
-            scorer = make_scorer(key, **kw)
-            cam = emb.camera(vln_cfg.camera) if any(c.name == vln_cfg.camera for c in emb.cameras) else emb.cameras[0]
-            high_level = HighLevelPlanner(vln_cfg, cam, scorer, load_prompts(vln_cfg.prompts))
-            notes.append(f"VLN: {scorer.label}")
-        except CerlpError as exc:
-            if cfg.scorer == "clip":
-                raise
-            reason = str(exc).splitlines()[0]
-            reason = reason if len(reason) <= 90 else reason[:87] + "..."
-            notes.append(f"VLN unavailable (CLIP did not load: {reason}); point-to-point only")
+    scorer, scorer_note = assembly.robot_scorer(cfg.scorer, vln_cfg, cfg.clip_weights)
+    high_level = assembly.build_high_level(emb, vln_cfg, scorer) if scorer is not None else None
+    if cfg.depth == assembly.GROUND_TRUTH:
+        depth = assembly.build_depth(emb, cfg.depth)
+        depth_note = "depth: metric depth topic used as is (RGB-D camera, or sim-ros: simulator ground truth)"
+    elif cfg.depth == "simulated":
+        depth = assembly.build_depth(emb, cfg.depth)
+        depth_note = f"depth: {depth.label} (needs the depth topic)"
     else:
-        notes.append("VLN off (scorer: none); point-to-point only")
-    planner = make_planner(cfg.planner)
-    model, corrections = None, None
-    if cfg.depth == "ground-truth":
-        notes.append("depth: metric depth topic used as is (RGB-D camera, or sim-ros: simulator ground truth)")
-    else:
-        from cerlp_vln.perception.depth import make_depth_model
+        depth = assembly.build_depth(emb, cfg.depth, corrections=calibration_files(cfg, emb))
+        depth_note = f"depth: {depth.label}"
+    nav = assembly.build_navigator(emb, cfg.planner, depth, high_level, vln_cfg.decision_rate_hz,
+                                   1.0 / cfg.rate_hz, cfg.goal_tolerance_m)
+    return nav, [scorer_note, depth_note]
 
-        if cfg.depth == "simulated":
-            from cerlp_vln.app.episode import calibrate_in_sim
 
-            model = make_depth_model("simulated", noise_std=0.01, seed=0)
-            corrections = calibrate_in_sim(emb, model)
-            notes.append(f"depth: {model.label}; scale calibrated in simulation (needs the depth topic)")
-        else:
-            from cerlp_vln.perception.scale import load_calibration
+def calibration_files(cfg: NodeConfig, emb) -> dict[str, ScaleCorrection]:
+    """The ``calibration`` parameter (``NAME=file.yaml`` per camera, from ``cerlp-vln calibrate``)."""
+    from cerlp_vln.perception.scale import load_calibration
 
-            model = make_depth_model(cfg.depth)
-            corrections = {}
-            for entry in cfg.calibration:
-                name, sep, path = entry.partition("=")
-                if not sep:
-                    raise ConfigError("parameters", "calibration", f"entries are NAME=file.yaml, got {entry!r}")
-                corrections[name] = load_calibration(path).correction
-            missing = [c.name for c in emb.cameras if c.name not in corrections]
-            if missing:
-                raise ConfigError("parameters", "calibration", f"no scale correction for camera(s) {missing}: "
-                                                               "run `cerlp-vln calibrate` and pass NAME=file.yaml")
-            notes.append(f"depth: {getattr(model, 'label', cfg.depth)}")
-    nav = Navigator(emb, planner, model, corrections, high_level, 1.0 / vln_cfg.decision_rate_hz,
-                    1.0 / cfg.rate_hz, cfg.goal_tolerance_m)
-    return nav, notes
+    corrections = {}
+    for entry in cfg.calibration:
+        name, sep, path = entry.partition("=")
+        if not sep:
+            raise ConfigError("parameters", "calibration", f"entries are NAME=file.yaml, got {entry!r}")
+        corrections[name] = load_calibration(path).correction
+    missing = [c.name for c in emb.cameras if c.name not in corrections]
+    if missing:
+        raise ConfigError("parameters", "calibration", f"no scale correction for camera(s) {missing}: "
+                                                       "run `cerlp-vln calibrate` and pass NAME=file.yaml")
+    return corrections
 
 
 @dataclass

@@ -2,18 +2,18 @@
 
 Reference measured in the same run: mujoco's own ``mujoco.Renderer`` making the same three
 images in three passes (RGB, depth, segmentation), as a naive adapter would. Call
-``bench_render()`` from ``cerlp_vln/bench.py`` or run ``benchmarks/bench_render.py``.
+``bench_render()`` from ``cerlp_vln/evaluation/bench.py`` or run ``benchmarks/bench_render.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+from cerlp_vln.timing import median_s
+
 
 def _median_ms(fn, repeats: int, warmup: int = 3) -> float:
-    from cerlp_vln.bench import _median_s
-
-    return _median_s(fn, repeats, warmup) * 1e3
+    return median_s(fn, repeats, warmup) * 1e3
 
 
 def bench_render(repeats: int = 30, room_seed: int = 0) -> list[dict]:

@@ -4,7 +4,7 @@ Every environment runs its own episode: a procedural world from the stage's pool
 cylinder fields, clutter, corridors with doorways, gap walls; never a BARN world, BARN is the
 held-out evaluation), a body and limits drawn from the curriculum stage, a start with room
 for that body and a goal the body can reach (checked on the expert's navigation function).
-Control period 0.1 s and lidar noise as in ``app.evaluate_barn``; the lidar is 360 deg
+Control period 0.1 s and lidar noise as in ``evaluation.barn``; the lidar is 360 deg
 (DRL-DCLP's, DCLP-FACTS sec. 1). Finished episodes are reset at once (auto-reset).
 
 The env also answers ``expert_actions()``: the privileged planner's action (``train.expert``)

@@ -9,7 +9,8 @@ from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.embodiment import load_camera_info
 from cerlp_vln.errors import InputError
 from cerlp_vln.perception.calibration import MarkerDetector, calibrate, fit_scale, marker_object_points
-from cerlp_vln.perception.synthetic_scenes import board_facing_camera, relative_from_metric, render_aruco_view
+from cerlp_vln.aruco_boards import board_facing_camera
+from cerlp_vln.perception.synthetic_scenes import relative_from_metric, render_aruco_view
 
 INTR = load_camera_info(CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml")
 S1, S2 = 0.37, 0.05           # the hidden affine map 1/Z = S1 * rel + S2

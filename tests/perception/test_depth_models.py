@@ -97,7 +97,8 @@ def test_calibrate_runs_a_depth_model_on_the_images(tmp_path, capsys):
     from cerlp_vln.config import CONFIG_ROOT
     from cerlp_vln.embodiment import load_camera_info
     from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2, small_config
-    from cerlp_vln.perception.synthetic_scenes import board_facing_camera, render_aruco_view
+    from cerlp_vln.aruco_boards import board_facing_camera
+    from cerlp_vln.perception.synthetic_scenes import render_aruco_view
 
     torch.manual_seed(0)
     DepthAnythingV2.from_config(small_config(), input_size=70, device="cpu").model.save_pretrained(tmp_path / "da")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cerlp_vln.config import list_configs
-from cerlp_vln.embodiment import Body, Camera, Mount, load_embodiment
+from cerlp_vln.embodiment import Camera, Mount, load_embodiment
 from cerlp_vln.perception.synthetic_scenes import Box, render_depth
 from cerlp_vln.perception.visual_to_scan import VisualToScan, visual_to_scan_reference
 from cerlp_vln.scan import ScanGrid

@@ -1,4 +1,4 @@
-"""Scale calibration in simulation: ArUco boards rendered by MuJoCo, then Alg. 1 as on real images.
+"""The scale calibration in simulation, judged (``calibrate --sim``; the paper's Table I).
 
 For every camera of a robot: boards at a near and a far distance are rendered in front of
 it (``Scene3D``), the depth model (here ``SimulatedRelativeDepth``) gives its relative
@@ -14,95 +14,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import cv2
 import numpy as np
 
-from cerlp_vln.embodiment import Camera, Embodiment
+from cerlp_vln.app.assembly import SimCalibrationConfig, calibration_samples
+from cerlp_vln.embodiment import Embodiment
 from cerlp_vln.errors import CerlpError
-from cerlp_vln.perception.calibration import MarkerDetector, aruco_dictionary, calibrate
+from cerlp_vln.perception.calibration import MarkerDetector, calibrate
 from cerlp_vln.perception.scale import ScaleCorrection
-from cerlp_vln.perception.synthetic_scenes import ArucoBoard, board_facing_camera
 
-BOARD_SCALE = 1.6          # board side / marker side (white quiet zone), as synthetic_scenes
 GENERIC_MAP = (0.45, 0.045)  # centre of SimulatedRelativeDepth's hidden-map range: "one map for every camera"
-
-
-@dataclass(frozen=True)
-class SimCalibrationConfig:
-    marker_size_m: float = 0.5      # black square side; large, so the far boards span ~30 px
-    near_m: float = 1.0
-    far_m: float = 3.0
-    views_per_distance: int = 2     # each with differently tilted boards
-    supersample: int = 3            # board images rendered at 3x and area-averaged, as a sensor integrates
-    ridge: float = 1e-3
-    test_rooms: int = 3             # rooms (seeds seed+1000+k) rendered for the evaluation
-    poses_per_room: int = 2
-    eval_min_m: float = 0.5
-    eval_max_m: float = 6.0
-    dictionary: str = "DICT_4X4_50"
-    seed: int = 0
-
-
-def board_parts(boards: list[ArucoBoard], world_from_optical: np.ndarray, dictionary: str):
-    """Thin textured boxes for ``boards`` (poses in the optical frame), their textures and PNG assets."""
-    from cerlp_vln.sim.mjcf import Material, Part, Texture, quat_from_matrix
-
-    dic = aruco_dictionary(dictionary)
-    parts, textures, materials, assets = [], [], [], {}
-    for k, b in enumerate(boards):
-        tex_px = 400
-        marker_px = int(round(tex_px / b.board_scale))
-        img = np.full((tex_px, tex_px), 255, np.uint8)
-        off = (tex_px - marker_px) // 2
-        img[off:off + marker_px, off:off + marker_px] = cv2.aruco.generateImageMarker(dic, b.marker_id, marker_px)
-        ok, png = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
-        name = f"aruco{k}"
-        assets[f"{name}.png"] = png.tobytes()
-        textures.append(Texture(name, None, file=f"{name}.png"))
-        materials.append(Material(name, name, specular=0.0))
-        rot = world_from_optical[:3, :3] @ b.rotation       # world_from_board
-        centre = world_from_optical[:3, :3] @ b.translation_m + world_from_optical[:3, 3]
-        half = b.marker_size_m * b.board_scale / 2.0
-        # The box's +z face is the printed side, in the board plane; the box lies behind it.
-        parts.append(Part("box", (half, half, 0.005), tuple(centre - 0.005 * rot[:, 2]), -1, quat_from_matrix(rot),
-                          material=name))
-    return parts, textures, materials, assets
-
-
-def boards_at(camera: Camera, distance_m: float, cfg: SimCalibrationConfig, view: int) -> list[ArucoBoard]:
-    """As many boards as fit side by side at ``distance_m`` (1-3), tilted by +-0.35 rad, ids distinct."""
-    intr = camera.intrinsics
-    side = cfg.marker_size_m * BOARD_SCALE
-    half_w = 0.8 * distance_m * min(intr.cx + 0.5, intr.width - intr.cx - 0.5) / intr.fx - side / 2
-    xs = [0.0] if half_w < 0.6 * side else ([-half_w, half_w] if half_w < 1.1 * side else [-half_w, 0.0, half_w])
-    sign = 1.0 if view % 2 == 0 else -1.0
-    return [board_facing_camera(3 * view + i, cfg.marker_size_m, x, 0.05 * (i - 1) * distance_m * (view % 2),
-                                distance_m * (1.0 + 0.05 * i), yaw_rad=sign * 0.35 * (1 - 2 * (i % 2)),
-                                pitch_rad=0.1 * sign)
-            for i, x in enumerate(xs)]
-
-
-def render_calibration_views(camera: Camera, distances_m: list[float], cfg: SimCalibrationConfig):
-    """[(name, bgr image, ground-truth depth_m)] of boards at every distance, robot at the origin."""
-    from cerlp_vln.sim.mjcf import FLOOR_MATERIALS, FLOOR_TEXTURES, SceneSpec
-    from cerlp_vln.sim.scene3d import Scene3D, world_from_base_se3
-
-    world_from_optical = world_from_base_se3((0.0, 0.0, 0.0)) @ camera.base_from_optical
-    out = []
-    for d in distances_m:
-        for view in range(cfg.views_per_distance):
-            parts, tex, mats, assets = board_parts(boards_at(camera, d, cfg, view), world_from_optical, cfg.dictionary)
-            spec = SceneSpec(tuple(parts), FLOOR_TEXTURES + tuple(tex), FLOOR_MATERIALS + tuple(mats), assets,
-                             name=f"aruco_{camera.name}_{d:g}m")
-            intr, ss = camera.intrinsics, max(1, cfg.supersample)
-            with Scene3D(spec, intr.width * ss, intr.height * ss) as scene:
-                # Without anti-aliasing, ArUco corners come out biased by a fraction of a pixel
-                # (a ~0.5 % depth bias through PnP at 1 m); an area-averaged image is a sensor's.
-                big, _, _ = scene.render((0.0, 0.0, 0.0), camera, (intr.height * ss, intr.width * ss), False)
-                _, depth, _ = scene.render((0.0, 0.0, 0.0), camera, segmentation=False)
-            rgb = cv2.resize(big, (intr.width, intr.height), interpolation=cv2.INTER_AREA) if ss > 1 else big
-            out.append((f"{camera.name}_{d:g}m_view{view}", np.ascontiguousarray(rgb[..., ::-1]), depth))
-    return out
 
 
 def depth_errors(pred_m: np.ndarray, gt_m: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, int]:
@@ -149,11 +69,7 @@ def run_sim_calibration(embodiment: Embodiment, depth_model, cfg: SimCalibration
     for cam in embodiment.cameras:
         if progress:
             progress(f"calibrating {cam.name}")
-        views = {d: [] for d in (cfg.near_m, cfg.far_m)}
-        for name, bgr, depth in render_calibration_views(cam, [cfg.near_m, cfg.far_m], cfg):
-            rgb = bgr[..., ::-1]
-            rel = depth_model(np.ascontiguousarray(rgb), depth_m=depth, camera=cam.name)
-            views[cfg.near_m if f"_{cfg.near_m:g}m_" in name else cfg.far_m].append((name, bgr, rel))
+        views = {d: calibration_samples(cam, depth_model, [d], cfg) for d in (cfg.near_m, cfg.far_m)}
         detector = MarkerDetector(cam.intrinsics, cfg.marker_size_m, cfg.dictionary)
         hidden = depth_model.hidden_map(cam.name) if hasattr(depth_model, "hidden_map") else (float("nan"),) * 2
         rep = CameraReport(cam.name, tuple(hidden))

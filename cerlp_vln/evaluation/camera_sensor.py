@@ -6,16 +6,15 @@ bins outside the cameras' field of view (the paper's 75 deg camera + 285 deg lid
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
 from cerlp_vln.errors import InputError
+from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.scan import Scan, ScanGrid, fuse_min, rebin
 
 SENSORS = ("lidar", "camera+lidar", "camera")
-_CALIBRATIONS: dict = {}   # (robot, depth, seed) -> per-camera corrections: calibrate once per process
 
 
 def camera_bins(emb: Embodiment, grid: ScanGrid) -> np.ndarray:
@@ -24,7 +23,7 @@ def camera_bins(emb: Embodiment, grid: ScanGrid) -> np.ndarray:
     a = grid.angles()
     for cam in emb.cameras:
         half = cam.intrinsics.hfov_rad / 2.0
-        d = (a - cam.mount.yaw + math.pi) % (2 * math.pi) - math.pi
+        d = wrap_angle(a - cam.mount.yaw)
         seen |= np.abs(d) <= half
     return seen
 
@@ -34,8 +33,7 @@ class CameraScanner:
 
     def __init__(self, emb: Embodiment, world_spec, sensor: str, depth: str = "simulated", seed: int = 0,
                  noise_seed=None):
-        from cerlp_vln.app.episode import calibrate_in_sim
-        from cerlp_vln.perception.depth import make_depth_model
+        from cerlp_vln.app.assembly import build_depth
         from cerlp_vln.perception.visual_to_scan import VisualToScan
         from cerlp_vln.sim.mjcf import barn_scene
         from cerlp_vln.sim.scene3d import Scene3D
@@ -45,17 +43,10 @@ class CameraScanner:
         if not emb.cameras:
             raise InputError(f"robot {emb.name!r} has no cameras: --sensor {sensor} needs one")
         self.emb, self.sensor = emb, sensor
-        if depth == "ground-truth":
-            self.model, self.corrections = None, {}
-        else:
-            kw = {"seed": seed} if depth == "simulated" else {}
-            self.model = make_depth_model(depth, **kw)
-            key = (emb.name, tuple(c.name for c in emb.cameras), depth, seed)
-            if key not in _CALIBRATIONS:
-                _CALIBRATIONS[key] = calibrate_in_sim(emb, self.model)
-            self.corrections = _CALIBRATIONS[key]
-            if hasattr(self.model, "reseed_noise"):   # the trial's frames must not depend on the trial order
-                self.model.reseed_noise(noise_seed if noise_seed is not None else seed)
+        src = build_depth(emb, depth, seed=seed)
+        self.model, self.corrections = src.model, src.corrections
+        if hasattr(self.model, "reseed_noise"):   # the trial's frames must not depend on the trial order
+            self.model.reseed_noise(noise_seed if noise_seed is not None else seed)
         self.v2s = VisualToScan(emb)
         self.grid = self.v2s.grid
         self.lidar_mask = ~camera_bins(emb, self.grid)   # bins left to the lidar

@@ -7,20 +7,10 @@ import dataclasses
 import math
 import statistics
 import time
-from typing import Callable
 
 import numpy as np
 
-
-def _median_s(fn: Callable[[], object], repeats: int, warmup: int = 3) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+from cerlp_vln.timing import median_s
 
 
 def bench_visual_to_scan(repeats: int = 200, reference: bool = True) -> list[dict]:
@@ -43,7 +33,7 @@ def bench_visual_to_scan(repeats: int = 200, reference: bool = True) -> list[dic
         v2s = VisualToScan(emb_wh)
         for n_cams in (1, 3):
             frames = {c.name: depths[c.name] for c in cams[:n_cams]}
-            fast_s = _median_s(lambda: v2s(frames), repeats)
+            fast_s = median_s(lambda: v2s(frames), repeats)
             row = {"case": f"{w}x{h} x{n_cams} cam", "pixels": w * h * n_cams, "tick_ms": fast_s * 1e3}
             if reference:
                 t0 = time.perf_counter()
@@ -56,50 +46,42 @@ def bench_visual_to_scan(repeats: int = 200, reference: bool = True) -> list[dic
 
 
 def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> list[dict]:
-    """Per-stage time of one 10 Hz tick in a generated room: render, simulated depth, scale
-    correction, visual-to-scan, local planner; one camera and the three-camera ring (DMR1).
+    """Per-stage time of ``Navigator.tick`` in a generated room (render outside it): simulated
+    depth with its scale correction, visual-to-scan, the local planner towards a goal; one camera
+    and the three-camera ring (DMR1). The navigator is the one ``app.assembly`` builds for ``run``.
 
     The reference is the 100 ms budget of a 10 Hz tick (the goal: three cameras within 50 ms).
     """
+    from cerlp_vln.app.assembly import build_depth, build_navigator
     from cerlp_vln.app.episode import scaled_embodiment
+    from cerlp_vln.app.navigator import TickInput
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
-    from cerlp_vln.perception.scale import ScaleCorrection
-    from cerlp_vln.perception.visual_to_scan import VisualToScan
-    from cerlp_vln.planning import PlannerInput, make_planner
+    from cerlp_vln.geometry import se2_to_world
     from cerlp_vln.sim.rooms import generate_room
     from cerlp_vln.sim.scene3d import Scene3D
 
     emb = scaled_embodiment(load_embodiment("dmr1"), width)
     room = generate_room(0, target_class="chair")
-    model = SimulatedRelativeDepth(seed=0)
-    corr = {c.name: ScaleCorrection(*model.hidden_map(c.name)) for c in emb.cameras}
-    plan = make_planner(planner)
+    corrections = build_depth(emb, "simulated").corrections   # calibrated once, for all three cameras
     rows = []
     with Scene3D(room.scene, emb.cameras[0].intrinsics.width, emb.cameras[0].intrinsics.height) as scene:
         for n in (1, 3):
-            cams = emb.cameras[:n]
-            v2s = VisualToScan(dataclasses.replace(emb, cameras=cams))
-            stages: dict[str, list[float]] = {k: [] for k in ("render", "depth_model", "correction",
-                                                              "visual_to_scan", "planner")}
+            emb_n = dataclasses.replace(emb, cameras=emb.cameras[:n])
+            nav = build_navigator(emb_n, planner, build_depth(emb_n, "simulated", corrections=corrections))
+            nav.set_goal_world(se2_to_world(np.asarray(room.start_pose), np.array([3.0, 0.5])))
+            stages: dict[str, list[float]] = {k: [] for k in ("render", "depth", "visual_to_scan", "planner")}
             for k in range(repeats + 3):
-                pose = (room.start_pose[0], room.start_pose[1], room.start_pose[2] + 0.05 * k)
-                t = [time.perf_counter()]
-                frames = {c.name: scene.render(pose, c, segmentation=False) for c in cams}
-                t.append(time.perf_counter())
-                rel = {c.name: model(frames[c.name][0], depth_m=frames[c.name][1], camera=c.name) for c in cams}
-                t.append(time.perf_counter())
-                metric = {name: corr[name].metric_depth(r) for name, r in rel.items()}
-                t.append(time.perf_counter())
-                scan = v2s(metric)
-                t.append(time.perf_counter())
-                plan.command(PlannerInput(scan, np.array([3.0, 0.5]), 0.2, 0.0, emb.body, emb.limits, 0.1,
-                                          np.asarray(pose)))
-                t.append(time.perf_counter())
-                if k >= 3:
-                    for name, a, b in zip(stages, t[:-1], t[1:]):
-                        stages[name].append((b - a) * 1e3)
-            row = {"case": f"{width}x{cams[0].intrinsics.height} x{n} cam"}
+                pose = np.array([room.start_pose[0], room.start_pose[1], room.start_pose[2] + 0.05 * k])
+                t0 = time.perf_counter()
+                frames = {c.name: scene.render(tuple(pose), c, segmentation=False) for c in emb_n.cameras}
+                render_ms = (time.perf_counter() - t0) * 1e3
+                out = nav.tick(TickInput(0.1 * k, pose, (0.2, 0.0), rgb={c: f[0] for c, f in frames.items()},
+                                         depth_m={c: f[1] for c, f in frames.items()}))
+                if k >= 3:   # warm-up: numba and the planner's first calls
+                    stages["render"].append(render_ms)
+                    for name in ("depth", "visual_to_scan", "planner"):
+                        stages[name].append(out.timings_ms[name])
+            row = {"case": f"{width}x{emb.cameras[0].intrinsics.height} x{n} cam"}
             row.update({f"{k}_ms": statistics.median(v) for k, v in stages.items()})
             row["tick_ms"] = sum(statistics.median(v) for v in stages.values())
             row["budget_share"] = row["tick_ms"] / 100.0
@@ -132,8 +114,8 @@ def run_all(which: list[str] | None = None, quick: bool = False) -> None:
         print("  (goal: >= 30,000 env-steps/s for 128 envs x 360 beams in BARN worlds)")
     if not which or "tick" in which:
         rows = bench_tick(repeats=10 if quick else 30)
-        print_table("one tick, per stage (simulated depth, DWA planner; goal: three cameras at 320x240 "
-                    "within 50 ms; budget_share = tick / 100 ms)", rows)
+        print_table("one tick, per stage (render, then Navigator.tick: simulated depth + correction, visual-to-scan, "
+                    "DWA planner; goal: three cameras at 320x240 within 50 ms; budget_share = tick / 100 ms)", rows)
     if not which or "clip" in which:
         from cerlp_vln.vln.benchmark import bench_clip_decision
 

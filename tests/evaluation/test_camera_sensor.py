@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from cerlp_vln.app.camera_sensor import CameraScanner, camera_bins
-from cerlp_vln.app.evaluate_barn import TrialSpec, run_trial
+from cerlp_vln.evaluation.camera_sensor import CameraScanner, camera_bins
+from cerlp_vln.evaluation.barn import TrialSpec, run_trial
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.sim import barn
@@ -52,11 +52,11 @@ def test_camera_scan_sees_the_barn_cylinders_where_the_lidar_does(barn_dir):
 
 @pytest.mark.slow
 def test_one_camera_plus_lidar_barn_trial_end_to_end(barn_dir):
-    from cerlp_vln.app import camera_sensor
+    from cerlp_vln.app import assembly
 
     spec = TrialSpec(str(barn_dir), 1, 0, "dwa", "jackal", 0.5, 0, sensor="camera+lidar")
     row = run_trial(spec)
     assert row["status"] == "success" and row["metric_paper"] > 0.3
     # A trial is the same whether the process calibrated just before it or long ago.
-    camera_sensor._CALIBRATIONS.clear()
+    assembly._CALIBRATIONS.clear()
     assert run_trial(spec) == row

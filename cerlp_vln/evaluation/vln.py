@@ -60,19 +60,19 @@ _NAV_CACHE: dict = {}
 
 def run_one(spec: EpisodeSpec) -> dict:
     """One episode in this process (navigators are cached per robot/planner/scorer/depth)."""
-    from cerlp_vln.app.episode import EpisodeConfig, run_episode, scaled_embodiment
-    from cerlp_vln.app.factory import build_navigator, build_scorer
+    from cerlp_vln.app.assembly import sim_navigator, sim_scorer
+    from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.sim.rooms import generate_room
     from cerlp_vln.vln.config import load_vln_config
 
-    cfg = EpisodeConfig(max_time_s=spec.max_time_s, depth=spec.depth)
+    cfg = EpisodeConfig(max_time_s=spec.max_time_s)
     key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
-        scorer, _ = build_scorer(spec.scorer, vln_cfg, spec.clip_weights)
-        nav, depth_label = build_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg)
+        scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
+        nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg)
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
     emb, nav, scorer_label, depth_label = _NAV_CACHE[key]
     nav.reset()
@@ -83,7 +83,7 @@ def run_one(spec: EpisodeSpec) -> dict:
         recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, spec.room_seed), emb,
                                    {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
                                     "episode": cfg}, spec.instruction)
-    res = run_episode(spec.instruction, spec.room_seed, emb, lambda e, _: nav, cfg, recorder, scorer_label)
+    res = run_vln_episode(spec.instruction, spec.room_seed, emb, nav, cfg, recorder, scorer_label)
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
     return row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)

@@ -4,7 +4,7 @@ For every shipped robot (DMR1-DMR7, Jackal) ``n_episodes`` episodes are drawn fr
 procedural worlds (BARN-like cylinder fields and clutter, never BARN itself) with that robot's
 body and limits, a start with room for the body and a goal it can reach (``SimVecEnv``'s
 sampler, so each robot's episodes are the same for every planner). Each planner then drives
-them with ``app.evaluate_barn.run_episode``, the BARN evaluator's own loop: 0.1 s period,
+them with ``evaluation.barn.run_barn_episode``, the BARN evaluator's own loop: 0.1 s period,
 lidar noise, collision wins, timeout. Robots without a lidar get a 360 deg one with the range
 of their virtual scan (``scan:`` of the robot file), which is what DCLP sees on them.
 
@@ -60,7 +60,7 @@ def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: floa
               planner_kwargs: dict | None = None) -> dict:
     import numba
 
-    from cerlp_vln.app.evaluate_barn import run_episode
+    from cerlp_vln.evaluation.barn import run_barn_episode
 
     numba.set_num_threads(1)
     emb = robot_with_lidar(robot)
@@ -68,7 +68,7 @@ def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: floa
     rows = []
     for i, (world, start, goal) in enumerate(episodes_for(emb, n, seed, difficulty)):
         rng = np.random.default_rng([seed, i])
-        status, t_s, _ = run_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01,
+        status, t_s, _ = run_barn_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01,
                                      success_m=SUCCESS_M)
         rows.append({"episode": i, "world": world.name, "status": status, "time_s": t_s,
                      "straight_m": round(math.hypot(*(goal - start[:2])), 3)})

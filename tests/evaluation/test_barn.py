@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from cerlp_vln.app import evaluate_barn as ev
+from cerlp_vln.evaluation import barn as ev
 from cerlp_vln.cli import main
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.planning import make_planner
@@ -42,11 +42,11 @@ def test_episode_rules_collision_and_success():
     emb = load_embodiment("jackal")
     rng = np.random.default_rng(0)
     # A cylinder straddling the start footprint: collision on the first check.
-    status, _, _ = ev.run_episode(WorldSpec(circles=[[0.2, 0.0, 0.1]]), np.zeros(3), np.array([5.0, 0.0]), emb,
+    status, _, _ = ev.run_barn_episode(WorldSpec(circles=[[0.2, 0.0, 0.1]]), np.zeros(3), np.array([5.0, 0.0]), emb,
                                   make_planner("dwa"), rng)
     assert status == "collision"
     # Empty world, goal 3 m ahead: success, the clock starting once 0.1 m from the start.
-    status, t, traj = ev.run_episode(WorldSpec(circles=[[20.0, 20.0, 0.1]]), np.zeros(3), np.array([3.0, 0.0]),
+    status, t, traj = ev.run_barn_episode(WorldSpec(circles=[[20.0, 20.0, 0.1]]), np.zeros(3), np.array([3.0, 0.0]),
                                      emb, make_planner("dwa"), rng)
     assert status == "success" and np.hypot(*traj[-1, :2] - [3.0, 0.0]) <= 1.0
     # 2 m at <= 0.5 m/s needs >= 4 s; less than 2 periods of clock are lost before the 0.1 m mark.

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from cerlp_vln.app.cross_embodiment import episodes_for, robot_with_lidar
+from cerlp_vln.evaluation.cross_embodiment import episodes_for, robot_with_lidar
 from cerlp_vln.sim.world2d.world import BatchedWorld
 
 

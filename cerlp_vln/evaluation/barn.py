@@ -41,7 +41,7 @@ class TrialSpec:
     range_noise_m: float = 0.01     # lidar range noise std (m); Hokuyo UST-10 is about +-0.04 m
     planner_overrides: tuple[str, ...] = ()
     plot_dir: str | None = None
-    sensor: str = "lidar"           # lidar | camera+lidar | camera (app/camera_sensor.py)
+    sensor: str = "lidar"           # lidar | camera+lidar | camera (evaluation/camera_sensor.py)
     depth: str = "simulated"        # camera sensors: simulated | ground-truth | a depth model
 
 
@@ -54,7 +54,7 @@ def robot_for(spec: TrialSpec) -> Embodiment:
     return emb
 
 
-def run_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
+def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
                 rng: np.random.Generator, range_noise_m: float = 0.0, success_m: float = barn.SUCCESS_RADIUS_M,
                 timeout_s: float = barn.TIMEOUT_S, camera=None) -> tuple[str, float, np.ndarray]:
     """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory).
@@ -116,12 +116,12 @@ def run_trial(spec: TrialSpec) -> dict:
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
     camera = None
     if spec.sensor != "lidar":
-        from cerlp_vln.app.camera_sensor import CameraScanner
+        from cerlp_vln.evaluation.camera_sensor import CameraScanner
 
         camera = CameraScanner(emb, world.spec, spec.sensor, spec.depth, seed=spec.seed,
                                noise_seed=[spec.seed, spec.world, spec.run])
     try:
-        status, t_act, traj = run_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
+        status, t_act, traj = run_barn_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
                                           planner, rng, spec.range_noise_m, camera=camera)
     finally:
         if camera is not None:
@@ -133,7 +133,7 @@ def run_trial(spec: TrialSpec) -> dict:
            "metric_barn": barn.metric_barn(ok, t_act, world.path_length_m),
            "final_pose": [round(float(x), 4) for x in traj[-1]]}
     if spec.plot_dir:
-        from cerlp_vln.app.barn_plot import plot_trial
+        from cerlp_vln.evaluation.barn_plot import plot_trial
         plot_trial(Path(spec.plot_dir) / f"barn_{spec.world}_run{spec.run}.png", world, emb.body,
                    traj, row, spec.planner, spec.v_max)
     return row

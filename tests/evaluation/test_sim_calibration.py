@@ -11,7 +11,9 @@ import pytest
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.perception.calibration import MarkerDetector, marker_object_points
 from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
-from cerlp_vln.perception.sim_calibration import SimCalibrationConfig, boards_at, render_calibration_views, run_sim_calibration
+from cerlp_vln.app.assembly import SimCalibrationConfig
+from cerlp_vln.evaluation.sim_calibration import run_sim_calibration
+from cerlp_vln.sim.calibration_boards import boards_at, render_calibration_views
 
 if importlib.util.find_spec("mujoco") is None:
     pytest.skip("mujoco is not installed", allow_module_level=True)
@@ -22,9 +24,9 @@ JACKAL = load_embodiment("jackal")  # one 320x240 camera: fast
 def test_rendered_boards_are_detected_at_their_true_depth():
     cfg = SimCalibrationConfig()
     cam = JACKAL.cameras[0]
-    (name, bgr, depth), = render_calibration_views(cam, [1.0], SimCalibrationConfig(views_per_distance=1))
+    (name, bgr, depth), = render_calibration_views(cam, [1.0], SimCalibrationConfig(views_per_distance=1).boards)
     obs = MarkerDetector(cam.intrinsics, cfg.marker_size_m).detect(bgr)
-    boards = {b.marker_id: b for b in boards_at(cam, 1.0, cfg, 0)}
+    boards = {b.marker_id: b for b in boards_at(cam, 1.0, cfg.boards, 0)}
     assert obs and {o.marker_id for o in obs} <= set(boards)
     for o in obs:
         b = boards[o.marker_id]
