@@ -23,8 +23,9 @@ run: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/cerlp-vln scan --robot dmr6 --example --plot logs/scan_dmr6.png
 
-## test: the whole test suite (what CI runs)
+## test: the layering contracts (import-linter) and the whole test suite (what CI runs)
 test: $(STAMP)
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q
 
 ## test-fast: skip tests marked slow
