@@ -19,10 +19,6 @@ from rclpy.signals import SignalHandlerOptions
 from cerlp_vln.errors import CerlpError
 
 
-def ros_missing_hint() -> str:
-    return ("install the ROS extra (pip install 'cerlp-vln[ros]') or source /opt/ros/jazzy/setup.bash")
-
-
 def spin_node(make_node: Callable[[], object], ros_args: list[str],
               ready: Callable[[object], None] | None = None) -> int:
     """Create the node with ``ros_args`` (``--ros-args ...``), spin it, stop it cleanly; exit code."""
