@@ -139,15 +139,11 @@ class LatestInputs:
 
 
 def required_inputs(nav: Navigator, cfg: NodeConfig) -> list[str]:
-    """Input names a tick needs: odometry, each camera's image (and depth topic), the lidar if fused."""
-    names = ["odom"]
-    for cam in nav.embodiment.cameras:
-        names.append(f"image/{cam.name}")
-        if cfg.depth in ("ground-truth", "simulated"):
-            names.append(f"depth/{cam.name}")
-    if cfg.use_lidar and nav.embodiment.lidar is not None:
-        names.append("lidar")
-    return names
+    """Input names a tick needs: the streams of ``topics.input_topics`` (odometry, each camera's
+    image and depth topic, the lidar if fused), in its order."""
+    from cerlp_vln.ros.topics import input_topics
+
+    return [t.name for t in input_topics(cfg, nav) if t.convert is not None]
 
 
 def tick_input(inputs: LatestInputs, nav: Navigator, time_s: float) -> TickInput:
