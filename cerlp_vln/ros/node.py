@@ -15,9 +15,8 @@ the region scores a ``std_msgs/Float32MultiArray`` (left, center, right).
 from __future__ import annotations
 
 import json
-import math
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import rclpy
@@ -32,7 +31,11 @@ from cerlp_vln.app.navigator import safe_command
 from cerlp_vln.ros import convert
 from cerlp_vln.ros.params import NodeConfig, declare
 from cerlp_vln.ros.pipeline import LatestInputs, build_pipeline, required_inputs, tick_input
-from cerlp_vln.scan import ScanGrid
+from cerlp_vln.ros.topics import TopicInput, input_topics
+
+# The message class of each kind of the topic table (ros/topics.py).
+MESSAGE_TYPES = {"Image": Image, "CompressedImage": CompressedImage, "CameraInfo": CameraInfo, "Odometry": Odometry,
+                 "LaserScan": LaserScan, "String": String, "PoseStamped": PoseStamped}
 
 
 class NavigatorNode(Node):
@@ -57,27 +60,9 @@ class NavigatorNode(Node):
         self.pub_footprint = self.create_publisher(PolygonStamped, "cerlp/footprint", reliable)
         self.pub_goal = self.create_publisher(PoseStamped, "cerlp/goal", reliable)
         self.pub_scores = self.create_publisher(Float32MultiArray, "cerlp/region_scores", reliable)
-        for cam in nav.embodiment.cameras:
-            n = cam.name
-            if cfg.compressed:
-                self._sub(CompressedImage, cfg.camera_topic(cfg.image_topic, n) + "/compressed", f"image/{n}",
-                          lambda m, n=n: convert.compressed_to_rgb(m, self._hw(n)), sensor)
-            else:
-                self._sub(Image, cfg.camera_topic(cfg.image_topic, n), f"image/{n}",
-                          lambda m, n=n: convert.image_to_rgb(m, self._hw(n)), sensor)
-            if cfg.depth in ("ground-truth", "simulated"):
-                self._sub(Image, cfg.camera_topic(cfg.depth_topic, n), f"depth/{n}",
-                          lambda m, n=n: convert.image_to_depth_m(m, self._hw(n)), sensor)
-            if cfg.use_camera_info:
-                self.create_subscription(CameraInfo, cfg.camera_topic(cfg.camera_info_topic, n),
-                                         lambda m, n=n: self._on_camera_info(n, m), sensor)
-        self._sub(Odometry, cfg.odom_topic, "odom", convert.odometry_to_state, sensor)
-        lidar = nav.embodiment.lidar
-        if cfg.use_lidar and lidar is not None:
-            grid = ScanGrid(lidar.beams, math.radians(lidar.fov_deg), lidar.range_min, lidar.range_max)
-            self._sub(LaserScan, cfg.lidar_topic, "lidar", lambda m: convert.laserscan_to_scan(m, grid), sensor)
-        self.create_subscription(String, cfg.instruction_topic, self._on_instruction, reliable)
-        self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, reliable)
+        for t in input_topics(cfg, nav):
+            qos = sensor if t.sensor_qos else reliable
+            self.create_subscription(MESSAGE_TYPES[t.kind], t.topic, self._callback(t), qos)
         self.odom_frame = "odom"
         self.image_stamps: dict[str, float] = {}  # camera -> header stamp of its latest image (latency)
         self.ticks = 0
@@ -88,12 +73,15 @@ class NavigatorNode(Node):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _hw(self, camera: str) -> tuple[int, int]:
-        intr = self.nav.embodiment.camera(camera).intrinsics
-        return intr.height, intr.width
+    def _callback(self, t: TopicInput) -> Callable[[Any], None]:
+        """The subscription callback of one input of the table: a stream is converted and kept
+        (a bad message is logged, the watchdog stops the robot); an event has its handler."""
+        if t.convert is None:
+            if t.name.startswith("camera_info/"):
+                return lambda m, cam=t.camera: self._on_camera_info(cam, m)
+            return {"instruction": self._on_instruction, "goal": self._on_goal}[t.name]
 
-    def _sub(self, msg_type: Any, topic: str, name: str, conv, qos) -> None:
-        def callback(msg, topic=topic):
+        def callback(msg, topic=t.topic, name=t.name, conv=t.convert):
             self._record(topic, msg)
             if name == "odom" and getattr(msg.header, "frame_id", ""):
                 self.odom_frame = msg.header.frame_id
@@ -101,7 +89,7 @@ class NavigatorNode(Node):
                 self.image_stamps[name] = convert.stamp_s(msg.header)
             if not self.inputs.put(name, conv, msg, self._now_s()):
                 self.get_logger().warning(f"{topic}: {self.inputs.slots[name].error}", throttle_duration_sec=2.0)
-        self.create_subscription(msg_type, topic, callback, qos)
+        return callback
 
     def _on_camera_info(self, camera: str, msg: CameraInfo) -> None:
         try:
