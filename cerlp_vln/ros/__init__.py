@@ -1,7 +1,8 @@
 """ROS 2 Jazzy: the node (``node.py``), the simulator bridge (``sim_bridge.py``), rosbag2 replay.
 
-Only ``node.py``, ``sim_bridge.py`` and ``spin.py`` import rclpy; ``convert``, ``params`` and
-``pipeline`` are plain Python (the bag replay and the tests use them without a ROS graph).
+Only ``node.py``, ``sim_bridge.py`` and ``spin.py`` import rclpy; ``convert``, ``params``,
+``topics`` (the input topics, one table for the node and the bag replay) and ``pipeline`` are
+plain Python (the bag replay and the tests use them without a ROS graph).
 """
 
 
