@@ -16,7 +16,6 @@ import argparse
 import math
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ from cerlp_vln.planning.base import PlannerInput  # noqa: E402
 from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, DclpPlanner  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402
+from cerlp_vln.timing import median_s  # noqa: E402
 from cerlp_vln.train.env import Obs  # noqa: E402
 from cerlp_vln.train.replay import ReplayBuffer  # noqa: E402
 from cerlp_vln.train.sac import Sac, SacConfig  # noqa: E402
@@ -43,14 +43,8 @@ UPDATE_VARIANTS = {
 
 
 def _median_time(fn, n: int, repeats: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for _ in range(n):
-            fn()
-        times.append((time.perf_counter() - t) / n)
-    return statistics.median(times)
+    """Median over ``repeats`` of the mean time of ``n`` calls (a call is sub-millisecond)."""
+    return median_s(lambda: [fn() for _ in range(n)], repeats, warmup=1) / n
 
 
 def bench_inference(repeats: int = 5, n: int = 200) -> list[tuple[str, float, float]]:

@@ -1,7 +1,4 @@
-"""``cerlp-vln eval barn``: run a local planner on BARN worlds and print / save the scores.
-
-``eval`` holds one sub-subcommand per benchmark (``barn`` now; ``vln`` later).
-"""
+"""``cerlp-vln eval barn | vln``: the benchmarks (``cerlp_vln/evaluation/``), printed and saved."""
 
 from __future__ import annotations
 
@@ -17,21 +14,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = p.add_subparsers(dest="benchmark", metavar="BENCHMARK")
     b = sub.add_parser("barn", help="BARN worlds in the 2D simulator: SR / CR / TO and both metrics")
     b.add_argument("--barn-dir", required=True, help="folder laid out like the BARN dataset (cylinder_files/, path_files/)")
-    b.add_argument("--worlds", default=None, help="0,6,12 or 0-49 (inclusive; default: every world in the folder)")
-    b.add_argument("--runs", type=int, default=1, help="runs per world (differ by lidar noise)")
-    b.add_argument("--planner", default="dwa", help="registered local planner (dwa, ...)")
+    b.add_argument("--worlds", default=None, help="1,7,13 or 1-50 (inclusive; default: every world in the folder)")
+    b.add_argument("--runs", type=int, default=1, help="runs per world (differ by lidar noise) (default: %(default)s)")
+    b.add_argument("--planner", default="dwa", help="local planner: dwa | dclp (default: %(default)s)")
     b.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a planner config key (repeatable)")
-    b.add_argument("--robot", default="jackal", help="robot config name or ROBOT.yaml (default jackal)")
-    b.add_argument("--v-max", type=float, default=0.5, help="v_max of the run (m/s); metric_paper uses it")
+    b.add_argument("--robot", default="jackal", help="robot config name or ROBOT.yaml (default: %(default)s)")
+    b.add_argument("--v-max", type=float, default=0.5, help="v_max of the run (m/s); metric_paper uses it (default: %(default)s)")
     b.add_argument("--sensor", default="lidar", choices=["lidar", "camera+lidar", "camera"],
                    help="what the planner sees: the lidar; the robot's cameras (rendered by MuJoCo, depth model, "
-                        "scale correction, visual-to-scan) with the lidar outside their view; cameras only")
+                        "scale correction, visual-to-scan) with the lidar outside their view; cameras only (default: %(default)s)")
     b.add_argument("--depth", default="simulated",
                    help="camera sensors: simulated | ground-truth | a depth model (default: %(default)s)")
-    b.add_argument("--range-noise", type=float, default=0.01, help="lidar range noise std (m)")
-    b.add_argument("--workers", type=int, default=1, help="parallel processes")
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--range-noise", type=float, default=0.01, help="lidar range noise std (m) (default: %(default)s)")
+    b.add_argument("--workers", type=int, default=1, help="parallel processes (default: %(default)s)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the lidar noise (default: %(default)s)")
     b.add_argument("--json", default=None, metavar="OUT.json", help="per-trial rows and the summary")
     b.add_argument("--plot", default=None, metavar="DIR", help="one PNG per trial")
     b.set_defaults(func=_barn)
