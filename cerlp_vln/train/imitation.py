@@ -124,6 +124,135 @@ def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_epi
             "timeout": float(np.mean(outcome == 3)), "length": float(length.mean())}
 
 
+COLUMNS = ["iter", "beta", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
+           "student_collision", "student_episodes", "heldout_success", "heldout_collision", "heldout_timeout"]
+
+
+@dataclass
+class Counters:
+    """The run's progress, restored by a resume: iterations, environment steps and BC updates done,
+    the wall time of earlier calls and the best held-out success so far (-1: none yet)."""
+
+    it: int = 0
+    env_steps: int = 0
+    updates: int = 0
+    wall_before: float = 0.0
+    best: float = -1.0
+
+
+def mixing_prob(cfg: ImitationConfig, it: int) -> float:
+    """Probability that an episode of iteration ``it`` (from 0) is driven by the expert."""
+    return max(cfg.beta_min, cfg.beta0 * cfg.beta_decay ** it)
+
+
+def cosine_lr(cfg: ImitationConfig, it: int) -> float:
+    """Learning rate of iteration ``it``: ``lr`` at the first, cosine down to ``lr_final`` at ``max_iters - 1``."""
+    frac = min(it / max(cfg.max_iters - 1, 1), 1.0)
+    return cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + np.cos(np.pi * frac))
+
+
+def collect_iteration(env: SimVecEnv, obs: Obs, actor: Actor, data: Dataset, rng: np.random.Generator,
+                      cfg: ImitationConfig, beta: float, counters: Counters) -> tuple[Obs, list[tuple[bool, bool]]]:
+    """One iteration's rollouts: per env and per episode the expert with probability ``beta``,
+    else the noisy student; every visited state goes into ``data`` with the expert's (jittered)
+    action. Returns the last observation and (reached, collided) of each finished student episode."""
+    use_expert = rng.random(cfg.n_envs) < beta
+    stu_done: list[tuple[bool, bool]] = []
+    actor.eval()
+    for _ in range(max(1, cfg.steps_per_iter // cfg.n_envs)):
+        a_exp = env.expert_actions()
+        data.add(obs, jitter_labels(a_exp, rng))
+        if use_expert.all():
+            a = a_exp
+        else:
+            a_stu = act_student(actor, obs)
+            a_stu = np.clip(a_stu + rng.normal(0, cfg.student_noise, a_stu.shape), -1, 1).astype(np.float32)
+            a = np.where(use_expert[:, None], a_exp, a_stu)
+        res = env.step(a)
+        done = res.terminated | res.truncated
+        for e in np.flatnonzero(done & ~use_expert):
+            stu_done.append((bool(res.reached[e]), bool(res.terminated[e] and not res.reached[e])))
+        if done.any():
+            k = np.flatnonzero(done)
+            use_expert[k] = rng.random(len(k)) < beta
+        obs = res.obs
+        counters.env_steps += cfg.n_envs
+    return obs, stu_done
+
+
+def advance_curriculum(curriculum: Curriculum, env: SimVecEnv, stu_done: list[tuple[bool, bool]],
+                       stage_iters: int, cfg: ImitationConfig) -> int:
+    """Promotion after an iteration: the student's success over the stage's recent episodes
+    (Curriculum), or ``max_iters_per_stage`` iterations in it, so that a time-boxed run sees every
+    stage. Returns the iterations spent in the (possibly new) stage."""
+    stage_iters += 1
+    promoted = bool(stu_done) and curriculum.record(np.array([s for s, _ in stu_done]))
+    if not promoted and stage_iters >= cfg.max_iters_per_stage and curriculum.index + 1 < len(curriculum.cfg.stages):
+        curriculum.index += 1
+        curriculum.window.clear()
+        promoted = True
+    if promoted:
+        stage_iters = 0
+        env.set_stage(curriculum.stage)
+    return stage_iters
+
+
+def fit_iteration(actor: Actor, opt: torch.optim.Optimizer, data: Dataset, cfg: ImitationConfig, it: int,
+                  counters: Counters) -> float:
+    """Behaviour cloning on the aggregated data: ``updates_per_iter`` maximum-likelihood steps at the
+    cosine learning rate of iteration ``it``; returns the mean loss."""
+    actor.train()
+    for g in opt.param_groups:
+        g["lr"] = cosine_lr(cfg, it)
+    losses = []
+    for _ in range(cfg.updates_per_iter):
+        p, s, a = data.sample(cfg.batch_size)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+            loss = -actor.log_prob(torch.from_numpy(p), torch.from_numpy(s), torch.from_numpy(a)).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(actor.parameters(), 10.0)
+        opt.step()
+        losses.append(float(loss.detach()))
+        counters.updates += 1
+    actor.eval()
+    return float(np.mean(losses))
+
+
+def save_checkpoint(out: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
+                    counters: Counters, wall_s: float, rng: np.random.Generator, data: Dataset) -> None:
+    """``imitation.pt`` (weights, optimiser, curriculum, counters, rng) and ``imitation_data.npz``
+    (the aggregated data set), each written to a temporary file and renamed."""
+    tmp = out / ".imitation.pt.tmp"
+    torch.save({"actor": actor.state_dict(), "opt": opt.state_dict(), "curriculum": curriculum.state_dict(),
+                "it": counters.it, "env_steps": counters.env_steps, "updates": counters.updates,
+                "best": counters.best, "wall_s": wall_s, "rng": rng.bit_generator.state}, tmp)
+    tmp.replace(out / "imitation.pt")
+    np.savez(out / ".imitation_data.tmp.npz", ranges=data.ranges[: data.size], body=data.body[: data.size],
+             state=data.state[: data.size], action=data.action[: data.size], size=data.size, pos=data.pos)
+    (out / ".imitation_data.tmp.npz").replace(out / "imitation_data.npz")
+
+
+def load_checkpoint(out: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
+                    rng: np.random.Generator, data: Dataset) -> Counters:
+    """Restore what ``save_checkpoint`` wrote in ``out`` into the given objects; fresh counters
+    when there is no checkpoint."""
+    ck_path = out / "imitation.pt"
+    if not ck_path.is_file():
+        return Counters()
+    ck = torch.load(ck_path, map_location="cpu", weights_only=False)
+    actor.load_state_dict(ck["actor"])
+    opt.load_state_dict(ck["opt"])
+    curriculum.load_state_dict(ck["curriculum"])
+    rng.bit_generator.state = ck["rng"]
+    if (out / "imitation_data.npz").is_file():
+        z = np.load(out / "imitation_data.npz")
+        for k in ("ranges", "body", "state", "action"):
+            getattr(data, k)[: len(z[k])] = z[k]
+        data.size, data.pos = int(z["size"]), int(z["pos"])
+    return Counters(ck["it"], ck["env_steps"], ck["updates"], ck["wall_s"], ck["best"])
+
+
 def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: ImitationConfig, out_dir: str | Path,
            seed: int = 0, minutes: float | None = None, resume: bool = False, progress: bool = True,
            rerun: bool = False, eval_stage: Stage | None = None, sinks: list[MetricSink] | None = None) -> dict[str, Any]:
@@ -135,128 +264,64 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ck_path = out / "imitation.pt"
     opt = torch.optim.Adam(actor.parameters(), lr=cfg.lr)
     rng = np.random.default_rng(seed + 11)
     data = Dataset(cfg.capacity, dclp_cfg.features.n_sectors, seed + 12)
-    it, env_steps, updates, wall_before, best = 0, 0, 0, 0.0, -1.0
-    if resume and ck_path.is_file():
-        ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-        actor.load_state_dict(ck["actor"])
-        opt.load_state_dict(ck["opt"])
-        curriculum.load_state_dict(ck["curriculum"])
-        it, env_steps, updates, wall_before, best = ck["it"], ck["env_steps"], ck["updates"], ck["wall_s"], ck["best"]
-        rng.bit_generator.state = ck["rng"]
-        if (out / "imitation_data.npz").is_file():
-            z = np.load(out / "imitation_data.npz")
-            for k in ("ranges", "body", "state", "action"):
-                getattr(data, k)[: len(z[k])] = z[k]
-            data.size, data.pos = int(z["size"]), int(z["pos"])
-    cols = ["iter", "beta", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
-            "student_collision", "student_episodes", "heldout_success", "heldout_collision", "heldout_timeout"]
-    sinks = list(sinks or []) + [CsvMetrics(out / "imitation_metrics.csv", cols, env_steps if resume else None)]
+    n = load_checkpoint(out, actor, opt, curriculum, rng, data) if resume else Counters()
+    sinks = list(sinks or []) + [CsvMetrics(out / "imitation_metrics.csv", COLUMNS, n.env_steps if resume else None)]
     if rerun:
-        sinks.append(RerunMetrics(out / ("imitation.rrd" if not resume else f"imitation_resume{it}.rrd"),
+        sinks.append(RerunMetrics(out / ("imitation.rrd" if not resume else f"imitation_resume{n.it}.rrd"),
                                   f"imitation_seed{seed}"))
-    env = SimVecEnv(cfg.n_envs, seed=seed + it, n_worlds=cfg.n_worlds, margin_m=cfg.margin_m,
-                    allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
+    env_kw = dict(allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
+    env = SimVecEnv(cfg.n_envs, seed=seed + n.it, n_worlds=cfg.n_worlds, **env_kw)
     env.set_stage(curriculum.stage)
-    obs = env.reset(seed + 1000 * (it + 1))
+    obs = env.reset(seed + 1000 * (n.it + 1))
     eval_stage = eval_stage or curriculum.cfg.stages[-1]
+
+    def heldout(policy: Callable[[SimVecEnv, Obs], np.ndarray]) -> dict[str, float]:
+        return evaluate(policy, eval_stage, cfg.eval_episodes, cfg.eval_seed, max_steps=cfg.eval_max_steps, **env_kw)
+
     t0 = time.perf_counter()
     deadline = None if minutes is None else t0 + 60.0 * minutes
+
+    def wall() -> float:
+        return n.wall_before + time.perf_counter() - t0
+
+    def save() -> None:
+        save_checkpoint(out, actor, opt, curriculum, n, wall(), rng, data)
+
     from tqdm import tqdm
-    bar = tqdm(total=cfg.max_iters, initial=it, desc="dagger", unit="iter", disable=not progress)
-
-    def save(final: bool = False) -> None:
-        tmp = out / ".imitation.pt.tmp"
-        torch.save({"actor": actor.state_dict(), "opt": opt.state_dict(), "curriculum": curriculum.state_dict(),
-                    "it": it, "env_steps": env_steps, "updates": updates, "best": best,
-                    "wall_s": wall_before + time.perf_counter() - t0, "rng": rng.bit_generator.state}, tmp)
-        tmp.replace(ck_path)
-        np.savez(out / ".imitation_data.tmp.npz", ranges=data.ranges[: data.size], body=data.body[: data.size],
-                 state=data.state[: data.size], action=data.action[: data.size], size=data.size, pos=data.pos)
-        (out / ".imitation_data.tmp.npz").replace(out / "imitation_data.npz")
-
+    bar = tqdm(total=cfg.max_iters, initial=n.it, desc="dagger", unit="iter", disable=not progress)
     row: dict[str, float] = {}
     stage_iters = 0
-    if it == 0 and not (out / "expert_heldout.json").is_file():
-        ev = evaluate(lambda e, _o: e.expert_actions(), eval_stage, cfg.eval_episodes, cfg.eval_seed,
-                      max_steps=cfg.eval_max_steps, allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
-        atomic_write_json(out / "expert_heldout.json", ev)
+    if n.it == 0 and not (out / "expert_heldout.json").is_file():
+        atomic_write_json(out / "expert_heldout.json", heldout(lambda e, _o: e.expert_actions()))
     try:
-        while it < cfg.max_iters and (deadline is None or time.perf_counter() < deadline):
-            beta = max(cfg.beta_min, cfg.beta0 * cfg.beta_decay ** it)
-            use_expert = rng.random(cfg.n_envs) < beta
-            stu_done = []
-            actor.eval()
-            for _ in range(max(1, cfg.steps_per_iter // cfg.n_envs)):
-                a_exp = env.expert_actions()
-                data.add(obs, jitter_labels(a_exp, rng))
-                if use_expert.all():
-                    a = a_exp
-                else:
-                    a_stu = act_student(actor, obs)
-                    a_stu = np.clip(a_stu + rng.normal(0, cfg.student_noise, a_stu.shape), -1, 1).astype(np.float32)
-                    a = np.where(use_expert[:, None], a_exp, a_stu)
-                res = env.step(a)
-                done = res.terminated | res.truncated
-                for e in np.flatnonzero(done & ~use_expert):
-                    stu_done.append((bool(res.reached[e]), bool(res.terminated[e] and not res.reached[e])))
-                if done.any():
-                    k = np.flatnonzero(done)
-                    use_expert[k] = rng.random(len(k)) < beta
-                obs = res.obs
-                env_steps += cfg.n_envs
-            # Promotion: the student's success over the stage's recent episodes (Curriculum), or
-            # ``max_iters_per_stage`` iterations in it, so that a time-boxed run sees every stage.
-            stage_iters += 1
-            promoted = bool(stu_done) and curriculum.record(np.array([s for s, _ in stu_done]))
-            if not promoted and stage_iters >= cfg.max_iters_per_stage and curriculum.index + 1 < len(curriculum.cfg.stages):
-                curriculum.index += 1
-                curriculum.window.clear()
-                promoted = True
-            if promoted:
-                stage_iters = 0
-                env.set_stage(curriculum.stage)
-            # Behaviour cloning on the aggregated data (cosine learning rate).
-            actor.train()
-            frac = min(it / max(cfg.max_iters - 1, 1), 1.0)
-            for g in opt.param_groups:
-                g["lr"] = cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + np.cos(np.pi * frac))
-            losses = []
-            for _ in range(cfg.updates_per_iter):
-                p, s, a = data.sample(cfg.batch_size)
-                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
-                    loss = -actor.log_prob(torch.from_numpy(p), torch.from_numpy(s), torch.from_numpy(a)).mean()
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(actor.parameters(), 10.0)
-                opt.step()
-                losses.append(float(loss.detach()))
-                updates += 1
-            actor.eval()
-            it += 1
+        while n.it < cfg.max_iters and (deadline is None or time.perf_counter() < deadline):
+            beta = mixing_prob(cfg, n.it)
+            obs, stu_done = collect_iteration(env, obs, actor, data, rng, cfg, beta, n)
+            stage_iters = advance_curriculum(curriculum, env, stu_done, stage_iters, cfg)
+            bc_loss = fit_iteration(actor, opt, data, cfg, n.it, n)
+            n.it += 1
             sr = np.array(stu_done, dtype=float).reshape(-1, 2)
-            row = {"iter": it, "beta": beta, "stage": curriculum.index, "env_steps": env_steps, "updates": updates,
-                   "wall_s": wall_before + time.perf_counter() - t0, "bc_loss": float(np.mean(losses)),
+            row = {"iter": n.it, "beta": beta, "stage": curriculum.index, "env_steps": n.env_steps,
+                   "updates": n.updates, "wall_s": wall(), "bc_loss": bc_loss,
                    "student_success": float(sr[:, 0].mean()) if len(sr) else float("nan"),
                    "student_collision": float(sr[:, 1].mean()) if len(sr) else float("nan"),
                    "student_episodes": len(sr), "heldout_success": float("nan"),
                    "heldout_collision": float("nan"), "heldout_timeout": float("nan")}
-            if it % cfg.eval_every == 0 or it == cfg.max_iters:
-                ev = evaluate(lambda _e, o: act_student(actor, o), eval_stage, cfg.eval_episodes, cfg.eval_seed,
-                              max_steps=cfg.eval_max_steps, allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features)
+            if n.it % cfg.eval_every == 0 or n.it == cfg.max_iters:
+                ev = heldout(lambda _e, o: act_student(actor, o))
                 row.update(heldout_success=ev["success"], heldout_collision=ev["collision"], heldout_timeout=ev["timeout"])
-                if ev["success"] >= best:
-                    best = ev["success"]
+                if ev["success"] >= n.best:
+                    n.best = ev["success"]
                     save_policy(actor, dclp_cfg, out / "policy.pt",
-                                {"phase": "dagger", "iter": it, "env_steps": env_steps, "updates": updates,
+                                {"phase": "dagger", "iter": n.it, "env_steps": n.env_steps, "updates": n.updates,
                                  "wall_s": row["wall_s"], "seed": seed, "heldout": ev,
                                  "imitation_config": dataclasses.asdict(cfg)})
                 save()
             for s in sinks:
-                s.log(env_steps, row)
+                s.log(n.env_steps, row)
             bar.update(1)
             bar.set_postfix(beta=f"{beta:.2f}", st=curriculum.index, loss=f"{row['bc_loss']:.2f}",
                             stu=f"{row['student_success']:.2f}", ho=f"{row['heldout_success']:.2f}")
@@ -268,9 +333,9 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
         for s in sinks:
             s.close()
     save()
-    save_policy(actor, dclp_cfg, out / "policy_last.pt", {"phase": "dagger", "iter": it, "env_steps": env_steps,
-                                                          "updates": updates, "seed": seed})
-    summary = {"iters": it, "env_steps": env_steps, "updates": updates, "best_heldout_success": best,
-               "wall_s": wall_before + time.perf_counter() - t0, "stage": curriculum.index, **row}
+    save_policy(actor, dclp_cfg, out / "policy_last.pt", {"phase": "dagger", "iter": n.it, "env_steps": n.env_steps,
+                                                          "updates": n.updates, "seed": seed})
+    summary = {"iters": n.it, "env_steps": n.env_steps, "updates": n.updates, "best_heldout_success": n.best,
+               "wall_s": wall(), "stage": curriculum.index, **row}
     atomic_write_json(out / "imitation_summary.json", summary)
     return summary
