@@ -4,10 +4,11 @@ Why: one SAC update costs ~30 ms on this 2-core CPU (DCLP-FACTS sec. 9), so the 
 updates are out of reach; a privileged expert (``train.expert``: the true map, a global
 cost-to-go and footprint-checked arcs) gives a supervised label for every state instead of a
 scalar reward per episode. DAgger: each iteration rolls out, in every environment and per
-episode, the expert with probability ``beta`` and the student otherwise; every visited state
-is labelled with the expert's action and added to one aggregated data set; the actor is then
-trained on it by maximum likelihood (its GMM ``log_prob``). ``beta`` decays, so the data come
-more and more from the student's own mistakes (the states the expert never visits).
+episode, the expert with probability ``expert_prob`` (Ross et al.'s beta; not the range offset
+beta of Eq. 4) and the student otherwise; every visited state is labelled with the expert's
+action and added to one aggregated data set; the actor is then trained on it by maximum
+likelihood (its GMM ``log_prob``). ``expert_prob`` decays, so the data come more and more from
+the student's own mistakes (the states the expert never visits).
 
 Labels are the expert's target (v/v_max, w/w_max) on a grid of candidates; they are jittered by
 half a grid step so the mixture fits a density rather than collapsing onto grid points.
@@ -46,9 +47,10 @@ class ImitationConfig:
     lr: float = 1e-3
     lr_final: float = 1e-4                                          # cosine over max_iters
     max_iters: int = field(default=200, metadata={"min": 1})
-    beta0: float = 1.0               # first iteration: expert only (plain behaviour cloning)
-    beta_decay: float = 0.7          # beta_i = beta0 * decay^i ...
-    beta_min: float = 0.1            # ... never below this (keeps expert-quality states in the mix)
+    # DAgger's mixing rate (Ross et al.'s beta): the probability that an episode is the expert's
+    expert_prob0: float = 1.0        # first iteration: expert only (plain behaviour cloning)
+    expert_prob_decay: float = 0.7   # expert_prob_i = expert_prob0 * decay^i ...
+    expert_prob_min: float = 0.1     # ... never below this (keeps expert-quality states in the mix)
     student_noise: float = 0.1       # std of Gaussian noise on the student's action (exploration)
     capacity: int = field(default=400_000, metadata={"min": 1})
     max_iters_per_stage: int = field(default=8, metadata={"min": 1})
@@ -124,7 +126,7 @@ def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_epi
             "timeout": float(np.mean(outcome == 3)), "length": float(length.mean())}
 
 
-COLUMNS = ["iter", "beta", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
+COLUMNS = ["iter", "expert_prob", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
            "student_collision", "student_episodes", "heldout_success", "heldout_collision", "heldout_timeout"]
 
 
@@ -140,9 +142,9 @@ class Counters:
     best: float = -1.0
 
 
-def mixing_prob(cfg: ImitationConfig, it: int) -> float:
+def expert_prob_at(cfg: ImitationConfig, it: int) -> float:
     """Probability that an episode of iteration ``it`` (from 0) is driven by the expert."""
-    return max(cfg.beta_min, cfg.beta0 * cfg.beta_decay ** it)
+    return max(cfg.expert_prob_min, cfg.expert_prob0 * cfg.expert_prob_decay ** it)
 
 
 def cosine_lr(cfg: ImitationConfig, it: int) -> float:
@@ -152,11 +154,11 @@ def cosine_lr(cfg: ImitationConfig, it: int) -> float:
 
 
 def collect_iteration(env: SimVecEnv, obs: Obs, actor: Actor, data: Dataset, rng: np.random.Generator,
-                      cfg: ImitationConfig, beta: float, counters: Counters) -> tuple[Obs, list[tuple[bool, bool]]]:
-    """One iteration's rollouts: per env and per episode the expert with probability ``beta``,
+                      cfg: ImitationConfig, expert_prob: float, counters: Counters) -> tuple[Obs, list[tuple[bool, bool]]]:
+    """One iteration's rollouts: per env and per episode the expert with probability ``expert_prob``,
     else the noisy student; every visited state goes into ``data`` with the expert's (jittered)
     action. Returns the last observation and (reached, collided) of each finished student episode."""
-    use_expert = rng.random(cfg.n_envs) < beta
+    use_expert = rng.random(cfg.n_envs) < expert_prob
     stu_done: list[tuple[bool, bool]] = []
     actor.eval()
     for _ in range(max(1, cfg.steps_per_iter // cfg.n_envs)):
@@ -174,7 +176,7 @@ def collect_iteration(env: SimVecEnv, obs: Obs, actor: Actor, data: Dataset, rng
             stu_done.append((bool(res.reached[e]), bool(res.terminated[e] and not res.reached[e])))
         if done.any():
             k = np.flatnonzero(done)
-            use_expert[k] = rng.random(len(k)) < beta
+            use_expert[k] = rng.random(len(k)) < expert_prob
         obs = res.obs
         counters.env_steps += cfg.n_envs
     return obs, stu_done
@@ -298,13 +300,13 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
         atomic_write_json(out / "expert_heldout.json", heldout(lambda e, _o: e.expert_actions()))
     try:
         while n.it < cfg.max_iters and (deadline is None or time.perf_counter() < deadline):
-            beta = mixing_prob(cfg, n.it)
-            obs, stu_done = collect_iteration(env, obs, actor, data, rng, cfg, beta, n)
+            expert_prob = expert_prob_at(cfg, n.it)
+            obs, stu_done = collect_iteration(env, obs, actor, data, rng, cfg, expert_prob, n)
             stage_iters = advance_curriculum(curriculum, env, stu_done, stage_iters, cfg)
             bc_loss = fit_iteration(actor, opt, data, cfg, n.it, n)
             n.it += 1
             sr = np.array(stu_done, dtype=float).reshape(-1, 2)
-            row = {"iter": n.it, "beta": beta, "stage": curriculum.index, "env_steps": n.env_steps,
+            row = {"iter": n.it, "expert_prob": expert_prob, "stage": curriculum.index, "env_steps": n.env_steps,
                    "updates": n.updates, "wall_s": wall(), "bc_loss": bc_loss,
                    "student_success": float(sr[:, 0].mean()) if len(sr) else float("nan"),
                    "student_collision": float(sr[:, 1].mean()) if len(sr) else float("nan"),
@@ -323,7 +325,7 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
             for s in sinks:
                 s.log(n.env_steps, row)
             bar.update(1)
-            bar.set_postfix(beta=f"{beta:.2f}", st=curriculum.index, loss=f"{row['bc_loss']:.2f}",
+            bar.set_postfix(p_exp=f"{expert_prob:.2f}", st=curriculum.index, loss=f"{row['bc_loss']:.2f}",
                             stu=f"{row['student_success']:.2f}", ho=f"{row['heldout_success']:.2f}")
     except KeyboardInterrupt:
         save()
