@@ -34,11 +34,6 @@ def se3(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return out
 
 
-def transform_points(target_from_source: np.ndarray, points_source: np.ndarray) -> np.ndarray:
-    """Apply a 4x4 transform to (..., 3) points."""
-    return points_source @ target_from_source[:3, :3].T + target_from_source[:3, 3]
-
-
 def wrap_angle(angle_rad: np.ndarray | float) -> np.ndarray | float:
     """Wrap to [-pi, pi)."""
     return (np.asarray(angle_rad) + np.pi) % (2.0 * np.pi) - np.pi

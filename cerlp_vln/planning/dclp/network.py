@@ -177,7 +177,3 @@ class Critic(nn.Module):
         q1 = self.q1(torch.cat([f1, state, action], dim=-1)).squeeze(-1)
         q2 = self.q2(torch.cat([f2, state, action], dim=-1)).squeeze(-1)
         return q1.float(), q2.float()
-
-
-def n_params(module: nn.Module) -> int:
-    return sum(p.numel() for p in module.parameters())

@@ -151,9 +151,6 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1) 
             worker made a batch-1 pass ~10x slower (measured during training).
     """
     path = Path(weights) if weights is not None else SHIPPED_WEIGHTS
-    if weights is None and not path.is_file():
-        raise CerlpError(f"{path}: no trained DCLP policy is shipped yet; train one "
-                         "(cerlp_vln.train) and pass weights=PATH")
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
     actor, cfg, _ = load_actor(path)

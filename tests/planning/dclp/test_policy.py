@@ -1,7 +1,7 @@
 """The ``dclp`` planner: weights + config round trip, clear errors, a finite command for every robot.
 
-No trained policy is shipped yet, so these tests use a freshly initialised, seeded network of
-the real architecture saved to a temporary file (never presented as a trained policy).
+Most tests use a freshly initialised, seeded network of the real architecture saved to a
+temporary file (never presented as a trained policy); the last ones load the shipped policy.
 """
 
 import json
@@ -82,13 +82,6 @@ def test_missing_weight_file_names_the_file(tmp_path):
         make_planner("dclp", weights=str(tmp_path / "nope.pt"))
 
 
-def test_no_shipped_weights_yet_is_a_clear_error():
-    if SHIPPED_WEIGHTS.is_file():
-        pytest.skip("a trained policy is shipped")
-    with pytest.raises(CerlpError, match="no trained DCLP policy is shipped"):
-        make_planner("dclp")
-
-
 def test_weights_from_another_save_are_rejected(tmp_path, weights):
     other = save_policy(Actor(NetworkConfig(head="gaussian")), DclpConfig(), tmp_path / "o.pt")
     (tmp_path / "dclp.pt").write_bytes(other.read_bytes())
@@ -124,8 +117,6 @@ def test_importing_the_planning_package_does_not_import_torch():
 
 @pytest.mark.parametrize("robot", list_configs("robots"))
 def test_shipped_policy_loads_by_default_and_commands_every_robot(robot):
-    if not SHIPPED_WEIGHTS.is_file():
-        pytest.skip("no trained policy shipped in this checkout")
     planner = make_planner("dclp")                  # no weights=: the shipped file
     assert planner.source == str(SHIPPED_WEIGHTS)
     emb = load_embodiment(robot)
@@ -139,7 +130,5 @@ def test_shipped_policy_loads_by_default_and_commands_every_robot(robot):
 
 
 def test_shipped_weights_record_how_they_were_trained():
-    if not SHIPPED_WEIGHTS.is_file():
-        pytest.skip("no trained policy shipped in this checkout")
     _, _, trained = load_actor(SHIPPED_WEIGHTS)
     assert trained["command_dagger"]["command"] and trained["updates"] > 0 and trained["env_steps"] > 0
