@@ -2,21 +2,73 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from cerlp_vln.config import CONFIG_ROOT, list_configs
+from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.vln.config import load_vln_config
+from cerlp_vln.vln.rules import RulesConfig, StopRule, make_policy, paper_command
 
 
-def test_default_holds_the_papers_values():
-    assert "default" in list_configs("vln")
-    cfg = load_vln_config()
-    r = cfg.rules
-    assert (r.s_turn, r.s_near) == (0.65, 0.80)
-    assert (r.d_near_m, r.d_near_gain_m, r.d_mid_m, r.d_mid_gain_m, r.d_explore_m) == (1.0, 0.3, 2.0, 0.5, 3.0)
-    assert cfg.policy == "paper"   # the extension is never on by default
-    assert cfg.scorer == "clip:ViT-B-32" and cfg.pretrained is None
+# CeRLP Sec. III-E (CeRLP.tex, "Planning"), written out here as the paper prints it:
+#   theta_cmd = phi_re*  if S_max > 0.65, else 0
+#   d_cmd     = 1.0 + 0.3 S_max  if S_max > 0.80;  2.0 + 0.5 S_max  if 0.65 < S_max <= 0.80;  3.0 otherwise
+#   reached: the best region is the center, above the threshold, for several consecutive frames.
+def paper_theta(s_max: float, phi: float) -> float:
+    return phi if s_max > 0.65 else 0.0
+
+
+def paper_d(s_max: float) -> float:
+    if s_max > 0.80:
+        return 1.0 + 0.3 * s_max
+    if s_max > 0.65:
+        return 2.0 + 0.5 * s_max
+    return 3.0
+
+
+def test_default_yaml_is_the_papers_high_level_planner():
+    cfg = load_vln_config("default")
+    # The paper's rule constants, and every option beyond the paper off.
+    assert cfg.rules == RulesConfig(s_turn=0.65, s_near=0.80, d_near_m=1.0, d_near_gain_m=0.3, d_mid_m=2.0,
+                                    d_mid_gain_m=0.5, d_explore_m=3.0, center_margin=0.0)
+    assert cfg.goal_clearance_m == 0.0
+    assert cfg.policy == "paper"
+    assert cfg.scorer.startswith("clip:") and cfg.pretrained is None     # the paper scores regions with CLIP
+    # The policy the YAML builds gives the paper's (theta_cmd, d_cmd) at and around every threshold.
+    policy = make_policy(cfg.policy, cfg.rules, cfg.look_around)
+    heads = np.array([0.4, 0.05, -0.3])                # phi of the left, center, right regions (rad)
+    eps = 1e-9
+    for s in (0.0, 0.3, 0.65 - eps, 0.65, 0.65 + eps, 0.72, 0.80, 0.80 + eps, 0.93, 1.0):
+        for best in (0, 1, 2):
+            scores = np.full(3, s / 2)
+            scores[best] = s
+            cmd = policy.decide(scores, heads)
+            assert cmd.theta_cmd_rad == paper_theta(s, heads[best] if s > 0 else 0.0)
+            assert cmd.d_cmd_m == pytest.approx(paper_d(s), abs=1e-12)
+    # The paper's low-score rule is "3 m straight ahead", whatever came before (no look-around).
+    assert [policy.decide(np.array([0.2, 0.1, 0.3]), heads).theta_cmd_rad for _ in range(6)] == [0.0] * 6
+
+
+def test_default_yaml_stop_rule_is_the_papers():
+    # "center for several consecutive frames and exceeds the threshold": the count (k) and the
+    # threshold are not given in the paper; here: several (k >= 2), strict, center only.
+    cfg = load_vln_config("default")
+    k, thr = cfg.stop.k, cfg.stop.threshold
+    assert k >= 2 and cfg.rules.s_turn <= thr < 1.0
+    rule = StopRule(cfg.stop)
+    heads = np.array([0.4, 0.0, -0.3])
+    above = min(thr + 0.05, 1.0)
+
+    def decide(scores):
+        return rule.update(paper_command(np.array(scores), heads, cfg.rules))
+
+    assert not any(decide([0.0, above, 0.0]) for _ in range(k - 1))
+    assert not decide([min(above + 0.01, 1.0), above - 0.01, 0.0])             # left best: the count resets
+    assert not any(decide([0.0, above, 0.0]) for _ in range(k - 1))
+    assert not decide([0.0, thr, 0.0])                                         # at the threshold: not "exceeds"
+    assert not any(decide([0.0, above, 0.0]) for _ in range(k - 1))
+    assert decide([0.0, above, 0.0])                                           # k in a row: reached
 
 
 def test_overrides_and_errors():
