@@ -8,7 +8,8 @@ import pytest
 from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.embodiment import load_camera_info
 from cerlp_vln.errors import InputError
-from cerlp_vln.perception.calibration import MarkerDetector, calibrate, fit_scale, marker_object_points
+from cerlp_vln.perception.calibration import (MarkerDetector, calibrate, fit_scale, marker_object_points,
+                                              sample_bilinear)
 from cerlp_vln.perception.synthetic_scenes import board_facing_camera, relative_from_metric, render_aruco_view
 
 INTR = load_camera_info(CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml")
@@ -70,6 +71,48 @@ def test_closed_form_ridge_matches_numpy_lstsq_when_lambda_is_zero():
     # Ridge shrinks the solution towards zero.
     big = fit_scale(rel, z, ridge=100.0)
     assert abs(big.s1) < abs(c.s1)
+
+
+def ridge_closed_form(rel, z, lam):
+    """Paper Eq. 12 as the code regularises it: x = (X^T X + lambda I)^-1 X^T y with X = [rel, 1],
+    y = 1/z and I the 2x2 identity, so the intercept s2 is penalised as well as s1."""
+    X = np.stack([np.asarray(rel, float), np.ones(len(rel))], axis=1)
+    y = 1.0 / np.asarray(z, float)
+    return np.linalg.inv(X.T @ X + lam * np.eye(2)) @ X.T @ y
+
+
+def test_ridge_fit_matches_the_closed_form_with_lambda():
+    # By hand: rel = (0, 1, 2), 1/z = (0.5, 1, 2), lambda = 1:
+    # X^T X + I = [[6, 3], [3, 4]], X^T y = (5, 3.5), (s1, s2) = [[4, -3], [-3, 6]] / 15 (5, 3.5) = (0.63333, 0.4).
+    rel, z = np.array([0.0, 1.0, 2.0]), np.array([2.0, 1.0, 0.5])
+    c = fit_scale(rel, z, ridge=1.0)
+    assert (c.s1, c.s2) == pytest.approx((9.5 / 15, 6.0 / 15), rel=1e-12)
+    assert (c.s1, c.s2) == pytest.approx(tuple(ridge_closed_form(rel, z, 1.0)), rel=1e-12)
+    # A larger synthetic problem with noise, lambda well above the solver's round-off.
+    rng = np.random.default_rng(4)
+    rel = rng.uniform(0.2, 3.0, 40)
+    z = 1.0 / (S1 * rel + S2 + rng.normal(0.0, 0.01, 40))
+    for lam in (0.05, 2.0):
+        c = fit_scale(rel, z, ridge=lam)
+        assert (c.s1, c.s2) == pytest.approx(tuple(ridge_closed_form(rel, z, lam)), rel=1e-10)
+
+
+def test_calibrate_fits_its_corners_with_the_ridge_closed_form():
+    samples = views([0.8, 2.5, 5.0])
+    det = MarkerDetector(INTR, MARKER_M)
+    lam = 0.5
+    res = calibrate(samples, det, ridge=lam)
+    rel, z = [], []
+    for _, image, r in samples:          # the corners calibrate uses: detected, depth sampled bilinearly
+        for m in det.detect(image):
+            rel.append(sample_bilinear(r, m.corners_px))
+            z.append(m.depth_m)
+    rel, z = np.concatenate(rel), np.concatenate(z)
+    assert res.n_corners == len(z) and res.ridge == lam
+    assert (res.correction.s1, res.correction.s2) == pytest.approx(tuple(ridge_closed_form(rel, z, lam)), rel=1e-10)
+    # lambda 0.5 is big enough here to move the fit off the plain least squares one
+    plain = calibrate(samples, det, ridge=0.0).correction
+    assert abs(res.correction.s1 - plain.s1) > 1e-3
 
 
 def test_refuses_images_without_markers():
