@@ -7,11 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from cerlp_vln.embodiment import Body, Limits
+from cerlp_vln.embodiment import Body, Lidar, Limits
+from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.planning import PlannerInput, list_planners, make_planner
 from cerlp_vln.planning.dwa.rollout import rollout
 from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
 from cerlp_vln.scan import ScanGrid, scan_from_points
+from cerlp_vln.sim.world2d.world import BatchedWorld
+from cerlp_vln.sim.world_spec import WorldSpec
 
 GRID = ScanGrid(360, 2 * math.pi, 0.05, 10.0)
 BODY = Body(0.21, 0.21, 0.5, 0.4)
@@ -60,6 +63,28 @@ def test_stops_before_a_wall_instead_of_hitting_it():
     p = make_planner("dwa", overrides=["global_path.enabled=false"])
     v, w = p.command(inp(wall, goal=(3.0, 0.0), v=0.5))
     assert v < 0.5                                                   # it brakes
+    # Closed loop in the 2D simulator: a wall 8 m wide across the way (face at x = 2.0), the goal
+    # behind it at (4, 0), 6 s from rest at (0, 0) facing it. The footprint must never touch the
+    # wall (the simulator's exact rectangle test at every 0.1 s step) and end in front of it.
+    face_x = 2.0
+    sim = BatchedWorld([WorldSpec(boxes=[[face_x + 0.05, 0.0, 0.05, 4.0, 0.0]])], 1,
+                       Lidar(beams=360, fov_deg=360.0, range_min=0.05, range_max=10.0))
+    goal = np.array([4.0, 0.0])
+    res = sim.reset([0], 0, np.zeros((1, 3)), goal[None], BODY, LIMITS)
+    p.reset()
+    front_x = []
+    for _ in range(60):
+        pose = res.pose[0].copy()
+        v, w = p.command(PlannerInput(sim.scan(0), se2_to_base(pose, goal), float(res.velocity[0, 0]),
+                                      float(res.velocity[0, 1]), BODY, LIMITS, sim.dt_s, pose))
+        res = sim.step(np.array([v]), np.array([w]))
+        assert not res.collided[0]
+        c, s_ = math.cos(res.pose[0, 2]), math.sin(res.pose[0, 2])
+        front_x.append(res.pose[0, 0] + max(BODY.l_front * c, -BODY.l_rear * c)
+                       + BODY.width / 2 * abs(s_))                      # the footprint's largest x
+    assert max(front_x) < face_x
+    assert front_x[-1] > face_x - 0.5          # it did drive up to the wall (not a robot that never moved)
+    assert abs(res.velocity[0, 0]) < 0.05      # and it is not still running into it
 
 
 def test_global_path_goes_around_a_wall():
