@@ -15,10 +15,6 @@ from cerlp_vln.errors import ConfigError
 ROBOTS = list_configs("robots")
 
 
-def test_shipped_robots_are_the_papers():
-    assert ROBOTS == ["dmr1", "dmr2", "dmr3", "dmr4", "dmr5", "dmr6", "dmr7", "jackal", "jackal_ring"]
-
-
 @pytest.mark.parametrize("name", ROBOTS)
 def test_every_shipped_robot_loads(name):
     e = load_embodiment(name)

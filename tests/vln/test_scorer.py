@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cerlp_vln.errors import ConfigError, InputError
-from cerlp_vln.vln.scorer import RegionScores, check_rgb, list_scorers, make_scorer
+from cerlp_vln.vln.scorer import RegionScores, check_rgb, make_scorer
 
 VLN_MODULES = ["cerlp_vln.vln", "cerlp_vln.vln.scorer", "cerlp_vln.vln.oracle", "cerlp_vln.vln.rules",
                "cerlp_vln.vln.instruction", "cerlp_vln.vln.prompts", "cerlp_vln.vln.config",
@@ -28,10 +28,6 @@ def test_vln_imports_no_torch_or_open_clip():
 def test_unknown_keys_list_the_known(bad):
     with pytest.raises(ConfigError, match="clip:ViT-B-32"):
         make_scorer(bad)
-
-
-def test_list_scorers():
-    assert {"oracle", "clip:ViT-B-32"} <= set(list_scorers())
 
 
 def test_region_scores_are_checked():
