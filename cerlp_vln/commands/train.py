@@ -1,8 +1,9 @@
 """``cerlp-vln train``: train the DCLP policy in the batched 2D simulator (procedural worlds only).
 
-Phases: ``dagger`` (behaviour cloning of a privileged expert with DAgger, ``train.imitation``;
-the shipped policy's recipe) and ``sac`` (the SAC trainer, ``train.trainer``, optionally
-warm-started from a DAgger policy with ``--init-actor``). Outputs go to ``--out``; ``--resume``
+Phases: ``dagger``, the default (behaviour cloning of a privileged expert with DAgger,
+``train.imitation``; the shipped policy is imitation-trained this way) and ``sac`` (the paper's
+method, the SAC trainer ``train.trainer``, optionally warm-started from a DAgger policy with
+``--init-actor``; implemented, not used for the shipped weights). Outputs go to ``--out``; ``--resume``
 continues a run from its checkpoint there; ``--minutes`` is a wall-clock budget.
 """
 
@@ -24,7 +25,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--config", default=str(CONFIG_ROOT / "train" / "dclp.yaml"), help="training config YAML")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--out", default="runs/dclp", help="output folder (checkpoints, metrics.csv, policy.pt)")
-    p.add_argument("--phase", choices=["dagger", "sac"], default="dagger")
+    p.add_argument("--phase", choices=["dagger", "sac"], default="dagger",
+                   help="dagger (default): imitation, DAgger of a privileged expert; how the shipped policy was "
+                        "trained. sac: the paper's method (Soft Actor-Critic), implemented but not used for the "
+                        "shipped weights")
     p.add_argument("--seed", type=int, default=None, help="overrides the config's seed")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     p.add_argument("--minutes", type=float, default=None, help="stop (with a checkpoint) after this wall time")
