@@ -47,3 +47,25 @@ def test_seeded_policy_rollout_is_deterministic():
     b = evaluate(lambda _e, o: act_student(actor, o), stage, 3, seed=11, n_worlds=2, max_steps=150)
     assert a == b
     assert np.isclose(a["success"] + a["collision"] + a["timeout"], 1.0)
+
+
+def _tiny_dagger(out, seed):
+    torch.manual_seed(0)
+    actor = Actor(NET)
+    cfg = ImitationConfig(n_envs=4, n_worlds=2, steps_per_iter=48, updates_per_iter=4, batch_size=32, max_iters=2,
+                          expert_prob0=0.5, eval_every=2, eval_episodes=2, eval_max_steps=20, max_iters_per_stage=2)
+    cur = Curriculum(load_curriculum())
+    dagger(actor, DclpConfig(network=NET), cur, cfg, out, seed=seed, progress=False, eval_stage=cur.cfg.stages[0])
+    rows = [r.split(",") for r in (out / "imitation_metrics.csv").read_text().splitlines()]
+    wall = rows[0].index("wall_s")
+    return actor.state_dict(), [r[:wall] + r[wall + 1:] for r in rows]
+
+
+def test_seeded_dagger_runs_are_identical(tmp_path):
+    # Same seed: the same rollouts (expert / student mixture), labels, BC batches and weights,
+    # to the bit (what the split of dagger() into collect / fit / checkpoint pieces was checked
+    # against); the metrics agree except the wall time.
+    a, rows_a = _tiny_dagger(tmp_path / "a", seed=5)
+    b, rows_b = _tiny_dagger(tmp_path / "b", seed=5)
+    assert len(rows_a) == 3 and rows_a[2][-3] != ""          # header, 2 iterations, the last one evaluated
+    assert all(torch.equal(a[k], b[k]) for k in a) and rows_a == rows_b
