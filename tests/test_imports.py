@@ -6,8 +6,8 @@ import subprocess
 import sys
 
 HEAVY = ["torch", "open_clip", "transformers", "mujoco", "rclpy", "rerun"]
-CORE = ["cerlp_vln", "cerlp_vln.cli", "cerlp_vln.embodiment", "cerlp_vln.scan", "cerlp_vln.planning",
-        "cerlp_vln.perception.visual_to_scan", "cerlp_vln.perception.calibration",
+CORE = ["cerlp_vln", "cerlp_vln.cli", "cerlp_vln.embodiment", "cerlp_vln.scan", "cerlp_vln.grid_search",
+        "cerlp_vln.planning", "cerlp_vln.perception.visual_to_scan", "cerlp_vln.perception.calibration",
         "cerlp_vln.ros.convert", "cerlp_vln.ros.params", "cerlp_vln.ros.pipeline"]
 
 
