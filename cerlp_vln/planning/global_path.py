@@ -2,18 +2,20 @@
 
 As the BARN Challenge baseline's ``move_base`` does: obstacle cells are marked from scan hits,
 inflated (lethal inside the footprint's inscribed radius, a decaying cost out to
-``inflation_m``), and an 8-connected A* finds the cheapest path. Lethal cells are not walls but
+``inflation_m``), and an 8-connected A* (``grid_search.path_cells``: a step costs its length
+times the cost of the cell it enters) finds the cheapest path. Lethal cells are not walls but
 very expensive, so a path always exists (the local planner decides what is safe).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
+
+from cerlp_vln.grid_search import path_cells
 
 
 @numba.njit(cache=True)
@@ -37,60 +39,6 @@ def _mark(obst_d, occ, cells, radius_cells, res):
                 d = math.sqrt(di * di + dj * dj) * res
                 if d < obst_d[jj, ii]:
                     obst_d[jj, ii] = d
-
-
-@numba.njit(cache=True)
-def _astar(cost, start, goal):
-    """8-connected A* over per-cell entry costs (>= 1); returns (k, 2) cells (i, j) or empty."""
-    ny, nx = cost.shape
-    g = np.full(ny * nx, np.inf)
-    parent = np.full(ny * nx, -1, dtype=np.int64)
-    closed = np.zeros(ny * nx, dtype=np.bool_)
-    s = start[1] * nx + start[0]
-    t = goal[1] * nx + goal[0]
-    g[s] = 0.0
-    heap = [(0.0, s)]
-    while len(heap) > 0:
-        _, u = heapq.heappop(heap)
-        if closed[u]:
-            continue
-        closed[u] = True
-        if u == t:
-            break
-        ui = u % nx
-        uj = u // nx
-        for dj in range(-1, 2):
-            for di in range(-1, 2):
-                if di == 0 and dj == 0:
-                    continue
-                vi = ui + di
-                vj = uj + dj
-                if vi < 0 or vi >= nx or vj < 0 or vj >= ny:
-                    continue
-                v = vj * nx + vi
-                if closed[v]:
-                    continue
-                step = 1.4142135623730951 if di != 0 and dj != 0 else 1.0
-                nd = g[u] + step * cost[vj, vi]
-                if nd < g[v]:
-                    g[v] = nd
-                    parent[v] = u
-                    h = math.sqrt((vi - goal[0]) ** 2 + (vj - goal[1]) ** 2)
-                    heapq.heappush(heap, (nd + h, v))
-    if not closed[t]:
-        return np.zeros((0, 2), dtype=np.int64)
-    n = 0
-    u = t
-    while u != -1:
-        n += 1
-        u = parent[u]
-    out = np.zeros((n, 2), dtype=np.int64)
-    u = t
-    for k in range(n - 1, -1, -1):
-        out[k, 0] = u % nx
-        out[k, 1] = u // nx
-        u = parent[u]
-    return out
 
 
 @dataclass(frozen=True)
@@ -148,7 +96,7 @@ class OccupancyPlanner:
         s, g = self.cell(start_xy), self.cell(goal_xy)
         if not (self.inside(s) and self.inside(g)):
             return None
-        cells = _astar(self.cost_grid(), s, g)
-        if len(cells) == 0:
+        cells = path_cells(self.cost_grid(), s, g)
+        if cells is None:
             return None
         return self.origin + (cells + 0.5) * self.cfg.resolution_m

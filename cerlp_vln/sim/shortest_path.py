@@ -1,18 +1,19 @@
 """Shortest collision-free path length from a start to a goal region, for SPL.
 
 A grid of ``resolution_m`` over the world's bounds; a cell is free when the robot's inscribed
-circle (half its width) centred there clears every obstacle; 8-connected Dijkstra from the
-start to the nearest goal cell. The result is a lower bound a real robot's path is compared
-against (SPL, Anderson et al. 2018: success * l / max(p, l)).
+circle (half its width) centred there clears every obstacle; 8-connected Dijkstra
+(``grid_search.distance_to_region``) from the start to the nearest goal cell. The result is a
+lower bound a real robot's path is compared against (SPL, Anderson et al. 2018:
+success * l / max(p, l)).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
 
+from cerlp_vln.grid_search import distance_to_region
 from cerlp_vln.sim.world_spec import WorldSpec
 
 
@@ -47,20 +48,7 @@ def shortest_path_m(world: WorldSpec, start_xy: np.ndarray, goal_mask_fn, radius
     j0 = int(np.clip(round((start_xy[1] - y0) / resolution_m), 0, len(ys) - 1))
     i0 = int(np.clip(round((start_xy[0] - x0) / resolution_m), 0, len(xs) - 1))
     start_offset = math.hypot(xs[i0] - start_xy[0], ys[j0] - start_xy[1])
-    ny, nx = free.shape
-    dist = np.full(free.shape, np.inf)
-    dist[j0, i0] = 0.0
-    heap = [(0.0, j0, i0)]
-    steps = [(dj, di, math.hypot(dj, di) * resolution_m) for dj in (-1, 0, 1) for di in (-1, 0, 1) if dj or di]
-    while heap:
-        d, j, i = heapq.heappop(heap)
-        if d > dist[j, i]:
-            continue
-        if goal[j, i]:
-            return d + start_offset
-        for dj, di, w in steps:
-            jj, ii = j + dj, i + di
-            if 0 <= jj < ny and 0 <= ii < nx and free[jj, ii] and d + w < dist[jj, ii]:
-                dist[jj, ii] = d + w
-                heapq.heappush(heap, (d + w, jj, ii))
-    return math.inf
+    # Free cells cost 1 per metre, blocked ones are walls (the start cell may be blocked: under
+    # the entry model its own cost never counts).
+    cost = np.where(free, 1.0, np.inf)
+    return distance_to_region(cost, (i0, j0), goal, resolution_m) + start_offset

@@ -2,7 +2,8 @@
 
 Two parts, both numba:
   * a navigation function per episode: the distance transform of the true obstacles on a
-    0.05 m grid (``esdf``), then Dijkstra from the goal (``cost_to_go``) where cells closer than
+    0.05 m grid (``esdf``), then Dijkstra from the goal (``grid_search.cost_to_go``: a step
+    costs its length times the mean of its two cells' costs) where cells closer than
     the body's half-width to an obstacle are nearly forbidden and cells within ``soft_m`` of
     that are dearer (the path keeps to the middle of gaps);
   * a footprint-checked arc sampler (``expert_commands``): for every candidate target
@@ -15,12 +16,12 @@ scan-only planner can do; DAgger (``train.imitation``) labels the student's own 
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numba
 import numpy as np
 
+from cerlp_vln import grid_search
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -57,8 +58,8 @@ class NavGrid:
 
     def field(self, goal_xy: np.ndarray, half_width_m: float, soft_m: float = 0.3) -> np.ndarray:
         """(ny, nx) float32 cost-to-go to ``goal_xy`` for a body of that half-width."""
-        g = self.cell(goal_xy)
-        return _cost_to_go(self.esdf, int(g[0]), int(g[1]), float(half_width_m), float(soft_m), self.res_m)
+        cost = _step_cost(self.esdf, float(half_width_m), float(soft_m))
+        return grid_search.cost_to_go(cost, self.cell(goal_xy), self.res_m).astype(np.float32)
 
 
 @numba.njit(cache=True)
@@ -94,50 +95,11 @@ def _esdf(circ, box, x0, y0, res, nx, ny, cap):
     return d
 
 
-@numba.njit(cache=True)
-def _cost_to_go(esdf, gi, gj, hw, soft, res):
-    """8-connected Dijkstra from the goal cell; the entry cost of a cell (per metre) is 1 in the
-    open, up to 2 within ``soft`` of the half-width band, ``LETHAL_COST`` inside it."""
-    ny, nx = esdf.shape
-    w = np.empty((ny, nx), dtype=np.float64)
-    for j in range(ny):
-        for i in range(nx):
-            e = esdf[j, i]
-            if e < hw:
-                w[j, i] = LETHAL_COST
-            elif e < hw + soft:
-                w[j, i] = 1.0 + (hw + soft - e) / soft
-            else:
-                w[j, i] = 1.0
-    cost = np.full(ny * nx, np.inf)
-    done = np.zeros(ny * nx, dtype=np.bool_)
-    s = gj * nx + gi
-    cost[s] = 0.0
-    heap = [(0.0, s)]
-    sq2 = math.sqrt(2.0)
-    while len(heap) > 0:
-        c, u = heapq.heappop(heap)
-        if done[u]:
-            continue
-        done[u] = True
-        ui, uj = u % nx, u // nx
-        for dj in (-1, 0, 1):
-            vj = uj + dj
-            if vj < 0 or vj >= ny:
-                continue
-            for di in (-1, 0, 1):
-                vi = ui + di
-                if (di == 0 and dj == 0) or vi < 0 or vi >= nx:
-                    continue
-                v = vj * nx + vi
-                if done[v]:
-                    continue
-                step = res * (sq2 if di != 0 and dj != 0 else 1.0) * 0.5 * (w[uj, ui] + w[vj, vi])
-                nc = c + step
-                if nc < cost[v]:
-                    cost[v] = nc
-                    heapq.heappush(heap, (nc, v))
-    return cost.reshape(ny, nx).astype(np.float32)
+def _step_cost(esdf: np.ndarray, hw: float, soft: float) -> np.ndarray:
+    """Cost per metre of each cell: 1 in the open, up to 2 within ``soft`` of the half-width
+    band, ``LETHAL_COST`` inside it (nearly forbidden, so a cost-to-go always exists)."""
+    e = esdf.astype(np.float64)     # float64 before the arithmetic: float32 would round the costs
+    return np.where(e < hw, LETHAL_COST, np.where(e < hw + soft, 1.0 + (hw + soft - e) / soft, 1.0))
 
 
 @numba.njit(cache=True, inline="always")
