@@ -9,8 +9,9 @@ models, because the users were built on different ones and their results must no
 * ``mean``: a step costs its length times the mean of its two cells' costs (scikit-image's
   ``MCP_Geometric``; the expert's cost-to-go).
 
-Cells of non-finite cost are never entered. Costs must be >= 0; A* (``path_cells``) also needs
-every cost >= 1, which makes its straight-line heuristic admissible.
+Cells of non-finite cost are never entered (under the mean model a start cell of non-finite cost
+is never left either; the entry model ignores the start cell's cost). Costs must be >= 0; A*
+(``path_cells``) also needs every cost >= 1, which makes its straight-line heuristic admissible.
 
 It is hand-written numba rather than scikit-image's ``MCP_Geometric`` by measurement
 (``benchmarks/bench_grid_search.py``): the library took 5-17x as long as DWA's A* (it has no
