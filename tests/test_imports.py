@@ -9,8 +9,9 @@ import sys
 import pytest
 
 HEAVY = ["torch", "open_clip", "transformers", "mujoco", "rclpy", "rerun", "ray"]
-CORE = ["cerlp_vln", "cerlp_vln.cli", "cerlp_vln.embodiment", "cerlp_vln.scan", "cerlp_vln.planning",
-        "cerlp_vln.perception.visual_to_scan", "cerlp_vln.perception.calibration", "cerlp_vln.app.assembly",
+CORE = ["cerlp_vln", "cerlp_vln.cli", "cerlp_vln.embodiment", "cerlp_vln.scan", "cerlp_vln.grid_search",
+        "cerlp_vln.planning", "cerlp_vln.perception.visual_to_scan", "cerlp_vln.perception.calibration",
+        "cerlp_vln.app.assembly",
         "cerlp_vln.ros.convert", "cerlp_vln.ros.params", "cerlp_vln.ros.pipeline"]
 # numba compiles on first use and costs ~0.5 s to import: only the modules with kernels load it.
 NO_NUMBA = ["cerlp_vln", "cerlp_vln.cli", "cerlp_vln.config", "cerlp_vln.embodiment", "cerlp_vln.geometry",
