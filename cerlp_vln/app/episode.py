@@ -146,7 +146,8 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                                                  REGIONS.index(hl.command.best_region), hl.reached),
                         images=inp.rgb if log_imgs else {},
                         depths=out.depth_m if log_imgs else {},
-                    segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms))
+                    segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms,
+                        safety=out.safety))
                 if out.reached:
                     stop_pose = pose.copy()
                     outcome = judge_stop(room.world, target.class_name, pose, cfg)
@@ -172,8 +173,9 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                                  scorer_label, str(recorder.path) if recorder is not None else "")
         if recorder is not None:
             recorder.finish(summary)
+    extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall)
+                         time.perf_counter() - t_wall, extra)
 
 
 def _decision_text(hl) -> str:

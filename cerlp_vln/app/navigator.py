@@ -27,9 +27,11 @@ from cerlp_vln.geometry import se2_to_base, se2_to_world, wrap_angle
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
+from cerlp_vln.planning.command import safe_command
 from cerlp_vln.scan import Scan
 
 if TYPE_CHECKING:
+    from cerlp_vln.planning.safety import SafetyLayer, SafetyStatus
     from cerlp_vln.vln.high_level import HighLevelPlanner, HighLevelStep
 
 
@@ -56,6 +58,7 @@ class TickOutput:
     depth_m: dict[str, np.ndarray]
     timings_ms: dict[str, float]
     status: str = "ok"
+    safety: "SafetyStatus | None" = None        # what the safety layer did to the planner's command
 
 
 class Navigator:
@@ -68,11 +71,13 @@ class Navigator:
         high_level: the VLN planner (None: point-to-point, ``set_goal_world``).
         decision_period_s: time between high-level decisions.
         goal_tolerance_m: point-to-point goals count as reached within this distance.
+        safety: the safety layer between the planner and the motors (None: the planner's command as is).
     """
 
     def __init__(self, embodiment: Embodiment, planner: LocalPlanner, depth_model: Any = None,
                  corrections: dict[str, ScaleCorrection] | None = None, high_level: "HighLevelPlanner | None" = None,
-                 decision_period_s: float = 1.0, control_period_s: float = 0.1, goal_tolerance_m: float = 0.3):
+                 decision_period_s: float = 1.0, control_period_s: float = 0.1, goal_tolerance_m: float = 0.3,
+                 safety: "SafetyLayer | None" = None):
         self.embodiment = embodiment
         self.planner = planner
         self.depth_model = depth_model
@@ -85,6 +90,7 @@ class Navigator:
         self.decision_period_s = decision_period_s
         self.control_period_s = control_period_s
         self.goal_tolerance_m = goal_tolerance_m
+        self.safety = safety
         self.v2s = VisualToScan(embodiment)
         self.goal_world: np.ndarray | None = None
         self.reached = False
@@ -99,6 +105,8 @@ class Navigator:
         self._next_decision_s = -math.inf
         if self.high_level is not None:
             self.high_level.reset()
+        if self.safety is not None:
+            self.safety.reset()
 
     def set_goal_world(self, goal_xy: np.ndarray) -> None:
         """Point-to-point mode: drive to this world-frame goal (ends VLN mode: the high level stops deciding)."""
@@ -165,7 +173,7 @@ class Navigator:
                 self.reached = hl_step.reached
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
         t3 = time.perf_counter()
-        cmd, status = (0.0, 0.0), "ok"
+        cmd, status, safety = (0.0, 0.0), "ok", None
         if self.goal_world is None:
             status = "no goal"
         elif self.reached:
@@ -179,8 +187,23 @@ class Navigator:
                 pin = PlannerInput(scan, goal_base, float(inp.velocity[0]), float(inp.velocity[1]),
                                    self.embodiment.body, lim, self.control_period_s, np.asarray(inp.pose_world))
                 cmd = safe_command(self.planner.command(pin), lim.v_max, lim.w_max)
-        timings["planner"] = (time.perf_counter() - t3) * 1e3
-        return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status)
+                timings["planner"] = (time.perf_counter() - t3) * 1e3
+                if self.safety is not None:
+                    t4 = time.perf_counter()
+                    cmd, safety = self._safe(cmd, scan, inp)
+                    timings["safety"] = (time.perf_counter() - t4) * 1e3
+                    status = "recovering" if safety.recovering else status
+        if status != "ok" and self.safety is not None:
+            self.safety.reset()   # no goal or reached: nothing to recover from
+        timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
+        return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety)
+
+    def _safe(self, cmd: tuple[float, float], scan: Scan, inp: TickInput):
+        """The safety layer on the planner's command; a finished recovery asks the high level again."""
+        cmd, safety = self.safety.filter(cmd, scan, inp.velocity, inp.time_s, self.control_period_s)
+        if safety.recovered and self._vln:
+            self._next_decision_s = -math.inf   # blocked where it was heading: let the high level choose again
+        return cmd, safety
 
 
 def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17) -> np.ndarray:
@@ -196,11 +219,3 @@ def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_
     if free >= dist:
         return goal_base
     return goal_base * (max(free, 0.1) / dist)
-
-
-def safe_command(cmd: tuple[float, float], v_max: float, w_max: float) -> tuple[float, float]:
-    """Finite and within the velocity limits; anything non-finite becomes a stop."""
-    v, w = float(cmd[0]), float(cmd[1])
-    if not (math.isfinite(v) and math.isfinite(w)):
-        return 0.0, 0.0
-    return float(np.clip(v, -v_max, v_max)), float(np.clip(w, -w_max, w_max))

@@ -69,6 +69,7 @@ def default_blueprint(embodiment: Embodiment):
                 rrb.Vertical(
                     rrb.TimeSeriesView(name="region scores", origin="vln/score"),
                     rrb.TimeSeriesView(name="commands", origin="cmd"),
+                    rrb.TimeSeriesView(name="safety", origin="safety"),
                     rrb.TextLogView(name="decisions", origin="decisions"),
                 ),
             ),
@@ -164,6 +165,15 @@ class EpisodeRecorder:
             rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(np.nan_to_num(depth, nan=0.0, posinf=0.0), meter=1.0))
         for cam, seg in r.segmentation.items():
             rec.log(f"world/robot/{cam}/image/segmentation", rr.SegmentationImage(seg.astype(np.int32) + 1))
+        if r.safety is not None:
+            s = r.safety
+            rec.log("safety/scale", rr.Scalars(float(s.scale)))
+            rec.log("safety/recovering", rr.Scalars(float(s.recovering)))
+            if s.action != "none":
+                rec.log("safety/action", rr.TextLog(s.action))
+            swept = [np.c_[o, np.full(len(o), 0.03)] for o in s.swept_base]
+            colour = [[46, 204, 113]] if s.action == "none" else [[231, 76, 60]]
+            rec.log("world/robot/safety/swept_footprint", rr.LineStrips3D(swept, colors=colour * len(swept)))
         for stage, ms in r.timings_ms.items():
             rec.log(f"timing/{stage}_ms", rr.Scalars(float(ms)))
         if r.tick % self.flush_every == 0:

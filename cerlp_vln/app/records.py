@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,7 @@ class TickRecord:
     depths: dict[str, np.ndarray] = field(default_factory=dict)   # camera -> metric depth (m)
     segmentation: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> object ids (simulation)
     timings_ms: dict[str, float] = field(default_factory=dict)    # stage -> milliseconds
+    safety: Any = None                        # SafetyStatus of the tick (None: no safety layer)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-BENCHMARKS = ["visual_to_scan", "render", "tick", "sim", "clip"]
+BENCHMARKS = ["visual_to_scan", "render", "tick", "safety", "sim", "clip"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

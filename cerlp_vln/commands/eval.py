@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from cerlp_vln.commands.safety_args import add_safety_args, safety_config
 from cerlp_vln.errors import InputError
 
 
@@ -21,6 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="override a planner config key (repeatable)")
     b.add_argument("--robot", default="jackal", help="robot config name or ROBOT.yaml (default: %(default)s)")
     b.add_argument("--v-max", type=float, default=0.5, help="v_max of the run (m/s); metric_paper uses it (default: %(default)s)")
+    add_safety_args(b, "off")
     b.add_argument("--sensor", default="lidar", choices=["lidar", "camera+lidar", "camera"],
                    help="what the planner sees: the lidar; the robot's cameras (rendered by MuJoCo, depth model, "
                         "scale correction, visual-to-scan) with the lidar outside their view; cameras only (default: %(default)s)")
@@ -39,6 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v.add_argument("--scorer", default="oracle", choices=["auto", "clip", "oracle"], help="(default: %(default)s)")
     v.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint")
     v.add_argument("--planner", default="dclp", help="local planner (default: %(default)s)")
+    add_safety_args(v, "on")
     v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
     v.add_argument("--vln-config", default="default",
                    help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
@@ -61,13 +64,14 @@ def _barn(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
-                       args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth)
+                       args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth,
+                       safety_config(args))
     t0 = time.perf_counter()
     rows = ev.run_trials(specs, workers=args.workers)
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
     title = (f"eval barn: {args.planner} on {summary['n_worlds']} worlds x {args.runs} runs, robot {args.robot}, "
-             f"v_max {args.v_max} m/s, {args.sensor}, seed {args.seed} ({wall_s:.0f} s wall, {args.workers} workers)")
+             f"v_max {args.v_max} m/s, {args.sensor}, safety {args.safety}, seed {args.seed} ({wall_s:.0f} s wall, {args.workers} workers)")
     print(ev.format_table(summary, title))
     if args.json:
         out = {"sr": summary["sr"], "cr": summary["cr"], "to": summary["to"],
@@ -99,13 +103,14 @@ def _vln(args: argparse.Namespace) -> int:
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time,
-                                 log_dir=args.log_dir, clip_weights=args.clip_weights)
+                                 log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
         rows_path = Path(args.json).with_suffix(".rows.jsonl") if args.json else None
         if rows_path and rows_path.exists():
             rows_path.unlink()
         rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty())
         what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
-                f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "") + f", depth {args.depth}")
+                f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "")
+                + f", depth {args.depth}, safety {args.safety}")
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
     title = f"eval vln: {what} ({wall_s:.0f} s wall, {args.workers} workers)"

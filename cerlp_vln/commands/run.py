@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from cerlp_vln.commands.safety_args import add_safety_args, safety_config
 from cerlp_vln.errors import InputError
 
 
@@ -27,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="simulated | ground-truth | depth-anything-v2-small|base|large | a local checkpoint folder "
                         "(default: %(default)s)")
     p.add_argument("--planner", default="dclp", help="local planner: dclp | dwa (default: %(default)s)")
+    add_safety_args(p, "on")
     p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a VLN config key, e.g. --set stop.k=4 (repeatable)")
@@ -63,15 +65,18 @@ def run(args: argparse.Namespace) -> int:
     scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
-    nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed)
+    nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
+                                     safety=safety_config(args))
     say(f"depth: {depth_label}")
-    say(f"robot {emb.name}, planner {args.planner}, room seed {seed}, cameras at {cfg.render_width} px wide")
+    say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, room seed {seed}, "
+        f"cameras at {cfg.render_width} px wide")
 
     recorder = None
     if not args.no_log:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
 
         config = {"instruction": args.instruction, "robot": emb.name, "room_seed": seed, "planner": args.planner,
+                  "safety": safety_config(args),
                   "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
         recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, seed), emb, config, args.instruction,
                                    serve_web=args.serve_web)
@@ -89,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
         if bar:
             bar.close()
     s = res.summary
-    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "wall_time_s": round(res.wall_time_s, 2)}
+    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "safety": safety_config(args),
+           "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2)}
     if args.json:
         print(json.dumps(out))
         return 0

@@ -43,6 +43,7 @@ class TrialSpec:
     plot_dir: str | None = None
     sensor: str = "lidar"           # lidar | camera+lidar | camera (evaluation/camera_sensor.py)
     depth: str = "simulated"        # camera sensors: simulated | ground-truth | a depth model
+    safety: str | None = None       # safety config name (None: off, so rows compare with the paper's)
 
 
 def robot_for(spec: TrialSpec) -> Embodiment:
@@ -56,11 +57,12 @@ def robot_for(spec: TrialSpec) -> Embodiment:
 
 def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
                 rng: np.random.Generator, range_noise_m: float = 0.0, success_m: float = barn.SUCCESS_RADIUS_M,
-                timeout_s: float = barn.TIMEOUT_S, camera=None) -> tuple[str, float, np.ndarray]:
+                timeout_s: float = barn.TIMEOUT_S, camera=None, safety=None) -> tuple[str, float, np.ndarray]:
     """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory).
 
     ``camera``: a ``CameraScanner``; the planner's scan then comes from it (the lidar's only
-    through it), else from the lidar.
+    through it), else from the lidar. ``safety``: a ``SafetyLayer`` between the planner and the
+    robot, on the scan the planner saw.
     """
     lidar = emb.lidar
     sim = BatchedWorld([world], 1, lidar, dt_s=DT_S)
@@ -68,6 +70,8 @@ def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb:
     goal = np.asarray(goal, dtype=float)
     res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits)
     planner.reset()
+    if safety is not None:
+        safety.reset()
     # Time is counted in whole periods (no drift from summing 0.1 s).
     n = 0
     n_clock: int | None = None
@@ -90,6 +94,8 @@ def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb:
         v, w = planner.command(inp)
         if not (math.isfinite(v) and math.isfinite(w)):
             raise RuntimeError(f"planner {planner.name} returned a non-finite command ({v}, {w})")
+        if safety is not None:
+            (v, w), _ = safety.filter((v, w), scan, (inp.v_mps, inp.w_radps), n * DT_S, DT_S)
         res = sim.step(np.array([v]), np.array([w]))
         n += 1
         traj.append(res.pose[0].copy())
@@ -114,6 +120,9 @@ def run_trial(spec: TrialSpec) -> dict:
     kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
     planner = make_planner(spec.planner, **kwargs)
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
+    from cerlp_vln.app.assembly import build_safety
+
+    safety = build_safety(emb, spec.safety)
     camera = None
     if spec.sensor != "lidar":
         from cerlp_vln.evaluation.camera_sensor import CameraScanner
@@ -122,7 +131,7 @@ def run_trial(spec: TrialSpec) -> dict:
                                noise_seed=[spec.seed, spec.world, spec.run])
     try:
         status, t_act, traj = run_barn_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
-                                          planner, rng, spec.range_noise_m, camera=camera)
+                                          planner, rng, spec.range_noise_m, camera=camera, safety=safety)
     finally:
         if camera is not None:
             camera.close()
@@ -132,6 +141,8 @@ def run_trial(spec: TrialSpec) -> dict:
            "metric_paper": barn.metric_paper(ok, t_act, world.path_length_m, spec.v_max),
            "metric_barn": barn.metric_barn(ok, t_act, world.path_length_m),
            "final_pose": [round(float(x), 4) for x in traj[-1]]}
+    if safety is not None:
+        row["recoveries"] = safety.recovery.count
     if spec.plot_dir:
         from cerlp_vln.evaluation.barn_plot import plot_trial
         plot_trial(Path(spec.plot_dir) / f"barn_{spec.world}_run{spec.run}.png", world, emb.body,
@@ -190,7 +201,8 @@ def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None =
 
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
             seed: int, range_noise_m: float = 0.01, plot_dir: str | None = None,
-            planner_overrides: tuple[str, ...] = (), sensor: str = "lidar", depth: str = "simulated") -> list[TrialSpec]:
+            planner_overrides: tuple[str, ...] = (), sensor: str = "lidar", depth: str = "simulated",
+            safety: str | None = None) -> list[TrialSpec]:
     """Validate everything a run needs up front (folder, worlds, files, robot, planner), then
     list the trials, so a bad input fails before the first trial rather than half-way."""
     if not Path(barn_dir).is_dir():
@@ -203,8 +215,12 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     if not v_max > 0:
         raise InputError(f"--v-max must be > 0, got {v_max}")
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
-                     tuple(planner_overrides), plot_dir, sensor, depth)
-    robot_for(base)
+                     tuple(planner_overrides), plot_dir, sensor, depth, safety)
+    emb = robot_for(base)
+    if safety is not None:
+        from cerlp_vln.app.assembly import build_safety
+
+        build_safety(emb, safety)   # a bad safety config fails here, before any trial
     make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
     return [replace(base, world=i, run=r) for i in ids for r in range(runs)]
 

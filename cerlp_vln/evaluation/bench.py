@@ -89,6 +89,49 @@ def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> lis
     return rows
 
 
+def bench_safety(repeats: int = 300, barn_dir: str | None = None) -> list[dict]:
+    """The safety layer per tick (smoother + collision monitor on 360 beams, default horizon) on the
+    lidar scans of a BARN-like world along DWA's own drive, against the tick of the DWA planner that
+    produced the command (the unchecked command costs the planner's tick alone), same run."""
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.geometry import se2_to_base
+    from cerlp_vln.planning import PlannerInput, make_planner
+    from cerlp_vln.planning.safety import SafetyLayer, load_safety_config
+    from cerlp_vln.sim.world2d import procedural
+    from cerlp_vln.sim.world2d.world import BatchedWorld
+
+    emb = load_embodiment("jackal")
+    spec = procedural.episode("barn_like", 3, 0.6)
+    sim = BatchedWorld([spec.world], 1, emb.lidar)
+    res = sim.reset([0], 0, spec.start[None], spec.goal[None], emb.body, emb.limits)
+    planner = make_planner("dwa")
+    layer = SafetyLayer(load_safety_config("default", emb.name), emb.body, emb.limits)
+    cases = []
+    for _ in range(40):   # the first 4 s of the drive: scans and commands as the layer meets them
+        pose = res.pose[0].copy()
+        inp = PlannerInput(sim.scan(0), se2_to_base(pose, spec.goal), float(res.velocity[0, 0]),
+                           float(res.velocity[0, 1]), emb.body, emb.limits, sim.dt_s, pose)
+        cmd = planner.command(inp)
+        cases.append((inp, cmd))
+        res = sim.step(np.array([cmd[0]]), np.array([cmd[1]]))
+    i = [0]
+
+    def one_safety():
+        inp, cmd = cases[i[0] % len(cases)]
+        i[0] += 1
+        layer.filter(cmd, inp.scan, (inp.v_mps, inp.w_radps), 0.0, inp.dt_s)
+
+    def one_planner():
+        inp, _ = cases[i[0] % len(cases)]
+        i[0] += 1
+        planner.command(inp)
+
+    safety_ms = median_s(one_safety, repeats, warmup=5) * 1e3
+    planner_ms = median_s(one_planner, max(20, repeats // 10), warmup=2) * 1e3
+    return [{"case": "jackal, 360 beams, horizon 1.0 s", "safety_ms": safety_ms, "dwa_tick_ms": planner_ms,
+             "share_of_planner": safety_ms / planner_ms}]
+
+
 def print_table(title: str, rows: list[dict]) -> None:
     print(title)
     if not rows:
@@ -116,6 +159,10 @@ def run_all(which: list[str] | None = None, quick: bool = False) -> None:
         rows = bench_tick(repeats=10 if quick else 30)
         print_table("one tick, per stage (render, then Navigator.tick: simulated depth + correction, visual-to-scan, "
                     "DWA planner; goal: three cameras at 320x240 within 50 ms; budget_share = tick / 100 ms)", rows)
+    if not which or "safety" in which:
+        print_table("safety layer per tick (smoother + collision monitor, recovery idle; goal: <= 0.3 ms for 360 "
+                    "beams); reference = the DWA tick whose command it checks, same run",
+                    bench_safety(repeats=100 if quick else 300))
     if not which or "clip" in which:
         from cerlp_vln.vln.benchmark import bench_clip_decision
 

@@ -32,6 +32,7 @@ class EpisodeSpec:
     max_time_s: float = 90.0
     log_dir: str | None = None
     clip_weights: str | None = None
+    safety: str | None = "default"   # safety config name (None: off)
 
     @property
     def instruction(self) -> str:
@@ -67,12 +68,12 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.vln.config import load_vln_config
 
     cfg = EpisodeConfig(max_time_s=spec.max_time_s)
-    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config)
+    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config, spec.safety)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
-        nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg)
+        nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety)
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
     emb, nav, scorer_label, depth_label = _NAV_CACHE[key]
     nav.reset()
@@ -86,7 +87,8 @@ def run_one(spec: EpisodeSpec) -> dict:
     res = run_vln_episode(spec.instruction, spec.room_seed, emb, nav, cfg, recorder, scorer_label)
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
-    return row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
+    row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
+    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
 
 
 def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
@@ -112,12 +114,14 @@ def summarize(rows: list[dict]) -> dict:
         out["cr"] = sum(r["outcome"] == "collision" for r in rs) / n
         out["to"] = sum(r["outcome"] == "timeout" for r in rs) / n
         out["wrong_object"] = sum(r["outcome"] == "wrong_object" for r in rs) / n
+        out["with_recovery"] = sum(r.get("recoveries", 0) > 0 for r in rs)   # episodes (count)
         return out
 
     s = rates(rows)
     s["per_robot"] = {r: rates([x for x in rows if x["robot"] == r]) for r in sorted({x["robot"] for x in rows})}
     s["per_target"] = {t: rates([x for x in rows if x["target"] == t]) for t in TARGETS if any(x["target"] == t for x in rows)}
     s["scorer"] = sorted({x["scorer"] for x in rows})
+    s["safety"] = sorted({str(x.get("safety")) for x in rows})
     return s
 
 

@@ -8,6 +8,8 @@ within one control period of acceleration, then within the velocity limits.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -48,3 +50,11 @@ def limit_command(desired: np.ndarray, current: np.ndarray, limits_vec: np.ndarr
     v = np.clip(out[..., 0], v_lo, lim[..., 0])
     w = np.clip(out[..., 1], -lim[..., 1], lim[..., 1])
     return np.stack([v, w], axis=-1)
+
+
+def safe_command(cmd: tuple[float, float], v_max: float, w_max: float) -> tuple[float, float]:
+    """Finite and within the velocity limits; anything non-finite becomes a stop."""
+    v, w = float(cmd[0]), float(cmd[1])
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return 0.0, 0.0
+    return float(np.clip(v, -v_max, v_max)), float(np.clip(w, -w_max, w_max))

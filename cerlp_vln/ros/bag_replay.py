@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from cerlp_vln.app.navigator import safe_command
+from cerlp_vln.planning.command import safe_command
 from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord, path_length_m
 from cerlp_vln.errors import InputError
 from cerlp_vln.ros import convert

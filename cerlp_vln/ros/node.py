@@ -27,7 +27,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray, String
 
-from cerlp_vln.app.navigator import safe_command
+from cerlp_vln.planning.command import safe_command
 from cerlp_vln.ros import convert
 from cerlp_vln.ros.params import NodeConfig, declare
 from cerlp_vln.ros.pipeline import LatestInputs, build_pipeline, required_inputs, tick_input
@@ -151,6 +151,8 @@ class NavigatorNode(Node):
             detail["image_stamp_s"] = min(self.image_stamps.values())
         if out.goal_world is not None:
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
+        if out.safety is not None and out.safety.action != "none":
+            detail["safety"] = out.safety.to_dict()
         if self.instruction_error:  # a rejected instruction or goal: the robot keeps its current task
             detail["error"] = self.instruction_error
         self._status(out.status, json.dumps(detail))

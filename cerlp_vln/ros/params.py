@@ -29,6 +29,7 @@ class NodeConfig:
     scorer: str = "auto"                 # auto (CLIP if its weights load, else point-to-point only) | clip | none
     clip_weights: str = ""               # open_clip pretrained tag or local checkpoint
     vln_config: str = "default"          # configs/vln/NAME.yaml or a path
+    safety: str = "default"              # safety layer: configs/safety/NAME.yaml or a path; "off": none
     rate_hz: float = field(default=10.0, metadata=positive())          # control ticks per second
     stale_timeout_s: float = field(default=0.5, metadata=positive())   # older inputs stop the robot
     goal_tolerance_m: float = field(default=0.3, metadata=positive())  # point-to-point: reached within this

@@ -45,9 +45,10 @@ def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
     else:
         depth = assembly.build_depth(emb, cfg.depth, corrections=calibration_files(cfg, emb))
         depth_note = f"depth: {depth.label}"
+    safety = None if cfg.safety == "off" else cfg.safety
     nav = assembly.build_navigator(emb, cfg.planner, depth, high_level, vln_cfg.decision_rate_hz,
-                                   1.0 / cfg.rate_hz, cfg.goal_tolerance_m)
-    return nav, [scorer_note, depth_note]
+                                   1.0 / cfg.rate_hz, cfg.goal_tolerance_m, safety)
+    return nav, [scorer_note, depth_note, f"safety: {cfg.safety}"]
 
 
 def calibration_files(cfg: NodeConfig, emb) -> dict[str, ScaleCorrection]:

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from cerlp_vln.app.navigator import Navigator, TickInput, safe_command
+from cerlp_vln.app.navigator import Navigator, TickInput
+from cerlp_vln.planning.command import safe_command
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.perception.synthetic_scenes import Box, render_depth
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput

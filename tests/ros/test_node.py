@@ -166,6 +166,30 @@ def test_watchdog_stops_the_robot_when_images_stop(graph):
     assert _status(client).startswith("stopped: ")
 
 
+def test_an_obstacle_against_the_front_gives_zero_cmd_vel_from_the_safety_layer(graph):
+    # Depth 0.05 m everywhere: a surface 0.17 m ahead of the drive centre, inside the Jackal's
+    # footprint (l_front 0.21 m). The planner still has its goal 4 m ahead; the node's safety
+    # layer (on by default) must send zero and say why.
+    client, proc, log = graph
+    rgb, _ = frames()
+    contact = np.full((240, 320), 0.05, np.float32)
+    n_status = len(client.received["cerlp/status"])
+
+    def stopped_by_safety() -> bool:
+        for s in _fresh_status(client, n_status):
+            if s.startswith(("ok", "recovering")) and '"safety"' in s:
+                d = json.loads(s.split(": ", 1)[1])
+                if d["safety"]["action"] == "stop":
+                    return True
+        return False
+
+    assert client.wait_for(stopped_by_safety, 20.0, every=lambda: _publish_inputs(client, rgb, contact)), _status(client)
+    n_cmd = len(client.received["cmd_vel"])
+    client.wait_for(lambda: len(client.received["cmd_vel"]) > n_cmd + 2, 5.0,
+                    every=lambda: _publish_inputs(client, rgb, contact))
+    assert all((m.linear.x, m.angular.z) == (0.0, 0.0) for m in client.received["cmd_vel"][n_cmd:])
+
+
 def test_shutdown_publishes_a_zero_command_and_closes_the_bag(graph):
     client, proc, log = graph
     rgb, depth = frames()
@@ -253,7 +277,8 @@ def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
     client = GraphClient({"cmd_vel": Twist, "cerlp/status": String}, {})
     node = NavigatorNode(parameter_overrides=[
         Parameter("robot", value="jackal"), Parameter("planner", value="dwa"), Parameter("depth", value="ground-truth"),
-        Parameter("scorer", value="none"), Parameter("use_lidar", value=False)])
+        Parameter("scorer", value="none"), Parameter("use_lidar", value=False),
+        Parameter("safety", value="off")])   # the node's own last clip, without the smoother's ramp
     client.executor.add_node(node)
     rgb, depth = frames()
     odom = convert.fill_odometry(Odometry(), POSE, VEL)

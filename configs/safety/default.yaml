@@ -1,0 +1,25 @@
+# The safety layer behind every local planner: planner -> velocity smoother -> collision monitor -> base
+# (Nav2's order and, where Nav2 has one, its parameter names). SI units. `robots:` overrides per robot.
+collision_monitor:
+  footprint_margin_m: 0.05     # the rectangle (L_front, L_rear, W/2) grows by this for the approach check
+  time_before_collision: 1.0   # s: "approach" scales (v, w) together so that contact is at least this far
+  simulation_time_step: 0.05   # s: the commanded arc is sampled at this step
+  stop:                        # returns inside the footprint grown by margin_m: stop
+    margin_m: 0.0
+    min_points: 1
+  slowdown:                    # returns inside the footprint grown by margin_m: at most slowdown_ratio
+    margin_m: 0.2
+    min_points: 3
+    slowdown_ratio: 0.7
+    enabled: false
+velocity_smoother:             # acceleration and velocity limits: the robot's (configs/robots)
+  deadband_velocity: [0.0, 0.0]   # |v| m/s, |w| rad/s below these become zero
+  # Nav2's velocity_timeout: the ROS node's watchdog (stale_timeout_s) publishes zero on stale input
+recovery:
+  recovery_after_s: 2.0        # held at zero by the monitor this long: back up, then turn to the most open side
+  backup_dist: 0.3
+  backup_speed: 0.15
+  spin_speed: 0.8
+  time_allowance: 6.0
+  blocked_scale: 0.05
+robots: {}
