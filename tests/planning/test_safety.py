@@ -23,8 +23,9 @@ GRID = ScanGrid(360, 2 * math.pi, 0.05, 10.0)
 JACKAL = Body(0.21, 0.21, 0.5, 0.4)
 LONG_REAR = Body(0.15, 0.60, 0.3, 0.4)     # DMR-like: the rear sweeps a 0.62 m circle when it turns
 LIMITS = Limits(0.5, 1.57, 3.0, 3.0)
-CFG = SafetyConfig()
-MON = CFG.collision_monitor
+# The hand cases use a 0.05 m margin (the default is 0.0), so that the margin's role shows.
+MON = replace(SafetyConfig().collision_monitor, footprint_margin_m=0.05)
+CFG = replace(SafetyConfig(), collision_monitor=MON)
 
 
 def points(xy) -> tuple[np.ndarray, np.ndarray]:
@@ -112,11 +113,13 @@ def drive(world: WorldSpec, body: Body, cmd_fn, steps: int, layer: SafetyLayer |
     return np.array(poses), statuses, False
 
 
-def test_full_speed_at_a_wall_stops_before_contact_in_the_simulator():
+@pytest.mark.parametrize("margin_m", [0.0, 0.05])
+def test_full_speed_at_a_wall_stops_before_contact_in_the_simulator(margin_m):
     world = WorldSpec(boxes=[[1.55, 0.0, 0.05, 3.0, 0.0]])         # face at x = 1.5
     _, _, hit = drive(world, JACKAL, lambda k: (0.5, 0.0), 60, None)
     assert hit                                                       # unchecked, the planner's command hits it
-    layer = SafetyLayer(CFG, JACKAL, LIMITS)
+    cfg = replace(CFG, collision_monitor=replace(MON, footprint_margin_m=margin_m))
+    layer = SafetyLayer(cfg, JACKAL, LIMITS)
     poses, statuses, hit = drive(world, JACKAL, lambda k: (0.5, 0.0), 60, layer)
     assert not hit
     assert 1.5 - 0.3 < poses[-1, 0] + JACKAL.l_front < 1.5          # drove up to the wall, stopped short of it
@@ -142,9 +145,9 @@ def test_config_per_robot_overrides_and_strict_keys(tmp_path):
     p = tmp_path / "s.yaml"
     p.write_text("collision_monitor: {footprint_margin_m: 0.1}\nrobots: {dmr3: {recovery: {backup_dist: 0.5}}}\n")
     assert load_safety_config(p, "dmr3").recovery.backup_dist == 0.5
-    assert load_safety_config(p, "jackal").recovery.backup_dist == CFG.recovery.backup_dist
+    assert load_safety_config(p, "jackal").recovery.backup_dist == SafetyConfig().recovery.backup_dist
     assert load_safety_config(p, "jackal").collision_monitor.footprint_margin_m == 0.1
-    assert load_safety_config("default") == CFG                       # the shipped YAML says what the defaults are
+    assert load_safety_config("default") == SafetyConfig()            # the shipped YAML says what the defaults are
     p.write_text("collision_monitor: {time_before_colision: 1.0}\n")
     with pytest.raises(ConfigError, match="time_before_colision"):
         load_safety_config(p)

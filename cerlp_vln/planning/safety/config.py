@@ -22,7 +22,7 @@ class Zone:
 
 @dataclass(frozen=True)
 class CollisionMonitor:
-    footprint_margin_m: float = field(default=0.05, metadata=non_negative())   # added to L_front, L_rear, W/2
+    footprint_margin_m: float = field(default=0.0, metadata=non_negative())    # added to L_front, L_rear, W/2
     time_before_collision: float = field(default=1.0, metadata=positive())     # s; approach keeps at least this
     simulation_time_step: float = field(default=0.05, metadata=positive())     # s; arc sampling
     stop: Zone = Zone(margin_m=0.0, min_points=1)                               # contact: stop
