@@ -193,8 +193,8 @@ class Navigator:
                     cmd, safety = self._safe(cmd, scan, inp)
                     timings["safety"] = (time.perf_counter() - t4) * 1e3
                     status = "recovering" if safety.recovering else status
-        if status != "ok" and self.safety is not None:
-            self.safety.reset()   # no goal or reached: nothing to recover from
+        if status in ("no goal", "reached") and self.safety is not None:
+            self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety)
 

@@ -7,6 +7,8 @@ collision_monitor:
   footprint_margin_m: 0.0
   time_before_collision: 1.0   # s: "approach" scales (v, w) together so that contact is at least this far
   simulation_time_step: 0.05   # s: the commanded arc is sampled at this step
+  stop_distance_m: 0.05        # ours: when the footprint would touch a return within this much travel
+                               # (the fastest corner's), stop: approach alone lets a robot creep into it
   stop:                        # returns inside the footprint grown by margin_m: stop
     margin_m: 0.0
     min_points: 1

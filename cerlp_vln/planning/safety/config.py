@@ -25,6 +25,7 @@ class CollisionMonitor:
     footprint_margin_m: float = field(default=0.0, metadata=non_negative())    # added to L_front, L_rear, W/2
     time_before_collision: float = field(default=1.0, metadata=positive())     # s; approach keeps at least this
     simulation_time_step: float = field(default=0.05, metadata=positive())     # s; arc sampling
+    stop_distance_m: float = field(default=0.05, metadata=non_negative())      # ours: less travel to contact: stop
     stop: Zone = Zone(margin_m=0.0, min_points=1)                               # contact: stop
     slowdown: Zone = Zone(margin_m=0.2, min_points=3, slowdown_ratio=0.7, enabled=False)
 

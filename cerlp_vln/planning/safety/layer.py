@@ -43,7 +43,14 @@ class SafetyLayer:
         self.recovery = RecoveryBehaviour(cfg.recovery)
 
     def reset(self) -> None:
+        """A new episode."""
         self.recovery.reset()
+
+    def reset_recovery(self) -> None:
+        """Nothing to recover from (no goal, or reached): end a recovery, keep the episode's count."""
+        count = self.recovery.count
+        self.recovery.reset()
+        self.recovery.count = count
 
     def filter(self, cmd: tuple[float, float], scan: Scan, velocity: tuple[float, float], time_s: float,
                dt_s: float) -> tuple[tuple[float, float], SafetyStatus]:

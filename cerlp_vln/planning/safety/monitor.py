@@ -11,6 +11,10 @@ so the new command reaches the same point no sooner than ``time_before_collision
 Turning in place sweeps the rectangle's corners on a circle, so a long rear is checked;
 reversing checks the rear.
 
+Approach alone lets a slow robot creep on forever (the scale shrinks with the distance); so
+when the footprint's fastest point would touch a return within ``stop_distance_m`` of travel,
+the command stops (ours; Nav2 leaves that to a stop polygon, which is not direction-aware).
+
 ``stop`` / ``slowdown`` zones: returns inside the footprint grown by the zone's margin
 (at least ``min_points``) stop the robot, or cap the scale at ``slowdown_ratio``. The most
 restrictive of approach and zones wins.
@@ -27,6 +31,9 @@ import numpy as np
 from cerlp_vln.embodiment import Body
 from cerlp_vln.planning.safety.config import CollisionMonitor
 from cerlp_vln.scan import Scan
+
+
+MAX_HORIZON_S = 10.0   # a very slow command is followed this long at most
 
 
 @numba.njit(cache=True, inline="always")
@@ -96,13 +103,18 @@ def check_command(cmd: tuple[float, float], px: np.ndarray, py: np.ndarray, body
     v, w = float(cmd[0]), float(cmd[1])
     ttc = math.inf
     scale, action = 1.0, "none"
-    if v != 0.0 or w != 0.0:
-        n_steps = max(1, int(math.ceil(cfg.time_before_collision / cfg.simulation_time_step)))
+    # The footprint's fastest point moves at most this fast (m/s): |v| plus the farthest corner's turn.
+    sweep_mps = abs(v) + abs(w) * math.hypot(max(body.l_front, body.l_rear), body.width / 2.0)
+    if sweep_mps > 1e-4:   # slower is standing still (0.1 mm/s)
+        horizon_s = min(max(cfg.time_before_collision, cfg.stop_distance_m / sweep_mps), MAX_HORIZON_S)
+        n_steps = max(1, int(math.ceil(horizon_s / cfg.simulation_time_step)))
         k = first_contact_step(px, py, v, w, cfg.simulation_time_step, n_steps, body.l_front, body.l_rear,
                                body.width / 2.0, cfg.footprint_margin_m)
         if k <= n_steps:
             ttc = (k - 1) * cfg.simulation_time_step   # the last step still clear
             scale, action = min(1.0, ttc / cfg.time_before_collision), "approach"
+            if ttc * sweep_mps < cfg.stop_distance_m:
+                scale, action = 0.0, "stop"
     if zones:
         stop, slow = cfg.stop, cfg.slowdown
         if slow.enabled and slow.slowdown_ratio < scale and points_inside(px, py, body, slow.margin_m) >= slow.min_points:
