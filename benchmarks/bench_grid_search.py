@@ -31,9 +31,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import math
-import statistics
 import sys
-import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -48,6 +46,7 @@ from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner  # no
 from cerlp_vln.sim import barn, shortest_path  # noqa: E402
 from cerlp_vln.sim.rooms import generate_room  # noqa: E402
 from cerlp_vln.sim.world2d import procedural  # noqa: E402
+from cerlp_vln.timing import interleaved_median_s  # noqa: E402
 from cerlp_vln.train import expert  # noqa: E402
 
 
@@ -174,17 +173,7 @@ def old_spl_dijkstra(free, goal, j0, i0, resolution_m):
 
 
 def median_ms(fns: list, repeats: int) -> list[float]:
-    """Median ms of each function, called in turn ``repeats`` times (interleaved, so a change of
-    load on the shared machine hits every one alike)."""
-    for fn in fns:
-        fn()                               # compile / warm up
-    times = [[] for _ in fns]
-    for _ in range(repeats):
-        for fn, t in zip(fns, times):
-            t0 = time.perf_counter()
-            fn()
-            t.append(time.perf_counter() - t0)
-    return [1e3 * statistics.median(t) for t in times]
+    return [1e3 * t for t in interleaved_median_s(fns, repeats)]
 
 
 @contextmanager
