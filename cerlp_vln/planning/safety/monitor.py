@@ -112,7 +112,8 @@ def check_command(cmd: tuple[float, float], px: np.ndarray, py: np.ndarray, body
                                body.width / 2.0, cfg.footprint_margin_m)
         if k <= n_steps:
             ttc = (k - 1) * cfg.simulation_time_step   # the last step still clear
-            scale, action = min(1.0, ttc / cfg.time_before_collision), "approach"
+            if ttc < cfg.time_before_collision:
+                scale, action = ttc / cfg.time_before_collision, "approach"
             if ttc * sweep_mps < cfg.stop_distance_m:
                 scale, action = 0.0, "stop"
     if zones:
