@@ -1,8 +1,11 @@
-"""Small file helpers: results are written atomically, so a crash or Ctrl-C never leaves half a file."""
+"""Small file helpers: output paths checked before the work starts, results written atomically
+(a crash or Ctrl-C never leaves half a file), and a strict loader for ``.npy`` images."""
 
 from __future__ import annotations
 
+import errno
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -13,12 +16,84 @@ import numpy as np
 from cerlp_vln.errors import InputError
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+def _umask() -> int:
+    """The process's umask (Linux reports it in /proc; elsewhere set-and-restore)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _probe_writable(folder: Path, where: str) -> None:
+    """Create and remove a file in ``folder``: the only check that also sees read-only mounts
+    and permissions that ``os.access`` misreports (root, ACLs)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".cerlp-vln-probe.", dir=folder)
+    except OSError as exc:
+        raise InputError(f"{where}: cannot write in {folder} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path.absolute()
+    while not os.path.lexists(p) and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _check_folder_can_hold(folder: Path, where: str) -> None:
+    """``folder`` exists as a writable folder, or can be created (its nearest existing
+    ancestor is a writable folder)."""
+    base = _nearest_existing(folder)
+    if not base.is_dir():
+        raise InputError(f"{where}: {base} is not a folder")
+    _probe_writable(base, where)
+
+
+def check_output_file(path: str | Path, option: str) -> Path:
+    """Refuse, before any work, an output file that could not be written: a folder, a file
+    under something that is not a folder, a folder without write permission."""
     path = Path(path)
+    where = f"{option} {path}"
+    if str(path) in ("", "."):
+        raise InputError(f"{option}: give a file name")
+    if path.is_dir():
+        raise InputError(f"{where}: is a folder; give a file name")
+    if os.path.lexists(path) and not path.is_file():
+        raise InputError(f"{where}: exists and is not a regular file")
+    _check_folder_can_hold(path.parent, where)
+    return path
+
+
+def check_output_dir(path: str | Path, option: str) -> Path:
+    """Refuse, before any work, an output folder that exists as a file or cannot be written."""
+    path = Path(path)
+    where = f"{option} {path}"
+    if os.path.lexists(path) and not path.is_dir():
+        raise InputError(f"{where}: exists and is not a folder")
+    _check_folder_can_hold(path, where)
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename.
+
+    The file gets the mode an ordinary ``open`` would give it (0666 less the umask), not the
+    0600 of ``tempfile``.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a folder, not a file", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()
@@ -34,15 +109,67 @@ def atomic_write_json(path: str | Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
 
 
+_NPY_MAGIC = b"\x93NUMPY"
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
 def load_image_npy(path: str | Path, what: str) -> np.ndarray:
-    """A numeric (H, W) ``.npy`` (a depth or relative-depth image) as float32; errors name the file."""
+    """A real-valued (H, W) ``.npy`` (a depth or relative-depth image) as float32.
+
+    Strict, and every refusal names the file: an empty file, an ``.npz`` or any other file
+    under a ``.npy`` name, a malformed or truncated array, object / structured / boolean /
+    complex / string arrays, anything but two dimensions of at least one pixel. The header is
+    checked against the file size before any data is read, so a forged shape cannot make the
+    loader allocate more than the file holds. Values beyond float32 become infinite (invalid
+    pixels downstream, like NaN and <= 0).
+    """
     path = Path(path)
+    where = f"{what} {path}"
+    if path.is_dir():
+        raise InputError(f"{where}: is a folder, not a .npy file")
     if not path.is_file():
-        raise InputError(f"{what} {path}: file not found")
+        raise InputError(f"{where}: file not found")
     try:
-        arr = np.load(path, allow_pickle=False)
-    except ValueError as exc:
-        raise InputError(f"{what} {path}: not a .npy array ({exc})") from None
-    if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.number):
-        raise InputError(f"{what} {path}: must be a numeric (H, W) array, got {arr.dtype} {arr.shape}")
-    return arr.astype(np.float32)
+        with path.open("rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(len(_NPY_MAGIC))
+            if not head:
+                raise InputError(f"{where}: empty file (0 bytes)")
+            if head != _NPY_MAGIC:
+                if head.startswith(_ZIP_MAGIC):
+                    raise InputError(f"{where}: an .npz archive (np.savez), not a .npy array (np.save)")
+                raise InputError(f"{where}: not a .npy file (no NumPy header)")
+            f.seek(0)
+            try:
+                version = np.lib.format.read_magic(f)
+                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                               else np.lib.format.read_array_header_2_0)
+                shape, fortran, dtype = read_header(f)
+            except (ValueError, TypeError, SyntaxError, EOFError, OverflowError) as exc:
+                raise InputError(f"{where}: malformed .npy header ({' '.join(str(exc).split())})") from None
+            _check_image_dtype_shape(dtype, shape, where)
+            expected = math.prod(shape) * dtype.itemsize
+            available = size - f.tell()
+            if available < expected:
+                raise InputError(f"{where}: truncated: its header says {dtype} {tuple(shape)} ({expected} bytes), "
+                                 f"the file holds {available}")
+            if available > expected:
+                raise InputError(f"{where}: {available - expected} bytes after the {dtype} {tuple(shape)} array: "
+                                 "not a file written by np.save")
+            data = f.read(expected)
+    except OSError as exc:
+        raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    arr = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    with np.errstate(over="ignore", invalid="ignore"):
+        return arr.astype(np.float32)
+
+
+def _check_image_dtype_shape(dtype: np.dtype, shape: tuple[int, ...], where: str) -> None:
+    if dtype.hasobject or dtype.fields is not None or dtype.subdtype is not None:
+        raise InputError(f"{where}: must be a plain numeric array, got dtype {dtype}")
+    if np.issubdtype(dtype, np.complexfloating):
+        raise InputError(f"{where}: complex-valued ({dtype}); depth is real: save its real part (or abs)")
+    if not (np.issubdtype(dtype, np.integer) or np.issubdtype(dtype, np.floating)) or dtype == np.bool_:
+        raise InputError(f"{where}: must be an integer or floating-point array, got dtype {dtype}")
+    if len(shape) != 2 or min(shape) < 1:
+        raise InputError(f"{where}: must be an (H, W) image of at least one pixel, got shape {tuple(shape)}")
