@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import types
 import typing
 from pathlib import Path
@@ -25,15 +26,68 @@ T = TypeVar("T")
 CONFIG_ROOT = Path(os.environ.get("CERLP_VLN_CONFIGS", Path(__file__).resolve().parents[1] / "configs"))
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, with YAML 1.2's floats (``1e-3``, not only ``1.0e-3``) and
+    duplicate keys refused (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                if isinstance(key_node, yaml.ScalarNode) and key_node.tag != "tag:yaml.org,2002:merge":
+                    key = (key_node.tag, key_node.value)
+                    if key in seen:
+                        raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key_node.value!r}",
+                                                                key_node.start_mark)
+                    seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+# YAML 1.1 (PyYAML) needs a dot in a float; YAML 1.2 and every config author read 1e-3 as one.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def parse_yaml(text: str, source: str) -> Any:
+    """Parse YAML text; a syntax error is one ConfigError line: ``source:LINE: ...``."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (_Loader is a SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{source}:{mark.line + 1}" if mark is not None else source
+        problem = " ".join(str(exc.problem or exc.context or "syntax error").split())
+        context = ""
+        if exc.context and exc.problem:
+            cm = exc.context_mark
+            context = f" ({' '.join(exc.context.split())}" + (
+                f" from line {cm.line + 1}" if cm is not None and mark is not None and cm.line != mark.line else "") + ")"
+        raise ConfigError(where, None, f"not valid YAML: {problem}{context}") from None
+    except yaml.reader.ReaderError as exc:
+        raise ConfigError(source, None, f"not valid YAML: unacceptable character #x{exc.character:04x} "
+                                        f"at character {exc.position}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(source, None, f"not valid YAML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise ConfigError(source, None, "not valid YAML: nested too deeply") from None
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; a missing file or a non-mapping top level is a ConfigError."""
+    """Read a YAML mapping; a missing, unreadable or non-text file, a syntax error or a
+    non-mapping top level is a ConfigError naming the file (and the line)."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(str(path), None, "is a folder, not a YAML file")
     if not path.is_file():
         raise ConfigError(str(path), None, "file not found")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), None, f"not valid YAML: {exc}") from None
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), None, f"not a text file (not UTF-8 at byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(str(path), None, f"cannot be read ({exc.strerror or exc})") from None
+    data = parse_yaml(text, str(path))
     if not isinstance(data, dict):
         raise ConfigError(str(path), None, "top level must be a mapping of keys to values")
     return data
@@ -44,13 +98,27 @@ def list_configs(kind: str) -> list[str]:
     return sorted(p.stem for p in (CONFIG_ROOT / kind).glob("*.yaml"))
 
 
+def looks_like_path(name_or_path: str | Path) -> bool:
+    """A path (a folder separator or a ``.yaml``/``.yml`` suffix) rather than a shipped name."""
+    text = str(name_or_path)
+    return "/" in text or os.sep in text or text.endswith((".yaml", ".yml"))
+
+
 def resolve_config(kind: str, name_or_path: str | Path) -> Path:
-    """A path that exists, or the name of a shipped config of ``kind`` (``dmr1`` -> configs/robots/dmr1.yaml)."""
+    """The name of a shipped config of ``kind`` (``dmr1`` -> configs/robots/dmr1.yaml), or a
+    path, which must exist: ``my/dir/jackal.yaml`` that is not there is an error, never the
+    shipped Jackal."""
     path = Path(name_or_path)
-    if path.is_file():
+    if looks_like_path(name_or_path):
+        if path.is_dir():
+            raise ConfigError(str(name_or_path), None, f"is a folder, not a {kind} config file")
+        if not path.is_file():
+            raise ConfigError(str(name_or_path), None,
+                              f"file not found (a shipped {kind} config is named without a folder or .yaml: "
+                              f"{', '.join(list_configs(kind))})")
         return path
-    shipped = CONFIG_ROOT / kind / f"{path.stem if path.suffix == '.yaml' else name_or_path}.yaml"
-    if shipped.is_file():
+    shipped = CONFIG_ROOT / kind / f"{name_or_path}.yaml"
+    if str(name_or_path) and shipped.is_file():
         return shipped
     raise ConfigError(str(name_or_path), None,
                       f"no such file, and not a shipped {kind} config (known: {', '.join(list_configs(kind))})")
@@ -70,7 +138,10 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "-
             if not isinstance(nxt, dict):
                 raise ConfigError(source, ".".join(parts[: i + 1]), "is not a mapping that can be overridden")
             node = nxt
-        node[parts[-1]] = yaml.safe_load(raw)
+        try:
+            node[parts[-1]] = yaml.load(raw, Loader=_Loader)  # noqa: S506 (a SafeLoader)
+        except (yaml.YAMLError, RecursionError):
+            raise ConfigError(source, key.strip(), f"value {raw!r} is not valid YAML") from None
     return out
 
 
@@ -87,9 +158,9 @@ def from_dict(cls: type[T], data: Any, source: str, prefix: str = "") -> T:
     if not isinstance(data, dict):
         raise ConfigError(source, prefix or None, f"must be a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(set(data) - set(fields), key=str)   # YAML keys need not be strings
     if unknown:
-        raise ConfigError(source, _join(prefix, unknown[0]),
+        raise ConfigError(source, _join(prefix, str(unknown[0])),
                           f"unknown key (expected one of: {', '.join(fields)})")
     hints = typing.get_type_hints(cls)
     kwargs: dict[str, Any] = {}
@@ -133,7 +204,10 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(source, key, f"must be a number, got {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ConfigError(source, key, f"must be finite, got an integer of {len(str(value))} digits") from None
         if value != value or value in (float("inf"), float("-inf")):
             raise ConfigError(source, key, f"must be finite, got {value!r}")
         return value

@@ -102,16 +102,29 @@ def _matrix(data: dict[str, Any], key: str, shape: tuple[int, int] | None, sourc
     if not isinstance(m, dict) or not {"rows", "cols", "data"} <= set(m):
         raise ConfigError(source, key, "must be a mapping with rows, cols and data")
     rows, cols, values = m["rows"], m["cols"], m["data"]
-    if not (isinstance(rows, int) and isinstance(cols, int) and isinstance(values, list)):
-        raise ConfigError(source, key, "rows and cols must be integers and data a list")
+    if not (_is_int(rows) and _is_int(cols) and isinstance(values, list)) or rows < 0 or cols < 0:
+        raise ConfigError(source, key, "rows and cols must be integers >= 0 and data a list")
+    for i, v in enumerate(values):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(source, f"{key}.data[{i}]", f"must be a number, got {v!r}")
     if len(values) != rows * cols:
         raise ConfigError(source, key, f"data has {len(values)} entries, rows*cols = {rows * cols}")
     if shape is not None and (rows, cols) != shape:
         raise ConfigError(source, key, f"must be {shape[0]}x{shape[1]}, got {rows}x{cols}")
-    arr = np.asarray(values, dtype=float).reshape(rows, cols) if values else np.zeros((rows, cols))
+    try:
+        arr = np.asarray(values, dtype=float).reshape(rows, cols) if values else np.zeros((rows, cols))
+    except OverflowError:
+        raise ConfigError(source, key, "has non-finite entries") from None
     if not np.all(np.isfinite(arr)):
         raise ConfigError(source, key, "has non-finite entries")
     return arr
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+MAX_IMAGE_SIDE = 16384   # px: larger than any camera's, small enough to allocate a frame of
 
 
 def intrinsics_from_camera_info(data: dict[str, Any], source: str) -> Intrinsics:
@@ -124,14 +137,14 @@ def intrinsics_from_camera_info(data: dict[str, Any], source: str) -> Intrinsics
             raise ConfigError(source, key, "missing required key")
     w, h = data["image_width"], data["image_height"]
     for key, val in (("image_width", w), ("image_height", h)):
-        if not isinstance(val, int) or isinstance(val, bool) or val <= 0:
-            raise ConfigError(source, key, f"must be a positive integer, got {val!r}")
+        if not _is_int(val) or not 0 < val <= MAX_IMAGE_SIDE:
+            raise ConfigError(source, key, f"must be a positive integer up to {MAX_IMAGE_SIDE}, got {val!r}")
     k = _matrix(data, "camera_matrix", (3, 3), source)
     if k[0, 0] <= 0 or k[1, 1] <= 0 or k[0, 1] != 0 or np.any(k[1:, 0] != 0) or k[2, 1] != 0 or k[2, 2] != 1:
         raise ConfigError(source, "camera_matrix",
                           "must be [fx, 0, cx, 0, fy, cy, 0, 0, 1] with fx, fy > 0")
     model = data.get("distortion_model", "plumb_bob")
-    if model not in _DISTORTION_LENGTHS:
+    if not isinstance(model, str) or model not in _DISTORTION_LENGTHS:
         raise ConfigError(source, "distortion_model", f"unsupported {model!r} (known: {', '.join(_DISTORTION_LENGTHS)})")
     dist: tuple[float, ...] = ()
     if "distortion_coefficients" in data:
@@ -164,11 +177,14 @@ class Camera:
         return t
 
 
+MAX_SCAN_BINS = 36000   # 0.01 deg: finer than any lidar's
+
+
 @dataclass(frozen=True)
 class Lidar:
     """A planar lidar: ``beams`` equal sectors over ``fov_deg`` centred on the mount's x axis."""
 
-    beams: int = field(default=360, metadata={"min": 1})
+    beams: int = field(default=360, metadata={"min": 1, "max": MAX_SCAN_BINS})
     fov_deg: float = field(default=360.0, metadata={"min": 1.0, "max": 360.0})
     range_min: float = field(default=0.1, metadata=non_negative())
     range_max: float = field(default=30.0, metadata=positive())
@@ -179,7 +195,7 @@ class Lidar:
 class ScanConfig:
     """Layout of the virtual scan the planner sees (the ``sensor_msgs/LaserScan`` it would publish)."""
 
-    bins: int = field(default=360, metadata={"min": 1})
+    bins: int = field(default=360, metadata={"min": 1, "max": MAX_SCAN_BINS})
     fov_deg: float = field(default=360.0, metadata={"min": 1.0, "max": 360.0})
     range_min: float = field(default=0.05, metadata=non_negative())
     range_max: float = field(default=10.0, metadata=positive())
@@ -241,6 +257,8 @@ def load_embodiment(name_or_path: str | Path, overrides: list[str] | None = None
         raise ConfigError(str(path), "body.height", f"must be above scan.h_min ({spec.scan.h_min})")
     if spec.scan.range_max <= spec.scan.range_min:
         raise ConfigError(str(path), "scan.range_max", "must be above scan.range_min")
+    if spec.lidar is not None and spec.lidar.range_max <= spec.lidar.range_min:
+        raise ConfigError(str(path), "lidar.range_max", "must be above lidar.range_min")
     names = [c.name for c in spec.cameras]
     if len(set(names)) != len(names):
         raise ConfigError(str(path), "cameras", f"camera names must be unique, got {names}")
