@@ -9,6 +9,7 @@ squares ``(A^T A + lambda I)^-1 A^T b`` for (s1, s2) (Eq. 11-12).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -111,10 +112,32 @@ class CalibrationResult:
 
 
 def fit_scale(rel: np.ndarray, depth_m: np.ndarray, ridge: float) -> ScaleCorrection:
-    """Closed-form ridge least squares for 1/z = s1 * rel + s2 (paper Eq. 12)."""
-    A = np.stack([np.asarray(rel, float), np.ones(len(rel))], axis=1)
-    b = 1.0 / np.asarray(depth_m, float)
-    x = np.linalg.solve(A.T @ A + ridge * np.eye(2), A.T @ b)
+    """Closed-form ridge least squares for 1/z = s1 * rel + s2 (paper Eq. 12).
+
+    Data that cannot determine the map is refused with the reason (InputError), never a
+    singular-matrix traceback or a NaN calibration: no point, a relative depth that is the
+    same everywhere, values so large the normal equations overflow.
+    """
+    rel = np.asarray(rel, float).ravel()
+    depth_m = np.asarray(depth_m, float).ravel()
+    if rel.size == 0:
+        raise InputError("no marker corner with a finite relative depth to fit")
+    spread = float(rel.max() - rel.min())
+    if not spread > 1e-9 * max(1.0, float(np.abs(rel).max())):
+        raise InputError(f"the relative depth is {rel[0]:.6g} at all {rel.size} marker corners: a constant "
+                         "cannot be fitted to depth (is the depth model's output flat?)")
+    A = np.stack([rel, np.ones(len(rel))], axis=1)
+    b = 1.0 / depth_m
+    with np.errstate(all="ignore"):
+        lhs, rhs = A.T @ A + ridge * np.eye(2), A.T @ b
+        try:   # normal equations that overflowed solve to numbers that mean nothing
+            x = np.linalg.solve(lhs, rhs) if np.all(np.isfinite(lhs)) and np.all(np.isfinite(rhs)) else [np.nan] * 2
+        except np.linalg.LinAlgError:
+            x = np.array([np.nan, np.nan])
+    x = np.asarray(x, float)
+    if not np.all(np.isfinite(x)):
+        raise InputError(f"the fit of 1/Z = s1 * rel + s2 has no finite solution (relative depth in "
+                         f"{rel.min():.3g}..{rel.max():.3g}, ridge {ridge:g})")
     return ScaleCorrection(float(x[0]), float(x[1]))
 
 
@@ -128,8 +151,10 @@ def calibrate(samples: list[tuple[str, np.ndarray, np.ndarray]], detector: Marke
         min_depth_spread_m: the corners must span at least this depth range (a near and a far
             distance, as the paper requires), else the affine map is not constrained.
     """
-    if ridge < 0:
-        raise InputError(f"--ridge must be >= 0, got {ridge}")
+    if not (math.isfinite(ridge) and ridge >= 0):
+        raise InputError(f"--ridge must be a finite number >= 0, got {ridge}")
+    if not (math.isfinite(min_depth_spread_m) and min_depth_spread_m >= 0):
+        raise InputError(f"--min-spread must be a finite number of metres >= 0, got {min_depth_spread_m}")
     rels, zs, per_image = [], [], []
     for name, image, rel in samples:
         if image.shape[:2] != rel.shape:
@@ -147,6 +172,10 @@ def calibrate(samples: list[tuple[str, np.ndarray, np.ndarray]], detector: Marke
         raise InputError(f"no ArUco markers found in {len(samples)} image(s) "
                          f"(dictionary, marker size and image quality?)")
     rel_all, z_all = np.concatenate(rels), np.concatenate(zs)
+    if not z_all.size:
+        n = 4 * sum(p["markers"] for p in per_image)
+        raise InputError(f"the relative depth is NaN or infinite at all {n} marker corners of {len(samples)} "
+                         "image(s): nothing to fit")
     spread = float(z_all.max() - z_all.min())
     if spread < min_depth_spread_m:
         raise InputError(f"markers span only {z_all.min():.2f}-{z_all.max():.2f} m ({spread:.2f} m); "
@@ -155,7 +184,12 @@ def calibrate(samples: list[tuple[str, np.ndarray, np.ndarray]], detector: Marke
     corr = fit_scale(rel_all, z_all, ridge)
     inv_res = corr.s1 * rel_all + corr.s2 - 1.0 / z_all
     z_fit = corr.metric_depth(rel_all.astype(np.float32)).astype(float)
-    z_err = np.where(np.isfinite(z_fit), z_fit - z_all, np.inf)
+    lost = int(np.sum(~np.isfinite(z_fit)))
+    if lost:
+        raise InputError(f"the fit (s1 = {corr.s1:.4g}, s2 = {corr.s2:.4g}) gives {lost} of {z_all.size} marker "
+                         "corners no positive depth: the relative depth does not follow 1/Z (is it depth "
+                         "rather than inverse depth?)")
+    z_err = z_fit - z_all
     return CalibrationResult(corr, len(samples), int(z_all.size), float(z_all.min()), float(z_all.max()),
                              float(np.sqrt(np.mean(inv_res ** 2))), float(np.sqrt(np.mean(z_err ** 2))),
                              float(np.max(np.abs(z_err))), ridge, tuple(per_image))

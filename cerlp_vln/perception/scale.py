@@ -7,14 +7,16 @@ infinite depth.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import math
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from cerlp_vln.config import from_dict, load_yaml
+from cerlp_vln.config import from_dict, load_yaml, non_negative
+from cerlp_vln.errors import InputError
 from cerlp_vln.fileio import atomic_write_text
 
 
@@ -47,13 +49,13 @@ class CalibrationFile:
     s2: float
     camera: str = ""
     depth_source: str = ""
-    n_images: int = 0
-    n_corners: int = 0
-    depth_min_m: float = 0.0
-    depth_max_m: float = 0.0
-    rmse_inv_depth: float = 0.0
-    rmse_depth_m: float = 0.0
-    ridge: float = 0.0
+    n_images: int = field(default=0, metadata={"min": 0})
+    n_corners: int = field(default=0, metadata={"min": 0})
+    depth_min_m: float = field(default=0.0, metadata=non_negative())
+    depth_max_m: float = field(default=0.0, metadata=non_negative())
+    rmse_inv_depth: float = field(default=0.0, metadata=non_negative())
+    rmse_depth_m: float = field(default=0.0, metadata=non_negative())
+    ridge: float = field(default=0.0, metadata=non_negative())
 
     @property
     def correction(self) -> ScaleCorrection:
@@ -61,7 +63,11 @@ class CalibrationFile:
 
 
 def save_calibration(path: str | Path, cal: CalibrationFile) -> None:
-    """Write atomically, so an interrupted run never leaves half a file."""
+    """Write atomically, so an interrupted run never leaves half a file; a non-finite value
+    (which ``load_calibration`` would refuse) is refused here."""
+    bad = [k for k, v in asdict(cal).items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        raise InputError(f"{path}: not written: the calibration's {bad[0]} is {getattr(cal, bad[0])}")
     atomic_write_text(path, "# Scale calibration (CeRLP Alg. 1): metric depth = 1 / (s1 * rel + s2)\n"
                       + yaml.safe_dump(asdict(cal), sort_keys=False))
 
