@@ -49,21 +49,82 @@ def _first_text(static: dict, entity: str) -> str | None:
     return vals[0][0] if vals[0] else None
 
 
-def complete_frames_prefix(data: bytes) -> bytes:
-    """The longest prefix of an .rrd made of whole messages (a process killed mid-write cuts one).
+_HEADER = 12                 # "RRF2", version, options
+_MESSAGE_KINDS = (1, 2, 3)   # SetStoreInfo, ArrowMsg, BlueprintActivationCommand; 0 ends the stream
+
+
+def _message_ends(data: bytes) -> list[int]:
+    """End offsets of the whole messages of an .rrd, in order, up to the end-of-stream marker.
 
     RRD framing of rerun 0.41 (pinned): a 12-byte file header ``RRF2...``, then messages of a
     16-byte header (u64 kind, u64 payload length, little-endian) and the payload; kind 0 ends
-    the stream (the footer follows it).
+    the stream (the footer follows it). A message cut short, or a header that is not one (an
+    unknown kind: garbage), ends the list.
     """
-    off, good = 12, 12
+    ends, off = [], _HEADER
     while off + 16 <= len(data):
         kind, length = struct.unpack_from("<QQ", data, off)
-        if kind == 0 or off + 16 + length > len(data):
+        if kind not in _MESSAGE_KINDS or off + 16 + length > len(data):
             break
         off += 16 + length
-        good = off
-    return data[:good]
+        ends.append(off)
+    return ends
+
+
+def complete_frames_prefix(data: bytes) -> bytes:
+    """The longest prefix of an .rrd made of whole messages (a process killed mid-write cuts one)."""
+    ends = _message_ends(data)
+    return data[:ends[-1] if ends else _HEADER]
+
+
+def _readable_prefix(path: Path, data: bytes, tmp: Path) -> tuple[dict, dict] | None:
+    """The tables of the longest prefix of whole messages rerun can read, or None.
+
+    A damaged message (garbage inside it) makes every prefix that holds it fail to decode,
+    while a prefix too short to hold the recording's first message decodes to nothing: the
+    longest undamaged prefix is found by bisection over the message boundaries."""
+    ends = _message_ends(data)
+    whole = tmp / path.name
+    best, lo, hi = 0, 1, len(ends)
+    while lo <= hi:
+        mid = (lo + hi) // 2
+        whole.write_bytes(data[:ends[mid - 1]])
+        if _undamaged(whole):
+            best, lo = mid, mid + 1
+        else:
+            hi = mid - 1
+    if not best:
+        return None
+    whole.write_bytes(data[:ends[best - 1]])
+    return _load_tables_or_none(whole)[0]
+
+
+def _undamaged(path: Path) -> bool:
+    """Whether every message of ``path`` decodes (a file holding no recording yet does)."""
+    import rerun.chunk as rc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            reader = rc.RrdReader(path)
+            if reader.recordings():
+                reader.stream().collect()
+            return True
+        except (KeyboardInterrupt, SystemExit, GeneratorExit):
+            raise
+        except BaseException:  # noqa: BLE001 (rerun's errors and panics, see _load_tables_or_none)
+            return False
+
+
+def _load_tables_or_none(path: Path) -> tuple[tuple[dict, dict] | None, str]:
+    """``_load_tables``, or None and the reason: rerun raises several types for a damaged file,
+    and its Rust panics reach Python as pyo3's ``PanicException``, a BaseException."""
+    try:
+        return _load_tables(path), ""
+    except (KeyboardInterrupt, SystemExit, GeneratorExit):
+        raise
+    except BaseException as exc:  # noqa: BLE001 (see above)
+        return None, " ".join(str(exc).split()) or type(exc).__name__
 
 
 def _load_tables(path: Path) -> tuple[dict, dict]:
@@ -81,21 +142,41 @@ def _load_tables(path: Path) -> tuple[dict, dict]:
 
 
 def read_episode(path: str | Path) -> EpisodeLog:
-    """Everything a summary or a re-score needs; a file cut short yields what was flushed."""
+    """Everything a summary or a re-score needs; a file cut short, or damaged part-way, yields
+    what was written before the damage; a file with nothing readable is an InputError."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not an .rrd log")
     if not path.is_file():
         raise InputError(f"{path}: no such log file")
+    tables, reason = _load_tables_or_none(path)
+    if tables is None:
+        try:
+            data = path.read_bytes()
+        except OSError as err:
+            raise InputError(f"{path}: cannot be read ({err.strerror or err})") from None
+        if data[:4] != b"RRF2":
+            raise InputError(f"{path}: not a rerun recording (no RRF2 header)") from None
+        with tempfile.TemporaryDirectory() as tmp:   # read the whole messages, drop the cut or damaged rest
+            tables = _readable_prefix(path, data, Path(tmp))
+        if tables is None:
+            raise InputError(f"{path}: not a readable rerun recording ({reason})") from None
+    ticked, static = tables
     try:
-        ticked, static = _load_tables(path)
-    except Exception as exc:  # noqa: BLE001 (rerun raises several types for a damaged file)
-        data = path.read_bytes()
-        prefix = complete_frames_prefix(data) if data[:4] == b"RRF2" else b""
-        if len(prefix) <= 12 or len(prefix) == len(data):
-            raise InputError(f"{path}: not a readable rerun recording ({exc})") from None
-        with tempfile.TemporaryDirectory() as tmp:   # read the whole messages, drop the cut one
-            whole = Path(tmp) / path.name
-            whole.write_bytes(prefix)
-            ticked, static = _load_tables(whole)
+        return _episode_log(path, ticked, static)
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as exc:
+        raise InputError(f"{path}: not an episode log of cerlp-vln ({type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())})") from None
+
+
+def _json_dict(text: str | None) -> dict:
+    value = json.loads(text) if text else {}
+    if not isinstance(value, dict):
+        raise ValueError(f"a document holds {type(value).__name__}, not a JSON object")
+    return value
+
+
+def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
     n = len(ticked.get("tick", []))
     sim = ticked.get("sim_time", [None] * n)
     images: dict[str, list[tuple[int, bytes]]] = {}
@@ -129,10 +210,10 @@ def read_episode(path: str | Path) -> EpisodeLog:
         segmentation=segmentation,
         decision_values=np.c_[tuple(_column(ticked, f"/vln/{k}:Scalars:scalars", n, 1)
                                     for k in ("theta_cmd_rad", "d_cmd_m", "best_region", "stop"))],
-        config=json.loads(config_text) if config_text else {},
-        scene=json.loads(_first_text(static, "scene") or "{}"),
-        instruction=_first_text(static, "instruction") or "",
-        summary=json.loads(summary_text) if summary_text else None,
+        config=_json_dict(config_text),
+        scene=_json_dict(_first_text(static, "scene")),
+        instruction=str(_first_text(static, "instruction") or ""),
+        summary=_json_dict(summary_text) or None,
     )
 
 
