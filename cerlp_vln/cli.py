@@ -1,8 +1,9 @@
 """``cerlp-vln``: one entry point, one module per subcommand in ``cerlp_vln/commands/``.
 
 Every subcommand module has ``register(subparsers)``, which adds its parser and sets
-``func(args) -> int``. Bad input (CerlpError) prints one line naming what is wrong and where
-and exits with code 2; Ctrl-C exits 130 after the command has saved what it had.
+``func(args) -> int``. Bad input prints one line naming what is wrong and where and exits
+with code 2: a bad option (argparse), a CerlpError (a file, key or option at fault) or an
+OSError (the path the system refused). Ctrl-C exits 130 after the command has saved what it had.
 """
 
 from __future__ import annotations
@@ -18,8 +19,31 @@ from cerlp_vln.errors import CerlpError
 COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "train", "bench", "ros", "sim-ros"]
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad option is one line on stderr (not the usage block), exit 2.
+
+    Subparsers inherit the class, so every subcommand reports the same way."""
+
+    def error(self, message: str):  # noqa: D102 (argparse's hook)
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(text: object) -> str:
+    """A message folded onto one line (the CLI's contract: one line per error)."""
+    return " ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def os_error_line(exc: OSError) -> str:
+    """``PATH: reason`` of an OSError, naming the path the system refused."""
+    reason = exc.strerror or str(exc)
+    if exc.filename is None:
+        return one_line(reason)
+    where = str(exc.filename) + (f" -> {exc.filename2}" if exc.filename2 is not None else "")
+    return one_line(f"{where}: {reason}")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="cerlp-vln",
         description="Camera -> metric virtual scan -> dimension-configurable local planner -> "
                     "vision-language navigation (CeRLP).")
@@ -36,13 +60,18 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    # The name argparse's own errors use too: "cerlp-vln eval barn".
+    name = " ".join(["cerlp-vln", args.command] + ([args.benchmark] if getattr(args, "benchmark", None) else []))
     try:
         return int(args.func(args) or 0)
     except CerlpError as exc:
-        print(f"cerlp-vln {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:   # a path the system refused (a full disk, a folder that went read-only, ...)
+        print(f"{name}: error: {os_error_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"cerlp-vln {args.command}: interrupted", file=sys.stderr)
+        print(f"{name}: interrupted", file=sys.stderr)
         return 130
 
 

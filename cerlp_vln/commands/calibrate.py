@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cerlp_vln.commands.options import non_negative, positive, positive_int, seed
 from cerlp_vln.errors import InputError
-from cerlp_vln.fileio import load_image_npy
+from cerlp_vln.fileio import check_output_file, load_image_npy
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 
@@ -23,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "maps the depth model's relative inverse depth onto it: 1/Z = s1 * rel + s2.")
     p.add_argument("--camera", type=Path, help="camera_info YAML (ROS camera_calibration format); required without --sim")
     p.add_argument("--images", type=Path, help="folder of calibration images (.png/.jpg); required without --sim")
-    p.add_argument("--marker-size", type=float,
+    p.add_argument("--marker-size", type=positive,
                    help="marker side length in metres (black square); required without --sim (default there: 0.5)")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="ArUco dictionary (default: %(default)s)")
     p.add_argument("--rel-depth", type=Path,
@@ -31,8 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--depth-model",
                    help="instead of --rel-depth: run this depth model on each image (depth-anything-v2-small|base|large "
                         "from the local cache, or a local checkpoint folder)")
-    p.add_argument("--ridge", type=float, default=1e-3, help="ridge lambda; 0 = plain least squares (default: %(default)s)")
-    p.add_argument("--min-spread", type=float, default=0.5,
+    p.add_argument("--ridge", type=non_negative, default=1e-3,
+                   help="ridge lambda, >= 0; 0 = plain least squares (default: %(default)s)")
+    p.add_argument("--min-spread", type=non_negative, default=0.5,
                    help="the marker depths must span at least this many metres (default: %(default)s)")
     p.add_argument("--out", type=Path, help="write the calibration YAML here (read by `scan --calibration`); with --sim: the results as JSON")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
@@ -40,14 +42,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                                "then the Table I evaluation and the ablation on unseen room frames")
     sim.add_argument("--sim", action="store_true", help="calibrate the cameras of --robot in simulation")
     sim.add_argument("--robot", default="dmr1", help="robot config whose cameras are calibrated (default: %(default)s)")
-    sim.add_argument("--near", type=float, default=1.0, help="near board distance, m (default: %(default)s)")
-    sim.add_argument("--far", type=float, default=3.0, help="far board distance, m (default: %(default)s)")
-    sim.add_argument("--noise", type=float, default=0.01,
+    sim.add_argument("--near", type=positive, default=1.0, help="near board distance, m (default: %(default)s)")
+    sim.add_argument("--far", type=positive, default=3.0,
+                     help="far board distance, m, beyond --near (default: %(default)s)")
+    sim.add_argument("--noise", type=non_negative, default=0.01,
                      help="simulated depth: relative noise std of its output (default: %(default)s)")
-    sim.add_argument("--edge-blur", type=float, default=1.0,
+    sim.add_argument("--edge-blur", type=non_negative, default=1.0,
                      help="simulated depth: blur sigma at depth edges, px (default: %(default)s)")
-    sim.add_argument("--test-rooms", type=int, default=3, help="rooms rendered for the evaluation (default: %(default)s)")
-    sim.add_argument("--seed", type=int, default=0, help="hidden maps, noise and rooms (default: %(default)s)")
+    sim.add_argument("--test-rooms", type=positive_int, default=3,
+                     help="rooms rendered for the evaluation (default: %(default)s)")
+    sim.add_argument("--seed", type=seed, default=0, help="hidden maps, noise and rooms, >= 0 (default: %(default)s)")
     p.set_defaults(func=run)
 
 
@@ -87,6 +91,8 @@ def run(args: argparse.Namespace) -> int:
         missing.append("exactly one of --rel-depth / --depth-model")
     if missing:
         raise InputError(f"{', '.join(missing)} required (or --sim to calibrate simulated cameras)")
+    if args.out:
+        check_output_file(args.out, "--out")
     from cerlp_vln.embodiment import load_camera_info
     from cerlp_vln.perception.calibration import MarkerDetector, calibrate
     from cerlp_vln.perception.scale import CalibrationFile, save_calibration
@@ -136,6 +142,10 @@ def run_sim(args: argparse.Namespace) -> int:
 
     if args.test_rooms < 1:
         raise InputError(f"--test-rooms must be >= 1, got {args.test_rooms}")
+    if not args.far > args.near:
+        raise InputError(f"--far ({args.far} m) must be beyond --near ({args.near} m)")
+    if args.out:
+        check_output_file(args.out, "--out")
     emb = load_embodiment(args.robot)
     cfg = SimCalibrationConfig(marker_size_m=args.marker_size or 0.5, near_m=args.near, far_m=args.far,
                                ridge=args.ridge, test_rooms=args.test_rooms, dictionary=args.dictionary, seed=args.seed)

@@ -6,7 +6,8 @@ import argparse
 import time
 from pathlib import Path
 
-from cerlp_vln.errors import InputError
+from cerlp_vln.commands.options import non_negative, positive, positive_int, seed
+from cerlp_vln.errors import CerlpError, InputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -15,26 +16,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b = sub.add_parser("barn", help="BARN worlds in the 2D simulator: SR / CR / TO and both metrics")
     b.add_argument("--barn-dir", required=True, help="folder laid out like the BARN dataset (cylinder_files/, path_files/)")
     b.add_argument("--worlds", default=None, help="1,7,13 or 1-50 (inclusive; default: every world in the folder)")
-    b.add_argument("--runs", type=int, default=1, help="runs per world (differ by lidar noise) (default: %(default)s)")
+    b.add_argument("--runs", type=positive_int, default=1,
+                   help="runs per world (differ by lidar noise) (default: %(default)s)")
     b.add_argument("--planner", default="dwa", help="local planner: dwa | dclp (default: %(default)s)")
     b.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a planner config key (repeatable)")
     b.add_argument("--robot", default="jackal", help="robot config name or ROBOT.yaml (default: %(default)s)")
-    b.add_argument("--v-max", type=float, default=0.5, help="v_max of the run (m/s); metric_paper uses it (default: %(default)s)")
+    b.add_argument("--v-max", type=positive, default=0.5,
+                   help="v_max of the run (m/s); metric_paper uses it (default: %(default)s)")
     b.add_argument("--sensor", default="lidar", choices=["lidar", "camera+lidar", "camera"],
                    help="what the planner sees: the lidar; the robot's cameras (rendered by MuJoCo, depth model, "
                         "scale correction, visual-to-scan) with the lidar outside their view; cameras only (default: %(default)s)")
     b.add_argument("--depth", default="simulated",
                    help="camera sensors: simulated | ground-truth | a depth model (default: %(default)s)")
-    b.add_argument("--range-noise", type=float, default=0.01, help="lidar range noise std (m) (default: %(default)s)")
-    b.add_argument("--workers", type=int, default=1, help="parallel processes (default: %(default)s)")
-    b.add_argument("--seed", type=int, default=0, help="seed of the lidar noise (default: %(default)s)")
+    b.add_argument("--range-noise", type=non_negative, default=0.01,
+                   help="lidar range noise std (m) (default: %(default)s)")
+    b.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
+    b.add_argument("--seed", type=seed, default=0, help="seed of the lidar noise, >= 0 (default: %(default)s)")
     b.add_argument("--json", default=None, metavar="OUT.json", help="per-trial rows and the summary")
     b.add_argument("--plot", default=None, metavar="DIR", help="one PNG per trial")
     b.set_defaults(func=_barn)
     v = sub.add_parser("vln", help="goal-reach of the VLN application over seeded rooms (or logged episodes)")
-    v.add_argument("--episodes", type=int, default=12, help="episodes per robot (default: %(default)s)")
-    v.add_argument("--seed", type=int, default=0, help="room seed of the first episode (default: %(default)s)")
+    v.add_argument("--episodes", type=positive_int, default=12, help="episodes per robot (default: %(default)s)")
+    v.add_argument("--seed", type=seed, default=0, help="room seed of the first episode, >= 0 (default: %(default)s)")
     v.add_argument("--robot", action="append", default=None, metavar="ROBOT", help="robot config (repeatable; default dmr1)")
     v.add_argument("--scorer", default="oracle", choices=["auto", "clip", "oracle"], help="(default: %(default)s)")
     v.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint")
@@ -44,8 +48,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
     v.add_argument("--policy", default=None, choices=["paper", "look_around"],
                    help="override the config's high-level policy")
-    v.add_argument("--max-time", type=float, default=90.0, help="simulated seconds per episode")
-    v.add_argument("--workers", type=int, default=1, help="parallel processes")
+    v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
+    v.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
     v.add_argument("--logs", default=None, metavar="DIR", help="evaluate logged episodes in DIR instead of running")
     v.add_argument("--json", default=None, metavar="OUT.json", help="per-episode rows and the summary")
@@ -56,10 +60,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _barn(args: argparse.Namespace) -> int:
     from cerlp_vln.evaluation import barn as ev
-    from cerlp_vln.fileio import atomic_write_json
+    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file
 
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if args.json:
+        check_output_file(args.json, "--json")
+    if args.plot:
+        check_output_dir(args.plot, "--plot")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
                        args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth)
     t0 = time.perf_counter()
@@ -82,28 +90,40 @@ def _vln(args: argparse.Namespace) -> int:
     import sys
 
     from cerlp_vln.evaluation import vln as ev
-    from cerlp_vln.fileio import atomic_write_json
+    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file
 
     if args.workers < 1 or args.episodes < 1:
         raise InputError("--workers and --episodes must be >= 1")
+    # Every output is checked before the first episode, not found unwritable after the last.
+    if args.json:
+        check_output_file(args.json, "--json")
+    rows_path = Path(args.json).with_suffix(".rows.jsonl") if args.json and not args.logs else None
+    if rows_path:
+        check_output_file(rows_path, "--json (its rows file)")
+    if args.plot:
+        check_output_file(args.plot, "--plot")
+    if args.log_dir and not args.logs:
+        check_output_dir(args.log_dir, "--log-dir")
     t0 = time.perf_counter()
     if args.logs:
         rows = ev.rows_from_logs(args.logs)
         what = f"{len(rows)} logged episodes in {args.logs}"
     else:
-        from cerlp_vln.embodiment import load_embodiment
-
         robots = args.robot or ["dmr1"]
-        for r in robots:
-            load_embodiment(r)  # bad names fail here, before any episode runs
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights)
-        rows_path = Path(args.json).with_suffix(".rows.jsonl") if args.json else None
-        if rows_path and rows_path.exists():
-            rows_path.unlink()
-        rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty())
+        if rows_path:
+            rows_path.parent.mkdir(parents=True, exist_ok=True)
+            rows_path.unlink(missing_ok=True)
+        try:
+            rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty())
+        except CerlpError:
+            # Refused in the first episode (a depth model that does not load, say): leave no empty rows file.
+            if rows_path and rows_path.is_file() and rows_path.stat().st_size == 0:
+                rows_path.unlink()
+            raise
         what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
                 f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "") + f", depth {args.depth}")
     wall_s = time.perf_counter() - t0

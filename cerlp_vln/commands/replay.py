@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from cerlp_vln.commands.options import number
 from cerlp_vln.errors import InputError
 
 
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bag = p.add_argument_group("rosbag2 replay (LOG is a folder)")
     bag.add_argument("--instruction",
                      help='VLN instruction, e.g. "find a chair" (default: the bag\'s instruction topic)')
-    bag.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"),
+    bag.add_argument("--goal", type=number(), nargs=2, metavar=("X", "Y"),
                      help="point-to-point goal in the odometry frame (default: the bag's goal topic)")
     bag.add_argument("--params-file", type=Path, help="the node's ROS parameters YAML (topics, robot, depth, ...)")
     bag.add_argument("--robot", help="robot config name or YAML")
@@ -103,6 +104,10 @@ def replay_bag_dir(args: argparse.Namespace) -> int:
     from cerlp_vln.ros.bag_replay import replay_bag
     from cerlp_vln.ros.params import NodeConfig, load_params_file, with_overrides
 
+    if not args.no_log:
+        from cerlp_vln.fileio import check_output_dir
+
+        check_output_dir(args.out, "--out")
     cfg = load_params_file(args.params_file, NodeConfig) if args.params_file else NodeConfig()
     cfg = with_overrides(cfg, robot=args.robot, planner=args.planner, depth=args.depth, scorer=args.scorer,
                          clip_weights=args.clip_weights)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
-from cerlp_vln.errors import InputError
+from cerlp_vln.commands.options import positive
+from cerlp_vln.errors import CerlpError, InputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "the robot's cameras -> depth -> scale correction -> virtual scan -> local planner, "
                     "the CLIP (or oracle) high-level planner, everything recorded to a rerun .rrd.")
     p.add_argument("instruction", help='what to look for, e.g. "find a chair", "go to the sofa"')
-    p.add_argument("--scene", default="0", help="room seed (an integer) or a scene YAML (keys: seed, n_furniture, "
-                                                "n_clutter) (default: %(default)s)")
+    p.add_argument("--scene", default="0", help="room seed (an integer >= 0) or a scene YAML holding it as "
+                                                "'seed: N' (the seed fixes the whole room) (default: %(default)s)")
     p.add_argument("--robot", default="dmr1", help="robot config name or YAML (default: %(default)s)")
     p.add_argument("--scorer", default="auto", choices=["auto", "clip", "oracle"],
                    help="auto: CLIP where its weights load, else the privileged oracle (default: %(default)s)")
@@ -30,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a VLN config key, e.g. --set stop.k=4 (repeatable)")
-    p.add_argument("--max-time", type=float, default=90.0, help="simulated seconds before timeout (default: %(default)s)")
+    p.add_argument("--max-time", type=positive, default=90.0,
+                   help="simulated seconds before timeout, > 0 (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
     p.add_argument("--no-log", action="store_true", help="do not record")
     p.add_argument("--serve-web", action="store_true", help="serve the live rerun web viewer on localhost:9090")
@@ -39,15 +42,25 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _room_seed(scene: str) -> int:
-    if scene.lstrip("-").isdigit():
-        return int(scene)
-    from cerlp_vln.config import load_yaml
+    """``--scene``: a room seed, or a scene YAML holding one (``seed: N``)."""
+    from cerlp_vln.config import load_yaml, looks_like_path
 
-    data = load_yaml(scene)
-    unknown = sorted(set(data) - {"seed"})
-    if unknown or "seed" not in data or not isinstance(data["seed"], int):
-        raise InputError(f"{scene}: a scene file holds an integer 'seed' (got keys {sorted(data)})")
-    return data["seed"]
+    text = scene.strip()
+    if re.fullmatch(r"[+-]?\d+", text):
+        if int(text) < 0:
+            raise InputError(f"--scene {scene}: a room seed must be an integer >= 0")
+        return int(text)
+    if not looks_like_path(text) and not Path(text).is_file():
+        raise InputError(f"--scene {scene!r}: neither a room seed (an integer >= 0) nor a scene file")
+    data = load_yaml(text)
+    unknown = sorted(set(data) - {"seed"}, key=str)
+    if unknown:
+        raise InputError(f"{scene}: key '{unknown[0]}': not a scene key; a scene file holds only 'seed' "
+                         "(the seed fixes the room's size, furniture and clutter)")
+    seed = data.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"{scene}: key 'seed': must be an integer >= 0, got {seed!r}")
+    return seed
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.vln.config import load_vln_config
 
     seed = _room_seed(args.scene)
+    if not args.no_log:
+        from cerlp_vln.fileio import check_output_dir
+
+        check_output_dir(args.out, "--out")
     cfg = EpisodeConfig(max_time_s=args.max_time)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
     vln_cfg = load_vln_config(args.vln_config, args.set)
@@ -66,6 +83,10 @@ def run(args: argparse.Namespace) -> int:
     nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed)
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, room seed {seed}, cameras at {cfg.render_width} px wide")
+    target = nav.high_level.set_instruction(args.instruction)   # refuse before a recording is opened
+    if not target.known:
+        raise InputError(f"instruction {args.instruction!r}: the simulator's rooms hold no {target.text!r} "
+                         f"(known: {', '.join(nav.high_level.prompts.class_names)})")
 
     recorder = None
     if not args.no_log:
@@ -85,6 +106,11 @@ def run(args: argparse.Namespace) -> int:
     progress = (lambda t: bar.update(t + cfg.control_period_s - bar.n)) if bar else None
     try:
         res = run_vln_episode(args.instruction, seed, emb, nav, cfg, recorder, scorer.label, progress)
+    except CerlpError:
+        if recorder is not None:   # refused before the episode ran: no log of an episode that never was
+            recorder.rec.disconnect()
+            recorder.path.unlink(missing_ok=True)
+        raise
     finally:
         if bar:
             bar.close()

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from cerlp_vln.commands.options import integer
+from cerlp_vln.embodiment import MAX_SCAN_BINS
 from cerlp_vln.errors import InputError
-from cerlp_vln.fileio import load_image_npy
+from cerlp_vln.fileio import check_output_file, load_image_npy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--example", action="store_true",
                      help="a shipped synthetic corridor scene rendered for this robot's camera")
     p.add_argument("--calibration", type=Path, help="YAML written by `cerlp-vln calibrate` (s1, s2)")
-    p.add_argument("--bins", type=int, help="angular bins over 360 deg (default: the robot's scan.bins)")
+    p.add_argument("--bins", type=integer(minimum=1, maximum=MAX_SCAN_BINS),
+                   help=f"angular bins over the scan's field of view, 1..{MAX_SCAN_BINS} (default: the robot's scan.bins)")
     p.add_argument("--json", action="store_true", help="print the scan as one JSON object")
     p.add_argument("--plot", type=Path, help="draw the scan over the robot's footprint into this PNG")
     p.set_defaults(func=run)
@@ -38,7 +42,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.calibration and not args.rel_depth:
         raise InputError("--calibration applies to --rel-depth only")
-    overrides = [f"scan.bins={args.bins}"] if args.bins else []
+    if args.plot:
+        check_output_file(args.plot, "--plot")
+    overrides = [f"scan.bins={args.bins}"] if args.bins is not None else []
     emb = load_embodiment(args.robot, overrides)
     if not emb.cameras:
         raise InputError(f"robot {emb.name} has no cameras")
@@ -59,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--rel-depth needs --calibration CAL.yaml (from `cerlp-vln calibrate`)")
         depth = load_calibration(args.calibration).correction.metric_depth(load_image_npy(args.rel_depth, "--rel-depth"))
         source = f"{args.rel_depth} corrected by {args.calibration}"
+    if not np.any(np.isfinite(depth) & (depth > 0)):
+        print(f"cerlp-vln scan: warning: {source}: no valid depth pixel (every one NaN, infinite or <= 0): "
+              "the scan sees nothing", file=sys.stderr)
     sc = emb.scan
     v2s = VisualToScan(emb, ScanGrid(sc.bins, np.deg2rad(sc.fov_deg), sc.range_min, sc.range_max))
     scan = v2s.camera_scan(cam, depth)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cerlp_vln.commands.options import positive, seed
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sim-ros", help="publish the simulator's clock, cameras, odometry over ROS 2; take cmd_vel",
@@ -15,8 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "Parameters: cerlp_vln/ros/params.py:SimConfig (node name sim_ros).")
     p.add_argument("--params-file", type=Path, help="ROS parameters YAML (sim_ros: ros__parameters: ...)")
     p.add_argument("--robot", help="robot config name or YAML (default: dmr1)")
-    p.add_argument("--seed", type=int, help="room seed (default: 0)")
-    p.add_argument("--real-time-factor", type=float, help="simulated seconds per wall second, at most (default: 1)")
+    p.add_argument("--seed", type=seed, help="room seed, >= 0 (default: 0)")
+    p.add_argument("--real-time-factor", type=positive,
+                   help="simulated seconds per wall second, at most, > 0 (default: 1)")
     p.add_argument("--bag", help="record the bridge's topics to this rosbag2 folder (MCAP)")
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                    help="the rest goes to rclpy, e.g. --ros-args -r odom:=/sim/odom (last option)")

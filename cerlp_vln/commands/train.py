@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 from cerlp_vln.config import CONFIG_ROOT
-from cerlp_vln.errors import InputError
+from cerlp_vln.commands.options import positive, seed
+from cerlp_vln.errors import ConfigError, InputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -25,9 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--out", default="runs/dclp", help="output folder (checkpoints, metrics.csv, policy.pt)")
     p.add_argument("--phase", choices=["dagger", "sac"], default="dagger")
-    p.add_argument("--seed", type=int, default=None, help="overrides the config's seed")
+    p.add_argument("--seed", type=seed, default=None, help="overrides the config's seed (>= 0)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
-    p.add_argument("--minutes", type=float, default=None, help="stop (with a checkpoint) after this wall time")
+    p.add_argument("--minutes", type=positive, default=None,
+                   help="stop (with a checkpoint) after this wall time, > 0 (default: the config's budget)")
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     p.add_argument("--init-actor", default=None, metavar="POLICY.pt", help="sac: start the actor from these weights")
     p.add_argument("--rerun", action="store_true", help="also log the curves to a rerun .rrd file")
@@ -38,7 +40,7 @@ def _train(args: argparse.Namespace) -> int:
     import numba
     import torch
 
-    from cerlp_vln.fileio import atomic_write_json
+    from cerlp_vln.fileio import atomic_write_json, check_output_dir
     from cerlp_vln.planning.dclp.network import Actor
     from cerlp_vln.planning.dclp.policy import DclpConfig
     from cerlp_vln.train.curriculum import Curriculum
@@ -47,9 +49,16 @@ def _train(args: argparse.Namespace) -> int:
     overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
     overrides += [f"loop.device={args.device}"]
     cfg = load_train_config(args.config, overrides)
+    if cfg.seed < 0:
+        raise ConfigError(str(args.config), "seed", f"must be >= 0, got {cfg.seed}")
+    if args.init_actor is not None:
+        if args.phase != "sac":
+            raise InputError("--init-actor applies to --phase sac only")
+        if not Path(args.init_actor).is_file():
+            raise InputError(f"--init-actor {args.init_actor}: file not found")
     if args.device == "cuda" and not torch.cuda.is_available():
         raise InputError("--device cuda: no CUDA device is available here")
-    out = Path(args.out)
+    out = check_output_dir(args.out, "--out")
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.loop.torch_threads)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))

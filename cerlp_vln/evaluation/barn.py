@@ -195,13 +195,23 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     list the trials, so a bad input fails before the first trial rather than half-way."""
     if not Path(barn_dir).is_dir():
         raise InputError(f"--barn-dir {barn_dir}: no such folder")
-    ids = barn.parse_world_ids(worlds, barn.world_ids_in(barn_dir))
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise InputError(f"--runs must be an integer >= 1, got {runs!r}")
+    if not (isinstance(v_max, (int, float)) and math.isfinite(v_max) and v_max > 0):
+        raise InputError(f"--v-max must be a finite number > 0, got {v_max!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"--seed must be an integer >= 0, got {seed!r}")
+    if not (isinstance(range_noise_m, (int, float)) and math.isfinite(range_noise_m) and range_noise_m >= 0):
+        raise InputError(f"--range-noise must be a finite number >= 0, got {range_noise_m!r}")
+    if worlds is not None and not worlds.strip():
+        raise InputError("--worlds '': selects no world (leave the option out for every world of the folder)")
+    available = barn.world_ids_in(barn_dir)
+    if not available:
+        raise InputError(f"--barn-dir {barn_dir}: no world in {Path(barn_dir) / 'cylinder_files'} "
+                         "(cylinders_N.csv)")
+    ids = barn.parse_world_ids(worlds, available)
     for i in ids:
         barn.load_world(barn_dir, i)
-    if runs < 1:
-        raise InputError(f"--runs must be >= 1, got {runs}")
-    if not v_max > 0:
-        raise InputError(f"--v-max must be > 0, got {v_max}")
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
                      tuple(planner_overrides), plot_dir, sensor, depth)
     robot_for(base)

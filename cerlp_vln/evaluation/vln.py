@@ -39,6 +39,35 @@ class EpisodeSpec:
 
 
 def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[EpisodeSpec]:
+    """The episodes of a run, after checking what can be checked without running one (counts,
+    seed, time, robots, planner, depth, VLN config), so a bad input fails before any episode."""
+    from cerlp_vln.app.assembly import GROUND_TRUTH
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.errors import InputError
+    from cerlp_vln.perception.depth import DEPTH_MODELS
+    from cerlp_vln.planning import list_planners
+    from cerlp_vln.vln.config import load_vln_config
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise InputError(f"--episodes must be an integer >= 1, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"--seed must be an integer >= 0 (room seeds are), got {seed!r}")
+    max_time = kw.get("max_time_s", 90.0)
+    if not (isinstance(max_time, (int, float)) and math.isfinite(max_time) and max_time > 0):
+        raise InputError(f"--max-time must be a finite number > 0, got {max_time!r}")
+    if not robots:
+        raise InputError("--robot: no robot given")
+    for r in robots:
+        load_embodiment(r)
+    planner = kw.get("planner", "dclp")
+    if planner not in list_planners():
+        raise InputError(f"--planner {planner!r}: unknown (known: {', '.join(list_planners())})")
+    depth = kw.get("depth", "simulated")
+    if depth != GROUND_TRUTH and depth not in DEPTH_MODELS and "/" not in depth and not Path(depth).expanduser().exists():
+        raise InputError(f"--depth {depth!r}: not {GROUND_TRUTH}, a known depth model ({', '.join(DEPTH_MODELS)}) "
+                         "or a checkpoint folder")
+    policy = kw.get("policy")
+    load_vln_config(kw.get("vln_config", "default"), [f"policy={policy}"] if policy else [])
     return [EpisodeSpec(r, seed + k, TARGETS[k % len(TARGETS)], **kw) for r in robots for k in range(episodes)]
 
 

@@ -1,0 +1,60 @@
+"""Option types shared by the subcommands: a bad value is refused by argparse, naming the option
+(``argument --seed: must be >= 0, got -1``), before any config is read or work starts.
+
+An option's range is checked here, not left to the config it overrides, so the error blames
+``--bins`` and not the shipped robot YAML the value would have been written into.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Callable
+
+
+def number(*, minimum: float | None = None, above: float | None = None,
+           maximum: float | None = None) -> Callable[[str], float]:
+    """A finite float, optionally ``>= minimum``, ``> above`` and ``<= maximum``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+        if above is not None and not value > above:
+            raise argparse.ArgumentTypeError(f"must be > {above:g}, got {text}")
+        if minimum is not None and not value >= minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum:g}, got {text}")
+        if maximum is not None and not value <= maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum:g}, got {text}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+def integer(*, minimum: int | None = None, maximum: int | None = None) -> Callable[[str], int]:
+    """A whole number, optionally within ``[minimum, maximum]``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {text}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+# Seeds feed numpy's generators, which take only non-negative integers.
+seed = integer(minimum=0)
+positive_int = integer(minimum=1)
+positive = number(above=0.0)
+non_negative = number(minimum=0.0)
