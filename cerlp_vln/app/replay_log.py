@@ -77,55 +77,12 @@ def complete_frames_prefix(data: bytes) -> bytes:
     return data[:ends[-1] if ends else _HEADER]
 
 
-def _readable_prefix(path: Path, data: bytes, tmp: Path) -> tuple[dict, dict] | None:
-    """The tables of the longest prefix of whole messages rerun can read, or None.
-
-    A damaged message (garbage inside it) makes every prefix that holds it fail to decode,
-    while a prefix too short to hold the recording's first message decodes to nothing: the
-    longest undamaged prefix is found by bisection over the message boundaries."""
-    ends = _message_ends(data)
-    whole = tmp / path.name
-    best, lo, hi = 0, 1, len(ends)
-    while lo <= hi:
-        mid = (lo + hi) // 2
-        whole.write_bytes(data[:ends[mid - 1]])
-        if _undamaged(whole):
-            best, lo = mid, mid + 1
-        else:
-            hi = mid - 1
-    if not best:
-        return None
-    whole.write_bytes(data[:ends[best - 1]])
-    return _load_tables_or_none(whole)[0]
-
-
-def _undamaged(path: Path) -> bool:
-    """Whether every message of ``path`` decodes (a file holding no recording yet does)."""
-    import rerun.chunk as rc
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            reader = rc.RrdReader(path)
-            if reader.recordings():
-                reader.stream().collect()
-            return True
-        except (KeyboardInterrupt, SystemExit, GeneratorExit):
-            raise
-        except BaseException:  # noqa: BLE001 (rerun's errors and panics, see _load_tables_or_none)
-            return False
-
-
-def _load_tables_or_none(path: Path) -> tuple[tuple[dict, dict] | None, str]:
-    """``_load_tables``, or None and the reason: rerun raises several types for a damaged file,
-    and its Rust panics reach Python as pyo3's ``PanicException``, a BaseException."""
-    try:
-        return _load_tables(path), ""
-    except (KeyboardInterrupt, SystemExit, GeneratorExit):
-        raise
-    except BaseException as exc:  # noqa: BLE001 (see above)
-        return None, " ".join(str(exc).split()) or type(exc).__name__
-
+# -- decoding, in a child process ----------------------------------------------------------------
+# rerun 0.41 is built with panic=abort: a damaged Arrow message can make its decoder abort the
+# whole process (e.g. "the offset of the new Buffer cannot exceed the existing length"), which no
+# Python code can catch. So every .rrd is decoded in a child process: if that dies, the parent
+# knows which prefix killed it and goes on with a shorter one. The child also takes rerun's
+# native log lines (WARN/ERROR on stderr) with it, so the CLI still prints one line.
 
 def _load_tables(path: Path) -> tuple[dict, dict]:
     import rerun.chunk as rc
@@ -141,6 +98,123 @@ def _load_tables(path: Path) -> tuple[dict, dict]:
     return ticked, static
 
 
+def _try_tables(path: Path) -> tuple[tuple[dict, dict] | None, bool, str]:
+    """(tables or None, whether the file holds no recording yet, the reason it failed)."""
+    import rerun.chunk as rc
+
+    try:
+        return _load_tables(path), False, ""
+    except (KeyboardInterrupt, SystemExit, GeneratorExit):
+        raise
+    except BaseException as exc:  # noqa: BLE001 (rerun raises several types for a damaged file)
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            empty = not rc.RrdReader(path).recordings()
+    except BaseException:  # noqa: BLE001
+        empty = False
+    return None, empty, reason
+
+
+def _child_main(argv: list[str]) -> None:
+    """The child: ``PATH TMP whole`` or ``PATH TMP bisect LO HI BEST``; prints ``try K`` before
+    and ``ok K`` / ``bad K REASON`` after each decode (K = 0: the whole file, else the first K
+    messages), then ``tables K`` once it has pickled the tables of the longest readable one
+    (BEST: the longest an earlier child found) to TMP/tables.pickle, or ``none``."""
+    import pickle
+
+    path, tmp, mode = Path(argv[0]), Path(argv[1]), argv[2]
+    say = lambda line: print(line, flush=True)  # noqa: E731
+    if mode == "whole":
+        say("try 0")
+        tables, _, reason = _try_tables(path)
+        if tables is not None:
+            (tmp / "tables.pickle").write_bytes(pickle.dumps(tables))
+            say("ok 0")
+            say("tables 0")
+            return
+        say(f"bad 0 {reason}")
+        lo, hi, before = 1, None, 0
+    else:
+        lo, hi, before = int(argv[3]), int(argv[4]), int(argv[5])
+    data = path.read_bytes()
+    ends = _message_ends(data)
+    hi = len(ends) if hi is None else hi
+    prefix, best = tmp / path.name, None
+    while lo <= hi:    # the same bisection as the parent's, which resumes it if this process dies
+        mid = (lo + hi) // 2
+        prefix.write_bytes(data[:ends[mid - 1]])
+        say(f"try {mid}")
+        tables, empty, reason = _try_tables(prefix)
+        if tables is not None or empty:
+            say(f"ok {mid}")
+            lo = mid + 1
+            if tables is not None:
+                best = (mid, tables)
+        else:
+            say(f"bad {mid} {reason}")
+            hi = mid - 1
+    if best is None and before:   # nothing longer than what an earlier child read: read that again
+        prefix.write_bytes(data[:ends[before - 1]])
+        tables, _, _ = _try_tables(prefix)
+        best = (before, tables) if tables is not None else None
+    if best is None:
+        say("none")
+        return
+    (tmp / "tables.pickle").write_bytes(pickle.dumps(best[1]))
+    say(f"tables {best[0]}")
+
+
+def _decode(path: Path) -> tuple[tuple[dict, dict] | None, str]:
+    """The tables of the whole file, or of its longest prefix of whole messages that decodes
+    (a damaged message makes every prefix holding it fail or abort; a prefix too short to
+    hold the recording decodes to nothing); None and the reason when nothing does."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    root = str(Path(__file__).resolve().parents[2])   # the child runs this very package
+    code = (f"import sys; sys.path.insert(0, {root!r}); "
+            "from cerlp_vln.app.replay_log import _child_main; _child_main(sys.argv[1:])")
+    n = len(_message_ends(path.read_bytes()))
+    reason, lo, hi, best, mode = "", 1, n, 0, ["whole"]
+    with tempfile.TemporaryDirectory() as tmp:
+        while True:
+            env = {**os.environ, "RUST_LOG": "off", "RUST_BACKTRACE": "0"}
+            proc = subprocess.run([sys.executable, "-c", code, str(path), tmp, *mode], capture_output=True,
+                                  text=True, env=env)
+            trying = None
+            for line in proc.stdout.splitlines():
+                word, _, rest = line.partition(" ")
+                if word == "try":
+                    trying = int(rest)
+                elif word in ("ok", "bad"):
+                    k, _, why = rest.partition(" ")
+                    trying = None
+                    if word == "bad" and (int(k) == 0 or not reason):
+                        reason = why
+                    if int(k) > 0 and word == "ok":
+                        lo, best = int(k) + 1, int(k)
+                    elif int(k) > 0:
+                        hi = int(k) - 1
+                elif word == "tables":
+                    return pickle.loads((Path(tmp) / "tables.pickle").read_bytes()), ""
+                elif word == "none":
+                    return None, reason
+            if trying is None:   # finished without tables, or failed outside a decode (should not happen)
+                tail = proc.stderr.strip().splitlines()[-1:] if proc.returncode else []
+                return None, reason or " ".join(tail) or "nothing decodes"
+            # The decoder died (rerun aborts on some damaged messages): that prefix is damaged.
+            reason = reason or f"the rerun decoder aborted (exit {proc.returncode})"
+            if trying > 0:
+                hi = trying - 1
+            if lo > hi and not best:
+                return None, reason
+            mode = ["bisect", str(lo), str(hi), str(best)]
+
+
 def read_episode(path: str | Path) -> EpisodeLog:
     """Everything a summary or a re-score needs; a file cut short, or damaged part-way, yields
     what was written before the damage; a file with nothing readable is an InputError."""
@@ -149,18 +223,16 @@ def read_episode(path: str | Path) -> EpisodeLog:
         raise InputError(f"{path}: is a folder, not an .rrd log")
     if not path.is_file():
         raise InputError(f"{path}: no such log file")
-    tables, reason = _load_tables_or_none(path)
+    try:
+        with path.open("rb") as f:
+            head = f.read(4)
+    except OSError as err:
+        raise InputError(f"{path}: cannot be read ({err.strerror or err})") from None
+    if head != b"RRF2":
+        raise InputError(f"{path}: not a rerun recording (no RRF2 header)")
+    tables, reason = _decode(path)
     if tables is None:
-        try:
-            data = path.read_bytes()
-        except OSError as err:
-            raise InputError(f"{path}: cannot be read ({err.strerror or err})") from None
-        if data[:4] != b"RRF2":
-            raise InputError(f"{path}: not a rerun recording (no RRF2 header)") from None
-        with tempfile.TemporaryDirectory() as tmp:   # read the whole messages, drop the cut or damaged rest
-            tables = _readable_prefix(path, data, Path(tmp))
-        if tables is None:
-            raise InputError(f"{path}: not a readable rerun recording ({reason})") from None
+        raise InputError(f"{path}: not a readable rerun recording ({reason})")
     ticked, static = tables
     try:
         return _episode_log(path, ticked, static)
