@@ -71,6 +71,18 @@ def check_output_file(path: str | Path, option: str) -> Path:
     return path
 
 
+PICTURE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
+
+
+def check_picture_file(path: str | Path, option: str) -> Path:
+    """``check_output_file`` for a picture: its suffix must name a format the plots can write
+    (matplotlib picks the format from it, and a missing one would silently become .png)."""
+    path = check_output_file(path, option)
+    if path.suffix.lower() not in PICTURE_SUFFIXES:
+        raise InputError(f"{option} {path}: a picture's name ends in {', '.join(PICTURE_SUFFIXES)}")
+    return path
+
+
 def check_output_dir(path: str | Path, option: str) -> Path:
     """Refuse, before any work, an output folder that exists as a file or cannot be written."""
     path = Path(path)
@@ -113,15 +125,13 @@ _NPY_MAGIC = b"\x93NUMPY"
 _ZIP_MAGIC = b"PK\x03\x04"
 
 
-def load_image_npy(path: str | Path, what: str) -> np.ndarray:
-    """A real-valued (H, W) ``.npy`` (a depth or relative-depth image) as float32.
+def load_npy(path: str | Path, what: str, check=None) -> np.ndarray:
+    """A ``.npy`` array, strictly: every refusal names the file (an empty file, an ``.npz`` or
+    any other file under a ``.npy`` name, a malformed or truncated array, object arrays).
 
-    Strict, and every refusal names the file: an empty file, an ``.npz`` or any other file
-    under a ``.npy`` name, a malformed or truncated array, object / structured / boolean /
-    complex / string arrays, anything but two dimensions of at least one pixel. The header is
-    checked against the file size before any data is read, so a forged shape cannot make the
-    loader allocate more than the file holds. Values beyond float32 become infinite (invalid
-    pixels downstream, like NaN and <= 0).
+    The header is checked against the file size before any data is read, so a forged shape
+    cannot make the loader allocate more than the file holds. ``check(dtype, shape, where)``
+    may refuse the array from its header alone (before the data is read).
     """
     path = Path(path)
     where = f"{what} {path}"
@@ -145,9 +155,12 @@ def load_image_npy(path: str | Path, what: str) -> np.ndarray:
                 read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
                                else np.lib.format.read_array_header_2_0)
                 shape, fortran, dtype = read_header(f)
-            except (ValueError, TypeError, SyntaxError, EOFError, OverflowError) as exc:
+            except Exception as exc:  # noqa: BLE001 (numpy's header parser raises whatever its tokenizer does)
                 raise InputError(f"{where}: malformed .npy header ({' '.join(str(exc).split())})") from None
-            _check_image_dtype_shape(dtype, shape, where)
+            if dtype.hasobject:
+                raise InputError(f"{where}: holds Python objects (dtype {dtype}), not numbers")
+            if check is not None:
+                check(dtype, tuple(shape), where)
             expected = math.prod(shape) * dtype.itemsize
             available = size - f.tell()
             if available < expected:
@@ -159,7 +172,17 @@ def load_image_npy(path: str | Path, what: str) -> np.ndarray:
             data = f.read(expected)
     except OSError as exc:
         raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
-    arr = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    return np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+
+
+def load_image_npy(path: str | Path, what: str) -> np.ndarray:
+    """A real-valued (H, W) ``.npy`` (a depth or relative-depth image) as float32.
+
+    ``load_npy``'s refusals, and structured / boolean / complex / string arrays, anything but
+    two dimensions of at least one pixel. Values beyond float32 become infinite (invalid
+    pixels downstream, like NaN and <= 0).
+    """
+    arr = load_npy(path, what, _check_image_dtype_shape)
     with np.errstate(over="ignore", invalid="ignore"):
         return arr.astype(np.float32)
 

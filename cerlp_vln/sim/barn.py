@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import load_npy
 from cerlp_vln.sim.world_spec import WorldSpec
 
 START_POSE = (-2.25, 3.0, 1.57)
@@ -55,7 +56,7 @@ def parse_world_ids(text: str | None, available: list[int]) -> list[int]:
             lo, hi = int(m.group(1)), int(m.group(2))
             if hi < lo:
                 raise InputError(f"--worlds: empty range {part!r}")
-            ids.extend(i for i in range(lo, hi + 1) if i in set(available))
+            ids.extend(i for i in available if lo <= i <= hi)   # not range(): 0-10**12 must not hang
         elif part.isdigit():
             ids.append(int(part))
         else:
@@ -73,21 +74,26 @@ def load_cylinders(path: Path) -> np.ndarray:
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     rows = []
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None or [h.strip() for h in header] != _CSV_COLUMNS:
-            raise InputError(f"{path}: header must be {','.join(_CSV_COLUMNS)}, got {header}")
-        for line_no, row in enumerate(reader, start=2):
-            if not row:
-                continue
-            try:
-                x, y, _z, r, _length = (float(v) for v in row)
-            except ValueError:
-                raise InputError(f"{path}: line {line_no}: expected 5 numbers, got {row}") from None
-            if not (np.isfinite([x, y, r]).all() and r > 0):
-                raise InputError(f"{path}: line {line_no}: bad cylinder {row}")
-            rows.append((x, y, r))
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if header is None or [h.strip() for h in header] != _CSV_COLUMNS:
+                raise InputError(f"{path}: header must be {','.join(_CSV_COLUMNS)}, got {header}")
+            for line_no, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                try:
+                    x, y, _z, r, _length = (float(v) for v in row)
+                except ValueError:
+                    raise InputError(f"{path}: line {line_no}: expected 5 numbers, got {row}") from None
+                if not (np.isfinite([x, y, r]).all() and r > 0):
+                    raise InputError(f"{path}: line {line_no}: bad cylinder {row}")
+                rows.append((x, y, r))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not a text (UTF-8) CSV file (byte {exc.start})") from None
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a readable CSV file ({exc})") from None
     if not rows:
         raise InputError(f"{path}: no cylinders")
     return np.asarray(rows)
@@ -111,14 +117,14 @@ def load_world(barn_dir: str | Path, index: int) -> BarnWorld:
     ppath = barn_dir / "path_files" / f"path_{index}.npy"
     if not ppath.is_file():
         raise InputError(f"{ppath}: file not found (needed for the path length of world {index})")
-    try:
-        cells = np.load(ppath, allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise InputError(f"{ppath}: not a readable .npy file ({exc})") from None
-    if cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
-        raise InputError(f"{ppath}: expected an (n, 2) array of cells, got shape {cells.shape}")
+    cells = load_npy(ppath, f"world {index}: path file")    # strict: empty, .npz, truncated, ... name the file
+    if cells.dtype.kind not in "iuf" or cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
+        raise InputError(f"{ppath}: expected an (n, 2) numeric array of cells, got {cells.dtype} {cells.shape}")
+    length = path_length_m(cells)
+    if not (np.isfinite(length) and length > 0):
+        raise InputError(f"{ppath}: its cells give a path length of {length} m")
     spec = WorldSpec(circles=circles, circle_heights=np.ones(len(circles)), name=f"barn_{index}")
-    return BarnWorld(index, spec, path_length_m(cells))
+    return BarnWorld(index, spec, length)
 
 
 def trial_score(success: bool, time_s: float, path_length: float, v_ref_mps: float) -> float:
