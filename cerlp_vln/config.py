@@ -7,6 +7,7 @@ dataclass fields are built recursively, ``tuple[...]`` of dataclasses from YAML 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import re
@@ -143,6 +144,20 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "-
         except (yaml.YAMLError, RecursionError):
             raise ConfigError(source, key.strip(), f"value {raw!r} is not valid YAML") from None
     return out
+
+
+@contextlib.contextmanager
+def overrides_blamed(overrides: list[str] | tuple[str, ...], option: str = "--set"):
+    """Inside, a ConfigError on a key that one of ``overrides`` set blames that option, not the
+    shipped file the value was written into (``--set stop.k=abc``, not ``configs/vln/default.yaml``)."""
+    try:
+        yield
+    except ConfigError as exc:
+        for item in overrides:
+            key = item.split("=", 1)[0].strip()
+            if exc.key and (exc.key == key or exc.key.startswith((f"{key}.", f"{key}["))):
+                raise ConfigError(f"{option} {item}", exc.key, f"{exc.message} (in {exc.source})") from None
+        raise
 
 
 def _deepcopy(value: Any) -> Any:

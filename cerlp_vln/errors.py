@@ -13,6 +13,7 @@ class ConfigError(CerlpError):
     def __init__(self, source: str, key: str | None, message: str):
         self.source = str(source)
         self.key = key
+        self.message = message
         where = f"{self.source}: key '{key}'" if key else self.source
         super().__init__(f"{where}: {message}")
 

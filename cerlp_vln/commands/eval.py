@@ -90,7 +90,7 @@ def _vln(args: argparse.Namespace) -> int:
     import sys
 
     from cerlp_vln.evaluation import vln as ev
-    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file
+    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file, check_picture_file
 
     if args.workers < 1 or args.episodes < 1:
         raise InputError("--workers and --episodes must be >= 1")
@@ -101,11 +101,13 @@ def _vln(args: argparse.Namespace) -> int:
     if rows_path:
         check_output_file(rows_path, "--json (its rows file)")
     if args.plot:
-        check_output_file(args.plot, "--plot")
+        check_picture_file(args.plot, "--plot")
     if args.log_dir and not args.logs:
         check_output_dir(args.log_dir, "--log-dir")
     t0 = time.perf_counter()
     if args.logs:
+        if not Path(args.logs).is_dir():
+            raise InputError(f"--logs {args.logs}: no such folder")
         rows = ev.rows_from_logs(args.logs)
         what = f"{len(rows)} logged episodes in {args.logs}"
     else:

@@ -64,12 +64,14 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.assembly import build_high_level
     from cerlp_vln.app.episode import scaled_embodiment
     from cerlp_vln.app.rescore import rescore
+    from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
     from cerlp_vln.vln.scorer import make_scorer
 
     overrides = list(args.set) + ([f"prompts={args.prompts}"] if args.prompts else [])
-    cfg = load_vln_config(args.vln_config, overrides)
+    with overrides_blamed(overrides):
+        cfg = load_vln_config(args.vln_config, overrides)
     robot = log.config.get("robot")
     if not robot:
         raise InputError(f"{args.log}: the log names no robot (config document missing)")

@@ -34,6 +34,9 @@ def ros_arguments(args: argparse.Namespace, names: list[str]) -> list[str]:
     if args.params_file is not None:
         if not args.params_file.is_file():
             raise InputError(f"{args.params_file}: no such params file")
+        from cerlp_vln.config import load_yaml
+
+        load_yaml(args.params_file)   # a syntax error is our one line FILE:LINE, not rcl's traceback
         out += ["--params-file", str(args.params_file)]
     for name in names:
         value = getattr(args, name, None)

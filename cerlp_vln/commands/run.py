@@ -66,6 +66,7 @@ def _room_seed(scene: str) -> int:
 def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
+    from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
 
@@ -76,7 +77,10 @@ def run(args: argparse.Namespace) -> int:
         check_output_dir(args.out, "--out")
     cfg = EpisodeConfig(max_time_s=args.max_time)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
-    vln_cfg = load_vln_config(args.vln_config, args.set)
+    if not emb.cameras:
+        raise InputError(f"--robot {args.robot}: robot {emb.name} has no cameras; a VLN episode needs one")
+    with overrides_blamed(args.set):
+        vln_cfg = load_vln_config(args.vln_config, args.set)
     scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))

@@ -12,7 +12,7 @@ import numpy as np
 from cerlp_vln.commands.options import integer
 from cerlp_vln.embodiment import MAX_SCAN_BINS
 from cerlp_vln.errors import InputError
-from cerlp_vln.fileio import check_output_file, load_image_npy
+from cerlp_vln.fileio import check_picture_file, load_image_npy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if args.calibration and not args.rel_depth:
         raise InputError("--calibration applies to --rel-depth only")
     if args.plot:
-        check_output_file(args.plot, "--plot")
+        check_picture_file(args.plot, "--plot")
     overrides = [f"scan.bins={args.bins}"] if args.bins is not None else []
     emb = load_embodiment(args.robot, overrides)
     if not emb.cameras:

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from cerlp_vln.config import CONFIG_ROOT
+from cerlp_vln.config import CONFIG_ROOT, overrides_blamed
 from cerlp_vln.commands.options import positive, seed
 from cerlp_vln.errors import ConfigError, InputError
 
@@ -48,7 +48,8 @@ def _train(args: argparse.Namespace) -> int:
 
     overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
     overrides += [f"loop.device={args.device}"]
-    cfg = load_train_config(args.config, overrides)
+    with overrides_blamed(args.set):
+        cfg = load_train_config(args.config, overrides)
     if cfg.seed < 0:
         raise ConfigError(str(args.config), "seed", f"must be >= 0, got {cfg.seed}")
     if args.init_actor is not None:

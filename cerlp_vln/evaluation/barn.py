@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cerlp_vln.config import overrides_blamed
 from cerlp_vln.embodiment import Embodiment, load_embodiment
 from cerlp_vln.errors import InputError
 from cerlp_vln.geometry import se2_to_base
@@ -215,7 +216,8 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
                      tuple(planner_overrides), plot_dir, sensor, depth)
     robot_for(base)
-    make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
+    with overrides_blamed(planner_overrides, "--planner-set"):
+        make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
     return [replace(base, world=i, run=r) for i in ids for r in range(runs)]
 
 

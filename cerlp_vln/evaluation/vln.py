@@ -58,7 +58,8 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     if not robots:
         raise InputError("--robot: no robot given")
     for r in robots:
-        load_embodiment(r)
+        if not load_embodiment(r).cameras:
+            raise InputError(f"--robot {r}: the robot has no cameras; a VLN episode needs one")
     planner = kw.get("planner", "dclp")
     if planner not in list_planners():
         raise InputError(f"--planner {planner!r}: unknown (known: {', '.join(list_planners())})")

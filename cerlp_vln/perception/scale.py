@@ -29,15 +29,17 @@ class ScaleCorrection:
 
     def metric_depth(self, rel: np.ndarray) -> np.ndarray:
         """(H, W) relative inverse depth -> metric depth (m), float32, NaN where invalid."""
-        rel = np.asarray(rel, dtype=np.float32)
-        den = np.float32(self.s1) * rel + np.float32(self.s2)
+        with np.errstate(over="ignore", invalid="ignore"):   # inf or huge input: invalid pixels, no warning
+            rel = np.asarray(rel, dtype=np.float32)
+            den = np.float32(self.s1) * rel + np.float32(self.s2)
         with np.errstate(divide="ignore", invalid="ignore"):
             z = np.float32(1.0) / den
         return np.where((den > 0) & np.isfinite(den), z, np.float32(np.nan)).astype(np.float32, copy=False)
 
     def inverse_depth(self, rel: np.ndarray) -> np.ndarray:
         """Metric inverse depth 1/Z (what calibration fits), NaN where not positive."""
-        den = self.s1 * np.asarray(rel, dtype=np.float64) + self.s2
+        with np.errstate(over="ignore", invalid="ignore"):
+            den = self.s1 * np.asarray(rel, dtype=np.float64) + self.s2
         return np.where((den > 0) & np.isfinite(den), den, np.nan)
 
 
