@@ -8,6 +8,7 @@ import os
 import re
 import stat
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -486,3 +487,94 @@ def test_every_cerlp_error_is_one_line(capsys, monkeypatch):
     rc, err = run_cli(["scan", "--robot", "dmr6", "--example"], capsys)
     assert rc == 2
     assert_one_line(err, "first line second line")
+
+
+# -- found beyond the issue's list ------------------------------------------------------------------
+def test_a_picture_name_must_name_a_format(tmp_path, capsys):
+    for name in ("x.txt", "noext"):
+        rc, err = run_cli(["scan", "--robot", "dmr6", "--example", "--plot", str(tmp_path / name)], capsys)
+        assert rc == 2
+        assert_one_line(err, "--plot", name)
+    assert not list(tmp_path.iterdir())      # (matplotlib wrote noext.png while saying "noext")
+
+
+def test_override_errors_blame_the_option(tmp_path):
+    from cerlp_vln.config import overrides_blamed
+    from cerlp_vln.vln.config import load_vln_config
+
+    with pytest.raises(ConfigError, match=r"^--set stop.k=abc: key 'stop.k': must be an integer"):
+        with overrides_blamed(["stop.k=abc"]):
+            load_vln_config("default", ["stop.k=abc"])
+    with pytest.raises(ConfigError, match=r"^--planner-set foo=1: key 'foo': unknown key"):
+        with overrides_blamed(["foo=1"], "--planner-set"):
+            from cerlp_vln.planning import make_planner
+
+            make_planner("dwa", overrides=["foo=1"])
+    # An error on another key still blames the file.
+    (tmp_path / "v.yaml").write_text("decision_rate_hz: -1\nstop: {k: 3}\n")
+    with pytest.raises(ConfigError, match=r"v.yaml: key .decision_rate_hz."):
+        with overrides_blamed(["stop.k=4"]):
+            load_vln_config(tmp_path / "v.yaml", ["stop.k=4"])
+
+
+def test_barn_world_ranges_do_not_hang_and_bad_world_files_are_named(tmp_path, barn_dir):
+    from cerlp_vln.sim.barn import load_world, parse_world_ids
+
+    assert parse_world_ids("0-999999999999999", [3, 1, 2]) == [3, 1, 2]     # was range(): hung
+    (tmp_path / "cylinder_files").mkdir()
+    (tmp_path / "path_files").mkdir()
+    for i in (1, 2, 3, 4):
+        (tmp_path / "cylinder_files" / f"cylinders_{i}.csv").write_bytes(
+            (barn_dir / "cylinder_files" / "cylinders_1.csv").read_bytes())
+    (tmp_path / "path_files" / "path_1.npy").write_bytes(b"")
+    np.savez(tmp_path / "path_files" / "p2.npz", a=np.zeros((3, 2)))
+    (tmp_path / "path_files" / "p2.npz").rename(tmp_path / "path_files" / "path_2.npy")
+    np.save(tmp_path / "path_files" / "path_3.npy", np.array([[np.nan, 1.0], [2.0, 3.0]]))
+    (tmp_path / "cylinder_files" / "cylinders_4.csv").write_bytes(b"\xff\xfe\x00\x01")
+    np.save(tmp_path / "path_files" / "path_4.npy", np.zeros((3, 2)))
+    for i, message in [(1, "empty file"), (2, ".npz archive"), (3, "path length"), (4, "not a text")]:
+        with pytest.raises(InputError, match=message):
+            load_world(tmp_path, i)
+
+
+def test_ros_params_file_syntax_is_ours_not_rcls(tmp_path):
+    import argparse
+
+    from cerlp_vln.commands.ros import ros_arguments
+
+    p = tmp_path / "params.yaml"
+    p.write_text("cerlp_vln:\n  ros__parameters:\n    robot: [1\n")
+    args = argparse.Namespace(params_file=p, ros_args=[])
+    with pytest.raises(ConfigError, match=r"params.yaml:\d+: not valid YAML"):
+        ros_arguments(args, [])
+
+
+def test_vln_needs_a_robot_with_cameras(tmp_path):
+    from cerlp_vln.evaluation.vln import episode_specs
+
+    robot = yaml.safe_load((CONFIG_ROOT / "robots" / "jackal.yaml").read_text())
+    robot["cameras"] = []
+    (tmp_path / "blind.yaml").write_text(yaml.safe_dump(robot))
+    with pytest.raises(InputError, match="no cameras"):
+        episode_specs(1, 0, [str(tmp_path / "blind.yaml")])
+
+
+def test_eval_vln_logs_must_be_a_folder(tmp_path, capsys):
+    rc, err = run_cli(["eval", "vln", "--logs", str(tmp_path / "nope")], capsys)
+    assert rc == 2
+    assert_one_line(err, "--logs", "no such folder")
+
+
+def test_rerun_decoder_abort_is_survived(tmp_path):
+    """rerun 0.41 (panic=abort) kills its process on some damaged Arrow messages ("the offset of
+    the new Buffer cannot exceed the existing length"): found by test_properties, minimised to
+    the first message that aborts. The decoding runs in a child process, so the reader survives
+    and reads the messages before the damage."""
+    import gzip
+
+    from cerlp_vln.app.replay_log import read_episode, summarize
+
+    src = Path(__file__).parent / "data" / "rerun_abort.rrd.gz"
+    (tmp_path / "abort.rrd").write_bytes(gzip.decompress(src.read_bytes()))
+    s = summarize(read_episode(tmp_path / "abort.rrd"))
+    assert s.outcome == "truncated" and s.steps == 4
