@@ -1,0 +1,197 @@
+"""The README's contract, end to end: "Bad input exits with code 2 and one line that names the
+file, key or option at fault." Every subcommand on a table of bad inputs, each in its own
+process (`python -m cerlp_vln`): exit 2, one line on stderr naming the culprit, no traceback,
+and no output file left behind. The cases fail before any real work, so each costs the
+interpreter's start (~0.3 s); they run two at a time.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cerlp_vln.config import CONFIG_ROOT
+
+REPO = Path(__file__).resolve().parents[1]
+CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
+
+# (argv, culprits that the one line must name). Placeholders: {d} the inputs folder, {out} a
+# fresh folder of the case's own (which must stay empty), {ro} an unwritable folder, {barn}
+# the BARN dataset.
+CASES = [
+    # run
+    (["run", "find a chair", "--scene", "-1"], ["--scene"]),
+    (["run", "find a chair", "--scene", "{d}/scene.yaml"], ["scene.yaml", "n_furniture"]),
+    (["run", "find a chair", "--max-time", "-5"], ["--max-time"]),
+    (["run", "find a chair", "--out", "{d}/afile"], ["--out", "afile"]),
+    (["run", "find a chair", "--out", "{ro}/logs"], ["--out"]),
+    (["run", "find a chair", "--robot", "some/dir/jackal.yaml", "--out", "{out}"], ["some/dir/jackal.yaml"]),
+    (["run", "find a chair", "--set", "stop.k=abc", "--out", "{out}"], ["--set stop.k=abc"]),
+    (["run", "find a chair", "--vln-config", "{d}/bad.yaml", "--out", "{out}"], ["bad.yaml:3"]),
+    # replay
+    (["replay", "{d}/garbage.rrd"], ["garbage.rrd"]),
+    (["replay", "{d}/text.rrd"], ["text.rrd", "RRF2"]),
+    (["replay", "{d}/missing.rrd"], ["missing.rrd"]),
+    # eval barn
+    (["eval", "barn", "--barn-dir", "{barn}", "--seed", "-1"], ["--seed"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--v-max", "inf"], ["--v-max"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", ""], ["--worlds"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--json", "{ro}/x.json"], ["--json"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--json", "{d}/adir"], ["--json", "adir"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--planner-set", "foo=1"], ["--planner-set foo=1"]),
+    (["eval", "barn", "--barn-dir", "{d}/nobarn"], ["--barn-dir", "nobarn"]),
+    (["eval", "barn", "--barn-dir", "{d}/emptybarn"], ["emptybarn", "no world"]),
+    # eval vln
+    (["eval", "vln", "--seed", "-1"], ["--seed"]),
+    (["eval", "vln", "--episodes", "0"], ["--episodes"]),
+    (["eval", "vln", "--json", "{d}/adir"], ["--json", "adir"]),
+    (["eval", "vln", "--json", "{d}/afile/x.json"], ["--json", "afile"]),
+    (["eval", "vln", "--plot", "{out}/x.txt"], ["--plot", "x.txt"]),
+    (["eval", "vln", "--planner", "nosuch", "--json", "{out}/x.json"], ["--planner", "nosuch"]),
+    (["eval", "vln", "--logs", "{d}/nologs"], ["--logs", "nologs"]),
+    # calibrate
+    (["calibrate", "--min-spread", "-5"], ["--min-spread"]),
+    (["calibrate", "--ridge", "nan"], ["--ridge"]),
+    (["calibrate", "--camera", "{d}/bad.yaml", "--images", "{d}", "--marker-size", "0.3", "--rel-depth", "{d}"],
+     ["bad.yaml:3"]),
+    (["calibrate", "--camera", "{d}/camstr.yaml", "--images", "{d}", "--marker-size", "0.3", "--rel-depth", "{d}"],
+     ["camstr.yaml", "camera_matrix.data[0]"]),
+    (["calibrate", "--camera", str(CAMERA), "--images", "{d}", "--marker-size", "0.3", "--rel-depth", "{d}",
+      "--out", "{d}/adir"], ["--out", "adir"]),
+    (["calibrate", "--sim", "--out", "{ro}/sim.json"], ["--out"]),
+    # scan
+    (["scan", "--robot", "dmr6", "--example", "--bins", "0"], ["--bins"]),
+    (["scan", "--robot", "dmr6", "--example", "--bins", "-5"], ["--bins"]),
+    (["scan", "--robot", "dmr6", "--example", "--plot", "{ro}/x.png"], ["--plot"]),
+    (["scan", "--robot", "dmr6", "--example", "--plot", "{out}/x.txt"], ["--plot"]),
+    (["scan", "--robot", "my/jackal.yaml", "--example"], ["my/jackal.yaml"]),
+    (["scan", "--robot", "dmr6", "--depth", "{d}/zero.npy"], ["zero.npy", "empty"]),
+    (["scan", "--robot", "dmr6", "--depth", "{d}/npz.npy"], ["npz.npy", ".npz"]),
+    (["scan", "--robot", "dmr6", "--depth", "{d}/complex.npy"], ["complex.npy", "complex"]),
+    (["scan", "--robot", "dmr6", "--depth", "{d}/empty.npy"], ["empty.npy"]),
+    (["scan", "--robot", "dmr6", "--depth", "{d}/text.npy"], ["text.npy", "NumPy header"]),
+    (["scan", "--robot", "dmr6", "--rel-depth", "{d}/rel.npy", "--calibration", "{d}/nan_cal.yaml"],
+     ["nan_cal.yaml", "s1"]),
+    # train
+    (["train", "--minutes", "0"], ["--minutes"]),
+    (["train", "--seed", "-1"], ["--seed"]),
+    (["train", "--config", "{d}/bad.yaml"], ["bad.yaml:3"]),
+    # bench, ros, sim-ros
+    (["bench", "nosuch"], ["nosuch"]),
+    (["ros", "--params-file", "{d}/missing.yaml"], ["missing.yaml"]),
+    (["ros", "--params-file", "{d}/bad.yaml"], ["bad.yaml:3"]),
+    (["sim-ros", "--seed", "-1"], ["--seed"]),
+    (["sim-ros", "--real-time-factor", "0"], ["--real-time-factor"]),
+]
+
+
+def _inputs(d: Path) -> None:
+    (d / "afile").write_text("x")
+    (d / "adir").mkdir()
+    (d / "emptybarn" / "cylinder_files").mkdir(parents=True)
+    (d / "bad.yaml").write_text("image_width: 640\nimage_height: [360\n")
+    (d / "scene.yaml").write_text("seed: 3\nn_furniture: [2, 4]\n")
+    cam = yaml.safe_load(CAMERA.read_text())
+    cam["camera_matrix"]["data"][0] = "abc"
+    (d / "camstr.yaml").write_text(yaml.safe_dump(cam))
+    (d / "nan_cal.yaml").write_text("s1: .nan\ns2: 0.1\n")
+    (d / "zero.npy").write_bytes(b"")
+    np.savez(d / "npz.npz", a=np.zeros((4, 4)))
+    (d / "npz.npz").rename(d / "npz.npy")
+    np.save(d / "complex.npy", np.ones((4, 4)) * (1 + 2j))
+    np.save(d / "empty.npy", np.zeros((0, 0)))
+    np.save(d / "rel.npy", np.ones((4, 4)))
+    (d / "text.npy").write_text("hello\n")
+    (d / "text.rrd").write_text("hello\n")
+    (d / "garbage.rrd").write_bytes(b"RRF2\x00\x29\x00\x00\x01\x02\x00\x00" + bytes(range(256)) * 8)
+
+
+def _unwritable(tmp: Path) -> Path | None:
+    if os.geteuid() != 0:
+        d = tmp / "ro"
+        d.mkdir()
+        d.chmod(0o555)
+        return d
+    try:
+        fd = os.open("/sys/.cerlp-probe", os.O_CREAT | os.O_WRONLY)
+    except OSError:
+        return Path("/sys")
+    os.close(fd)
+    os.unlink("/sys/.cerlp-probe")
+    return None
+
+
+def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """One CLI call in a fresh process, running this checkout's package; a case that runs on
+    (a bad input taken for a real job) is a failure, not a hang."""
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    try:
+        return subprocess.run([sys.executable, "-m", "cerlp_vln", *argv], capture_output=True, text=True, env=env,
+                              cwd=cwd, timeout=60)
+    except subprocess.TimeoutExpired:
+        return subprocess.CompletedProcess(argv, None, "", "(still running after 60 s: it took the input for a job)")
+
+
+def test_every_subcommand_refuses_bad_input_with_one_line(tmp_path):
+    from tests.conftest import BARN_DIR
+
+    d = tmp_path / "in"
+    d.mkdir()
+    _inputs(d)
+    ro = _unwritable(tmp_path)
+    barn = BARN_DIR if (BARN_DIR / "cylinder_files").is_dir() else None
+    jobs = []
+    for i, (argv, culprits) in enumerate(CASES):
+        text = " ".join(argv)
+        if ("{ro}" in text and ro is None) or ("{barn}" in text and barn is None):
+            continue
+        out = tmp_path / f"out{i}"
+        out.mkdir()
+        subst = {"{d}": str(d), "{out}": str(out), "{ro}": str(ro), "{barn}": str(barn)}
+        args = []
+        for a in argv:
+            for k, v in subst.items():
+                a = a.replace(k, v)
+            args.append(a)
+        jobs.append((args, [c.replace("{d}", str(d)) for c in culprits], out))
+    before = sorted(p.relative_to(d) for p in d.rglob("*"))
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda job: _run(job[0], job[2]), jobs))
+    failures = []
+    for (args, culprits, out), res in zip(jobs, results):
+        lines = [l for l in res.stderr.splitlines() if l.strip()]
+        problems = []
+        if res.returncode != 2:
+            problems.append(f"exit {res.returncode}")
+        if len(lines) != 1:
+            problems.append(f"{len(lines)} stderr lines")
+        if "Traceback" in res.stderr:
+            problems.append("traceback")
+        missing = [c for c in culprits if not lines or c not in lines[0]]
+        if missing:
+            problems.append(f"does not name {missing}")
+        if any(out.iterdir()):
+            problems.append(f"left {[p.name for p in out.iterdir()]}")
+        if problems:
+            failures.append(f"cerlp-vln {' '.join(args)}: {'; '.join(problems)}\n    stderr: {res.stderr.strip()[:400]}")
+    assert sorted(p.relative_to(d) for p in d.rglob("*")) == before, "a case wrote into the inputs folder"
+    assert not failures, "\n".join(failures)
+    assert len(jobs) >= 40
+
+
+@pytest.mark.slow
+def test_a_refused_run_leaves_no_recording(tmp_path):
+    """`run "find a unicorn"` (the instruction is checked once the robot's navigator is built,
+    a few seconds in): refused, and no .rrd of an episode that never ran."""
+    res = _run(["run", "find a unicorn", "--planner", "dwa", "--depth", "ground-truth", "--out", str(tmp_path / "logs")],
+               tmp_path)
+    lines = [l for l in res.stderr.splitlines() if l.strip()]
+    assert res.returncode == 2 and len(lines) == 1 and "unicorn" in lines[0], res.stderr
+    assert not list(tmp_path.iterdir())
