@@ -578,3 +578,44 @@ def test_rerun_decoder_abort_is_survived(tmp_path):
     (tmp_path / "abort.rrd").write_bytes(gzip.decompress(src.read_bytes()))
     s = summarize(read_episode(tmp_path / "abort.rrd"))
     assert s.outcome == "truncated" and s.steps == 4
+
+
+def test_eval_vln_json_into_a_folder_that_does_not_exist(tmp_path, capsys, monkeypatch):
+    """Valid after all: the folder is made (the .rows.jsonl was opened before it, a
+    FileNotFoundError after the work). The episodes are stubbed: run_all opens the rows file
+    for appending, as the real one does."""
+    import json
+
+    from cerlp_vln.evaluation import vln as ev
+
+    def fake_run_all(specs, workers, rows_path, progress):
+        rows = [ev.row_of({"robot": s.robot, "room_seed": s.room_seed, "target": s.target, "planner": s.planner},
+                          {"outcome": "reached", "steps": 3, "sim_time_s": 0.3, "path_length_m": 1.0}, 1.0, 0.1,
+                          "oracle", "simulated") for s in specs]
+        with open(rows_path, "a") as sink:
+            for r in rows:
+                sink.write(json.dumps(r) + "\n")
+        return rows
+
+    monkeypatch.setattr(ev, "run_all", fake_run_all)
+    out = tmp_path / "new" / "sub" / "vln.json"
+    rc, err = run_cli(["eval", "vln", "--episodes", "2", "--json", str(out)], capsys)
+    assert rc == 0, err
+    assert json.loads(out.read_text())["goal_reach"] == 1.0
+    assert len(out.with_suffix(".rows.jsonl").read_text().splitlines()) == 2
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~_umask()
+
+
+def test_eval_vln_leaves_no_empty_rows_file_when_the_first_episode_is_refused(tmp_path, capsys, monkeypatch):
+    from cerlp_vln.evaluation import vln as ev
+
+    def refused(specs, workers, rows_path, progress):
+        open(rows_path, "a").close()
+        raise InputError("depth model folder X: no weights")
+
+    monkeypatch.setattr(ev, "run_all", refused)
+    out = tmp_path / "vln.json"
+    rc, err = run_cli(["eval", "vln", "--episodes", "1", "--json", str(out)], capsys)
+    assert rc == 2
+    assert_one_line(err, "no weights")
+    assert not list(tmp_path.iterdir())

@@ -65,6 +65,8 @@ CASES = [
      ["camstr.yaml", "camera_matrix.data[0]"]),
     (["calibrate", "--camera", str(CAMERA), "--images", "{d}", "--marker-size", "0.3", "--rel-depth", "{d}",
       "--out", "{d}/adir"], ["--out", "adir"]),
+    (["calibrate", "--camera", str(CAMERA), "--images", "{d}", "--marker-size", "0.3", "--rel-depth", "{d}",
+      "--out", "{ro}/cal.yaml"], ["--out"]),
     (["calibrate", "--sim", "--out", "{ro}/sim.json"], ["--out"]),
     # scan
     (["scan", "--robot", "dmr6", "--example", "--bins", "0"], ["--bins"]),
