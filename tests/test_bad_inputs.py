@@ -619,3 +619,23 @@ def test_eval_vln_leaves_no_empty_rows_file_when_the_first_episode_is_refused(tm
     assert rc == 2
     assert_one_line(err, "no weights")
     assert not list(tmp_path.iterdir())
+
+
+def test_prompt_set_paths_must_exist_and_empty_names_are_not_defaults(tmp_path, capsys):
+    from cerlp_vln.vln.prompts import load_prompts
+
+    with pytest.raises(ConfigError, match="file not found"):
+        load_prompts("my/dir/default.yaml")          # was: the shipped default set
+    with pytest.raises(ConfigError):
+        load_prompts("")
+    rc, err = run_cli(["scan", "--robot", "dmr6", "--example", "--camera", ""], capsys)
+    assert rc == 2                                   # was: the first camera, silently
+    assert_one_line(err, "no camera named ''")
+
+
+def test_train_resume_without_a_checkpoint_is_refused(tmp_path, capsys):
+    pytest.importorskip("torch")
+    rc, err = run_cli(["train", "--resume", "--out", str(tmp_path / "run")], capsys)
+    assert rc == 2
+    assert_one_line(err, "--resume", "imitation.pt")
+    assert not (tmp_path / "run").exists()

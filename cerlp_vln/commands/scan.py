@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     emb = load_embodiment(args.robot, overrides)
     if not emb.cameras:
         raise InputError(f"robot {emb.name} has no cameras")
-    cam = emb.camera(args.camera) if args.camera else emb.cameras[0]
+    cam = emb.camera(args.camera) if args.camera is not None else emb.cameras[0]
     source = ""
     if args.example:
         from cerlp_vln.perception import synthetic_scenes as ex

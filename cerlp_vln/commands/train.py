@@ -60,6 +60,9 @@ def _train(args: argparse.Namespace) -> int:
     if args.device == "cuda" and not torch.cuda.is_available():
         raise InputError("--device cuda: no CUDA device is available here")
     out = check_output_dir(args.out, "--out")
+    if args.resume and args.phase == "dagger" and not (out / "imitation.pt").is_file():
+        # (the sac phase refuses this itself; DAgger silently started afresh)
+        raise InputError(f"--resume: no DAgger checkpoint {out / 'imitation.pt'} to continue from")
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.loop.torch_threads)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cerlp_vln.config import load_yaml
+from cerlp_vln.config import load_yaml, looks_like_path
 from cerlp_vln.errors import ConfigError
 
 PROMPT_ROOT = Path(os.environ.get("CERLP_VLN_PROMPTS", Path(__file__).resolve().parents[2] / "prompts"))
@@ -60,13 +60,16 @@ def list_prompt_sets() -> list[str]:
 
 
 def resolve_prompts(name_or_path: str | Path) -> Path:
-    """A path that exists, or the name of a shipped prompt file (``default`` -> prompts/default.yaml)."""
+    """The name of a shipped prompt file (``default`` -> prompts/default.yaml), or a path, which
+    must exist (``my/default.yaml`` that is not there is an error, not the shipped set)."""
     path = Path(name_or_path)
-    if path.is_file():
+    if looks_like_path(name_or_path):
+        if not path.is_file():
+            raise ConfigError(str(name_or_path), None, "file not found (a shipped prompt set is named without a "
+                                                       f"folder or .yaml: {', '.join(list_prompt_sets())})")
         return path
-    stem = path.stem if path.suffix == ".yaml" else str(name_or_path)
-    shipped = PROMPT_ROOT / f"{stem}.yaml"
-    if shipped.is_file():
+    shipped = PROMPT_ROOT / f"{name_or_path}.yaml"
+    if str(name_or_path) and shipped.is_file():
         return shipped
     raise ConfigError(str(name_or_path), None,
                       f"no such file, and not a shipped prompt set (known: {', '.join(list_prompt_sets())})")
