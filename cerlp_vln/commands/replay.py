@@ -73,9 +73,12 @@ def run(args: argparse.Namespace) -> int:
     with overrides_blamed(overrides):
         cfg = load_vln_config(args.vln_config, overrides)
     robot = log.config.get("robot")
-    if not robot:
-        raise InputError(f"{args.log}: the log names no robot (config document missing)")
-    width = log.config.get("episode", {}).get("render_width")
+    if not robot or not isinstance(robot, str):
+        raise InputError(f"{args.log}: the log names no robot (config document missing or damaged)")
+    episode = log.config.get("episode", {})
+    width = episode.get("render_width") if isinstance(episode, dict) else None
+    if width is not None and (isinstance(width, bool) or not isinstance(width, int) or not 0 < width <= 16384):
+        raise InputError(f"{args.log}: the log's episode.render_width is {width!r}, not a width in pixels")
     emb = load_embodiment(robot)
     emb = scaled_embodiment(emb, width) if width else emb
     name = args.scorer or "oracle"

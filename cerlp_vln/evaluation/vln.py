@@ -252,6 +252,9 @@ def rows_from_logs(log_dir: str | Path) -> list[dict]:
         scene = log.scene
         if not scene.get("target"):
             raise InputError(f"{p}: not an episode log of `run` / `eval vln` (no scene document)")
+        seed, target = scene.get("room_seed"), scene["target"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0 or not isinstance(target, str):
+            raise InputError(f"{p}: its scene document is damaged (room_seed {seed!r}, target {target!r})")
         s = summarize_log(log).to_dict()
         robot = log.config.get("robot", "?")
         room = generate_room(int(scene["room_seed"]), target_class=scene["target"])
