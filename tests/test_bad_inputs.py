@@ -639,3 +639,19 @@ def test_train_resume_without_a_checkpoint_is_refused(tmp_path, capsys):
     assert rc == 2
     assert_one_line(err, "--resume", "imitation.pt")
     assert not (tmp_path / "run").exists()
+
+
+def test_logs_with_damaged_documents_are_refused_naming_the_log(tmp_path, capsys):
+    from cerlp_vln.app.records import EpisodeSummary
+    from cerlp_vln.app.recorder import EpisodeRecorder
+
+    emb = load_embodiment("dmr6")
+    rec = EpisodeRecorder(tmp_path / "a.rrd", emb, {"robot": 5, "episode": {"render_width": "wide"}}, "find a chair")
+    rec.log_document("scene", {"room_seed": "x", "target": "chair"})
+    rec.finish(EpisodeSummary("timeout", 0, 0.0, 0.0, "oracle", str(tmp_path / "a.rrd")))
+    rc, err = run_cli(["replay", str(tmp_path / "a.rrd"), "--rescore"], capsys)
+    assert rc == 2
+    assert_one_line(err, "a.rrd", "names no robot")
+    rc, err = run_cli(["eval", "vln", "--logs", str(tmp_path)], capsys)
+    assert rc == 2
+    assert_one_line(err, "a.rrd", "room_seed")
