@@ -46,7 +46,9 @@ def _room_seed(scene: str) -> int:
     from cerlp_vln.config import load_yaml, looks_like_path
 
     text = scene.strip()
-    if re.fullmatch(r"[+-]?\d+", text):
+    if re.fullmatch(r"[+-]?[0-9]+", text):
+        if len(text) > 100:
+            raise InputError(f"--scene: a room seed of {len(text)} digits is not one")
         if int(text) < 0:
             raise InputError(f"--scene {scene}: a room seed must be an integer >= 0")
         return int(text)
@@ -111,8 +113,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = run_vln_episode(args.instruction, seed, emb, nav, cfg, recorder, scorer.label, progress)
     except CerlpError:
-        if recorder is not None:   # refused before the episode ran: no log of an episode that never was
-            recorder.rec.disconnect()
+        if recorder is not None and not recorder._trajectory:   # refused before its first tick: no log
+            recorder.rec.disconnect()                            # of an episode that never ran
             recorder.path.unlink(missing_ok=True)
         raise
     finally:
