@@ -1,8 +1,8 @@
 """Property-based tests (hypothesis) of the loaders and the CLI's argument checks.
 
 The property, everywhere: a hostile input gives a ``CerlpError`` (on the CLI: exit 2 and one
-line on stderr) or a valid result, never another exception; a result is finite and within its
-documented range. Examples are few per test (``max_examples``) and there is no deadline, so the
+line on stderr) or a valid result, never another exception nor a numpy warning; a result is
+finite and within its documented range. Examples are few per test (``max_examples``) and there is no deadline, so the
 whole file runs in well under a minute.
 """
 
@@ -28,6 +28,9 @@ from cerlp_vln.config import CONFIG_ROOT, load_yaml
 from cerlp_vln.embodiment import MAX_IMAGE_SIDE, MAX_SCAN_BINS, load_camera_info, load_embodiment
 from cerlp_vln.errors import CerlpError
 from cerlp_vln.fileio import load_image_npy
+
+# A numpy RuntimeWarning (overflow, invalid value) leaking out of a loader is a failure too.
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 FAST = settings(max_examples=75, deadline=None, suppress_health_check=[HealthCheck.too_slow],
                 derandomize=True)

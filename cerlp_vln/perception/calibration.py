@@ -122,7 +122,8 @@ def fit_scale(rel: np.ndarray, depth_m: np.ndarray, ridge: float) -> ScaleCorrec
     depth_m = np.asarray(depth_m, float).ravel()
     if rel.size == 0:
         raise InputError("no marker corner with a finite relative depth to fit")
-    spread = float(rel.max() - rel.min())
+    with np.errstate(over="ignore"):   # an overflowing spread is refused below, without a warning
+        spread = float(rel.max() - rel.min())
     if not spread > 1e-9 * max(1.0, float(np.abs(rel).max())):
         raise InputError(f"the relative depth is {rel[0]:.6g} at all {rel.size} marker corners: a constant "
                          "cannot be fitted to depth (is the depth model's output flat?)")
