@@ -49,22 +49,40 @@ def _first_text(static: dict, entity: str) -> str | None:
     return vals[0][0] if vals[0] else None
 
 
-def complete_frames_prefix(data: bytes) -> bytes:
-    """The longest prefix of an .rrd made of whole messages (a process killed mid-write cuts one).
+_HEADER = 12                 # "RRF2", version, options
+_MESSAGE_KINDS = (1, 2, 3)   # SetStoreInfo, ArrowMsg, BlueprintActivationCommand; 0 ends the stream
+
+
+def _message_ends(data: bytes) -> list[int]:
+    """End offsets of the whole messages of an .rrd, in order, up to the end-of-stream marker.
 
     RRD framing of rerun 0.41 (pinned): a 12-byte file header ``RRF2...``, then messages of a
     16-byte header (u64 kind, u64 payload length, little-endian) and the payload; kind 0 ends
-    the stream (the footer follows it).
+    the stream (the footer follows it). A message cut short, or a header that is not one (an
+    unknown kind: garbage), ends the list.
     """
-    off, good = 12, 12
+    ends, off = [], _HEADER
     while off + 16 <= len(data):
         kind, length = struct.unpack_from("<QQ", data, off)
-        if kind == 0 or off + 16 + length > len(data):
+        if kind not in _MESSAGE_KINDS or off + 16 + length > len(data):
             break
         off += 16 + length
-        good = off
-    return data[:good]
+        ends.append(off)
+    return ends
 
+
+def complete_frames_prefix(data: bytes) -> bytes:
+    """The longest prefix of an .rrd made of whole messages (a process killed mid-write cuts one)."""
+    ends = _message_ends(data)
+    return data[:ends[-1] if ends else _HEADER]
+
+
+# -- decoding, in a child process ----------------------------------------------------------------
+# rerun 0.41 is built with panic=abort: a damaged Arrow message can make its decoder abort the
+# whole process (e.g. "the offset of the new Buffer cannot exceed the existing length"), which no
+# Python code can catch. So every .rrd is decoded in a child process: if that dies, the parent
+# knows which prefix killed it and goes on with a shorter one. The child also takes rerun's
+# native log lines (WARN/ERROR on stderr) with it, so the CLI still prints one line.
 
 def _load_tables(path: Path) -> tuple[dict, dict]:
     import rerun.chunk as rc
@@ -80,22 +98,157 @@ def _load_tables(path: Path) -> tuple[dict, dict]:
     return ticked, static
 
 
+def _try_tables(path: Path) -> tuple[tuple[dict, dict] | None, bool, str]:
+    """(tables or None, whether the file holds no recording yet, the reason it failed)."""
+    import rerun.chunk as rc
+
+    try:
+        return _load_tables(path), False, ""
+    except (KeyboardInterrupt, SystemExit, GeneratorExit):
+        raise
+    except BaseException as exc:  # noqa: BLE001 (rerun raises several types for a damaged file)
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            empty = not rc.RrdReader(path).recordings()
+    except BaseException:  # noqa: BLE001
+        empty = False
+    return None, empty, reason
+
+
+def _child_main(argv: list[str]) -> None:
+    """The child: ``PATH TMP whole`` or ``PATH TMP bisect LO HI BEST``; prints ``try K`` before
+    and ``ok K`` / ``bad K REASON`` after each decode (K = 0: the whole file, else the first K
+    messages), then ``tables K`` once it has pickled the tables of the longest readable one
+    (BEST: the longest an earlier child found) to TMP/tables.pickle, or ``none``."""
+    import pickle
+
+    path, tmp, mode = Path(argv[0]), Path(argv[1]), argv[2]
+    say = lambda line: print(line, flush=True)  # noqa: E731
+    if mode == "whole":
+        say("try 0")
+        tables, _, reason = _try_tables(path)
+        if tables is not None:
+            (tmp / "tables.pickle").write_bytes(pickle.dumps(tables))
+            say("ok 0")
+            say("tables 0")
+            return
+        say(f"bad 0 {reason}")
+        lo, hi, before = 1, None, 0
+    else:
+        lo, hi, before = int(argv[3]), int(argv[4]), int(argv[5])
+    data = path.read_bytes()
+    ends = _message_ends(data)
+    hi = len(ends) if hi is None else hi
+    prefix, best = tmp / path.name, None
+    while lo <= hi:    # the same bisection as the parent's, which resumes it if this process dies
+        mid = (lo + hi) // 2
+        prefix.write_bytes(data[:ends[mid - 1]])
+        say(f"try {mid}")
+        tables, empty, reason = _try_tables(prefix)
+        if tables is not None or empty:
+            say(f"ok {mid}")
+            lo = mid + 1
+            if tables is not None:
+                best = (mid, tables)
+        else:
+            say(f"bad {mid} {reason}")
+            hi = mid - 1
+    if best is None and before:   # nothing longer than what an earlier child read: read that again
+        prefix.write_bytes(data[:ends[before - 1]])
+        tables, _, _ = _try_tables(prefix)
+        best = (before, tables) if tables is not None else None
+    if best is None:
+        say("none")
+        return
+    (tmp / "tables.pickle").write_bytes(pickle.dumps(best[1]))
+    say(f"tables {best[0]}")
+
+
+def _decode(path: Path) -> tuple[tuple[dict, dict] | None, str]:
+    """The tables of the whole file, or of its longest prefix of whole messages that decodes
+    (a damaged message makes every prefix holding it fail or abort; a prefix too short to
+    hold the recording decodes to nothing); None and the reason when nothing does."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    root = str(Path(__file__).resolve().parents[2])   # the child runs this very package
+    code = (f"import sys; sys.path.insert(0, {root!r}); "
+            "from cerlp_vln.app.replay_log import _child_main; _child_main(sys.argv[1:])")
+    n = len(_message_ends(path.read_bytes()))
+    reason, lo, hi, best, mode = "", 1, n, 0, ["whole"]
+    with tempfile.TemporaryDirectory() as tmp:
+        while True:
+            env = {**os.environ, "RUST_LOG": "off", "RUST_BACKTRACE": "0"}
+            proc = subprocess.run([sys.executable, "-c", code, str(path), tmp, *mode], capture_output=True,
+                                  text=True, env=env)
+            trying = None
+            for line in proc.stdout.splitlines():
+                word, _, rest = line.partition(" ")
+                if word == "try":
+                    trying = int(rest)
+                elif word in ("ok", "bad"):
+                    k, _, why = rest.partition(" ")
+                    trying = None
+                    if word == "bad" and (int(k) == 0 or not reason):
+                        reason = why
+                    if int(k) > 0 and word == "ok":
+                        lo, best = int(k) + 1, int(k)
+                    elif int(k) > 0:
+                        hi = int(k) - 1
+                elif word == "tables":
+                    return pickle.loads((Path(tmp) / "tables.pickle").read_bytes()), ""
+                elif word == "none":
+                    return None, reason
+            if trying is None:   # finished without tables, or failed outside a decode (should not happen)
+                tail = proc.stderr.strip().splitlines()[-1:] if proc.returncode else []
+                return None, reason or " ".join(tail) or "nothing decodes"
+            # The decoder died (rerun aborts on some damaged messages): that prefix is damaged.
+            reason = reason or f"the rerun decoder aborted (exit {proc.returncode})"
+            if trying > 0:
+                hi = trying - 1
+            if lo > hi and not best:
+                return None, reason
+            mode = ["bisect", str(lo), str(hi), str(best)]
+
+
 def read_episode(path: str | Path) -> EpisodeLog:
-    """Everything a summary or a re-score needs; a file cut short yields what was flushed."""
+    """Everything a summary or a re-score needs; a file cut short, or damaged part-way, yields
+    what was written before the damage; a file with nothing readable is an InputError."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not an .rrd log")
     if not path.is_file():
         raise InputError(f"{path}: no such log file")
     try:
-        ticked, static = _load_tables(path)
-    except Exception as exc:  # noqa: BLE001 (rerun raises several types for a damaged file)
-        data = path.read_bytes()
-        prefix = complete_frames_prefix(data) if data[:4] == b"RRF2" else b""
-        if len(prefix) <= 12 or len(prefix) == len(data):
-            raise InputError(f"{path}: not a readable rerun recording ({exc})") from None
-        with tempfile.TemporaryDirectory() as tmp:   # read the whole messages, drop the cut one
-            whole = Path(tmp) / path.name
-            whole.write_bytes(prefix)
-            ticked, static = _load_tables(whole)
+        with path.open("rb") as f:
+            head = f.read(4)
+    except OSError as err:
+        raise InputError(f"{path}: cannot be read ({err.strerror or err})") from None
+    if head != b"RRF2":
+        raise InputError(f"{path}: not a rerun recording (no RRF2 header)")
+    tables, reason = _decode(path)
+    if tables is None:
+        raise InputError(f"{path}: not a readable rerun recording ({reason})")
+    ticked, static = tables
+    try:
+        return _episode_log(path, ticked, static)
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as exc:
+        raise InputError(f"{path}: not an episode log of cerlp-vln ({type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())})") from None
+
+
+def _json_dict(text: str | None) -> dict:
+    value = json.loads(text) if text else {}
+    if not isinstance(value, dict):
+        raise ValueError(f"a document holds {type(value).__name__}, not a JSON object")
+    return value
+
+
+def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
     n = len(ticked.get("tick", []))
     sim = ticked.get("sim_time", [None] * n)
     images: dict[str, list[tuple[int, bytes]]] = {}
@@ -129,10 +282,10 @@ def read_episode(path: str | Path) -> EpisodeLog:
         segmentation=segmentation,
         decision_values=np.c_[tuple(_column(ticked, f"/vln/{k}:Scalars:scalars", n, 1)
                                     for k in ("theta_cmd_rad", "d_cmd_m", "best_region", "stop"))],
-        config=json.loads(config_text) if config_text else {},
-        scene=json.loads(_first_text(static, "scene") or "{}"),
-        instruction=_first_text(static, "instruction") or "",
-        summary=json.loads(summary_text) if summary_text else None,
+        config=_json_dict(config_text),
+        scene=_json_dict(_first_text(static, "scene")),
+        instruction=str(_first_text(static, "instruction") or ""),
+        summary=_json_dict(summary_text) or None,
     )
 
 

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from cerlp_vln.commands.options import number
 from cerlp_vln.errors import InputError
 
 
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bag = p.add_argument_group("rosbag2 replay (LOG is a folder)")
     bag.add_argument("--instruction",
                      help='VLN instruction, e.g. "find a chair" (default: the bag\'s instruction topic)')
-    bag.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"),
+    bag.add_argument("--goal", type=number(), nargs=2, metavar=("X", "Y"),
                      help="point-to-point goal in the odometry frame (default: the bag's goal topic)")
     bag.add_argument("--params-file", type=Path, help="the node's ROS parameters YAML (topics, robot, depth, ...)")
     bag.add_argument("--robot", help="robot config name or YAML")
@@ -63,16 +64,21 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.assembly import build_high_level
     from cerlp_vln.app.episode import scaled_embodiment
     from cerlp_vln.app.rescore import rescore
+    from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
     from cerlp_vln.vln.scorer import make_scorer
 
     overrides = list(args.set) + ([f"prompts={args.prompts}"] if args.prompts else [])
-    cfg = load_vln_config(args.vln_config, overrides)
+    with overrides_blamed(overrides):
+        cfg = load_vln_config(args.vln_config, overrides)
     robot = log.config.get("robot")
-    if not robot:
-        raise InputError(f"{args.log}: the log names no robot (config document missing)")
-    width = log.config.get("episode", {}).get("render_width")
+    if not robot or not isinstance(robot, str):
+        raise InputError(f"{args.log}: the log names no robot (config document missing or damaged)")
+    episode = log.config.get("episode", {})
+    width = episode.get("render_width") if isinstance(episode, dict) else None
+    if width is not None and (isinstance(width, bool) or not isinstance(width, int) or not 0 < width <= 16384):
+        raise InputError(f"{args.log}: the log's episode.render_width is {width!r}, not a width in pixels")
     emb = load_embodiment(robot)
     emb = scaled_embodiment(emb, width) if width else emb
     name = args.scorer or "oracle"
@@ -103,6 +109,10 @@ def replay_bag_dir(args: argparse.Namespace) -> int:
     from cerlp_vln.ros.bag_replay import replay_bag
     from cerlp_vln.ros.params import NodeConfig, load_params_file, with_overrides
 
+    if not args.no_log:
+        from cerlp_vln.fileio import check_output_dir
+
+        check_output_dir(args.out, "--out")
     cfg = load_params_file(args.params_file, NodeConfig) if args.params_file else NodeConfig()
     cfg = with_overrides(cfg, robot=args.robot, planner=args.planner, depth=args.depth, scorer=args.scorer,
                          clip_weights=args.clip_weights)
