@@ -27,4 +27,15 @@ recovery:
   spin_speed: 0.8
   time_allowance: 6.0
   blocked_scale: 0.05
-robots: {}
+# Camera-only robots (DMR1-DMR7: the virtual scan comes from their cameras): a camera pointing ahead
+# cannot see the lower part of an object within ~0.3 m (below its vertical field of view), so a tapered
+# object (a cone) reaches out further than the scan shows; the margin covers that. Measured: DCLP in
+# room 222 with DMR1 touched a cone with 0.0 and did not with 0.05 (benchmarks/results/safety/).
+robots:
+  dmr1: &camera_only {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr2: *camera_only
+  dmr3: *camera_only
+  dmr4: *camera_only
+  dmr5: *camera_only
+  dmr6: *camera_only
+  dmr7: *camera_only
