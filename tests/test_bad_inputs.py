@@ -24,21 +24,12 @@ CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
 
 
 def unwritable_dir(tmp_path):
-    """A folder this process cannot write in: chmod 555, or for root (who ignores modes) /sys."""
-    if os.geteuid() != 0:
-        d = tmp_path / "ro"
-        d.mkdir()
-        d.chmod(0o555)
-        return d
-    from pathlib import Path
+    from tests.conftest import unwritable_folder
 
-    try:
-        fd = os.open("/sys/.cerlp-probe", os.O_CREAT | os.O_WRONLY)
-    except OSError:
-        return Path("/sys")
-    os.close(fd)
-    os.unlink("/sys/.cerlp-probe")
-    pytest.skip("no unwritable folder available to root here")
+    d = unwritable_folder(tmp_path)
+    if d is None:
+        pytest.skip("no unwritable folder available to root here")
+    return d
 
 
 def run_cli(argv, capsys):

@@ -115,21 +115,6 @@ def _inputs(d: Path) -> None:
     (d / "garbage.rrd").write_bytes(b"RRF2\x00\x29\x00\x00\x01\x02\x00\x00" + bytes(range(256)) * 8)
 
 
-def _unwritable(tmp: Path) -> Path | None:
-    if os.geteuid() != 0:
-        d = tmp / "ro"
-        d.mkdir()
-        d.chmod(0o555)
-        return d
-    try:
-        fd = os.open("/sys/.cerlp-probe", os.O_CREAT | os.O_WRONLY)
-    except OSError:
-        return Path("/sys")
-    os.close(fd)
-    os.unlink("/sys/.cerlp-probe")
-    return None
-
-
 def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     """One CLI call in a fresh process, running this checkout's package; a case that runs on
     (a bad input taken for a real job) is a failure, not a hang."""
@@ -147,7 +132,9 @@ def test_every_subcommand_refuses_bad_input_with_one_line(tmp_path):
     d = tmp_path / "in"
     d.mkdir()
     _inputs(d)
-    ro = _unwritable(tmp_path)
+    from tests.conftest import unwritable_folder
+
+    ro = unwritable_folder(tmp_path)
     barn = BARN_DIR if (BARN_DIR / "cylinder_files").is_dir() else None
     jobs = []
     for i, (argv, culprits) in enumerate(CASES):
