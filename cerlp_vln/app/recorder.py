@@ -103,6 +103,7 @@ class EpisodeRecorder:
         self.flush_every = flush_every
         self.jpeg_quality = jpeg_quality
         self._trajectory: list[list[float]] = []
+        self._body = embodiment.body
         self._log_static(embodiment, config, instruction)
 
     def _log_static(self, emb: Embodiment, config: dict, instruction: str) -> None:
@@ -171,7 +172,7 @@ class EpisodeRecorder:
             rec.log("safety/recovering", rr.Scalars(float(s.recovering)))
             if s.action != "none":
                 rec.log("safety/action", rr.TextLog(s.action))
-            swept = [np.c_[o, np.full(len(o), 0.03)] for o in s.swept_base]
+            swept = [np.c_[o, np.full(len(o), 0.03)] for o in s.swept_footprint(self._body)]
             colour = [[46, 204, 113]] if s.action == "none" else [[231, 76, 60]]
             rec.log("world/robot/safety/swept_footprint", rr.LineStrips3D(swept, colors=colour * len(swept)))
         for stage, ms in r.timings_ms.items():

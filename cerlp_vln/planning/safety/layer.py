@@ -6,7 +6,7 @@ planner saw (``Navigator.tick``; the BARN evaluator's loop, which drives planner
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,7 +29,14 @@ class SafetyStatus:
     recovering: bool
     recovered: bool              # a recovery ended on this tick: the high level may choose again
     recoveries: int              # started so far in this episode
-    swept_base: np.ndarray = field(default_factory=lambda: np.zeros((0, 5, 2)), repr=False)  # (n, 5, 2) outlines
+    cmd: tuple[float, float] = (0.0, 0.0)   # what was sent
+    margin_m: float = 0.0                   # the monitor's footprint margin and horizon, for pictures
+    horizon_s: float = 1.0
+
+    def swept_footprint(self, body: Body) -> np.ndarray:
+        """(n, 5, 2) outlines of the footprint along the sent command's arc (base frame), computed
+        only when a picture wants them: nothing on the 10 Hz path."""
+        return footprint_along_arc(self.cmd, body, self.margin_m, self.horizon_s)
 
     def to_dict(self) -> dict:
         ttc = None if math.isinf(self.time_to_collision_s) else round(self.time_to_collision_s, 3)
@@ -81,7 +88,6 @@ class SafetyLayer:
         """The scaled command, made finite and within the limits, and its status."""
         out = safe_command((cmd[0] * res.scale, cmd[1] * res.scale), self.limits.v_max, self.limits.w_max)
         mon = self.cfg.collision_monitor
-        swept = footprint_along_arc(out, self.body, mon.footprint_margin_m, mon.time_before_collision)
         return out, SafetyStatus(action, res.scale, res.time_to_collision_s, recovering, recovered,
-                                 self.recovery.count, swept)
+                                 self.recovery.count, out, mon.footprint_margin_m, mon.time_before_collision)
 
