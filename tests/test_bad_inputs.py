@@ -134,21 +134,31 @@ def test_bad_numbers_blame_the_option(argv, culprit, capsys):
 
 
 def test_run_scene_seeds_and_files(tmp_path, capsys):
-    from cerlp_vln.commands.run import _room_seed
+    from cerlp_vln.commands.run import parse_scene
+    from cerlp_vln.errors import ConfigError
+    from cerlp_vln.sim.scenes import SceneConfig
 
-    assert _room_seed("7") == 7 and _room_seed(" 12 ") == 12
+    assert parse_scene("7") == SceneConfig(seed=7) and parse_scene(" 12 ").seed == 12
     for bad in ("-1", "3.5", "chair"):
         with pytest.raises(InputError, match="--scene"):
-            _room_seed(bad)
+            parse_scene(bad)
     scene = tmp_path / "scene.yaml"
     scene.write_text("seed: 4\n")
-    assert _room_seed(str(scene)) == 4
-    scene.write_text("seed: 4\nn_furniture: [3, 5]\n")
-    with pytest.raises(InputError, match=r"scene.yaml: key 'n_furniture'"):
-        _room_seed(str(scene))
-    scene.write_text("seed: -2\n")
-    with pytest.raises(InputError, match=r"key 'seed'"):
-        _room_seed(str(scene))
+    assert parse_scene(str(scene)) == SceneConfig(seed=4)
+    scene.write_text("kind: apartment\nseed: 4\nrooms: 3\n")
+    assert parse_scene(str(scene)) == SceneConfig(kind="apartment", seed=4, rooms=3)
+    for text, culprit in [("seed: 4\nn_furniture: [3, 5]\n", "n_furniture"), ("seed: -2\n", "seed"),
+                          ("seed: x\n", "seed"), ("kind: house\n", "kind"), ("kind: room\nrooms: 3\n", "rooms"),
+                          ("kind: apartment\nrooms: 5\n", "rooms"), ("kind: apartment\nrooms: 2.5\n", "rooms"),
+                          ("kind: room\ndoor_width_m: 1.2\n", "door_width_m"), ("appearance: dark\n", "appearance"),
+                          ("kind: apartment\ndoor_width_m: 0.1\n", "door_width_m"),
+                          ("kind: apartment\ndoor_width_m: .inf\n", "door_width_m")]:
+        scene.write_text(text)
+        with pytest.raises(ConfigError, match=rf"scene.yaml: key '{culprit}'"):
+            parse_scene(str(scene))
+    scene.write_text("- 3\n")
+    with pytest.raises(ConfigError, match="scene.yaml: top level must be a mapping"):
+        parse_scene(str(scene))
 
 
 def test_barn_worlds_empty_and_empty_folder(tmp_path, barn_dir, capsys):

@@ -1,5 +1,5 @@
-"""One VLN episode in the embedded simulator: a seeded MuJoCo room, a 2D world for motion and
-collisions, the Navigator in the loop at 10 Hz of simulated time, everything recorded.
+"""One VLN episode in the embedded simulator: a seeded MuJoCo scene (a room or an apartment,
+``sim/scenes.py``), a 2D world for motion and collisions, the Navigator in the loop at 10 Hz of simulated time, everything recorded.
 
 Outcomes: ``reached`` (the stop rule fired within ``reach_m`` of an object of the named
 class, facing it), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
@@ -45,9 +45,12 @@ class EpisodeResult:
     stop_pose: np.ndarray | None
     wall_time_s: float
     extra: dict = field(default_factory=dict)
+    room: object = None              # the generated scene (sim.rooms.Room) the episode ran in
+    scene_kind: str = "room"
 
     def to_dict(self) -> dict:
-        return {**self.summary.to_dict(), "target": self.target, "room_seed": self.room_seed, "robot": self.robot,
+        return {**self.summary.to_dict(), "target": self.target, "room_seed": self.room_seed,
+                "scene_kind": self.scene_kind, "robot": self.robot,
                 "wall_time_s": round(self.wall_time_s, 3), **self.extra}
 
 
@@ -87,18 +90,22 @@ def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: Episo
     return "reached" if ok.any() else "wrong_object"
 
 
-def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, nav: Navigator,
+def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Navigator,
                     cfg: EpisodeConfig = EpisodeConfig(), recorder=None, scorer_label: str = "",
                     progress: Callable[[float], None] | None = None) -> EpisodeResult:
-    """Run one VLN episode with ``nav`` (from ``app.assembly``) in the seeded room.
+    """Run one VLN episode with ``nav`` (from ``app.assembly``) in the seeded scene.
 
+    ``scene``: a room seed (int) or a ``sim.scenes.SceneConfig`` (a room or an apartment).
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
-    reproducible from (instruction, room seed, config, planner weights).
+    reproducible from (instruction, scene, config, planner weights).
     """
-    from cerlp_vln.sim.rooms import collision_world, generate_room
+    from cerlp_vln.sim.rooms import collision_world
     from cerlp_vln.sim.scene3d import Scene3D
+    from cerlp_vln.sim.scenes import SceneConfig, generate, scene_document
     from cerlp_vln.sim.world2d.world import BatchedWorld
 
+    scene_cfg = scene if isinstance(scene, SceneConfig) else SceneConfig(seed=scene)
+    room_seed = scene_cfg.seed
     t_wall = time.perf_counter()
     if hasattr(nav.depth_model, "reseed_noise"):   # same frames whatever ran before in this process
         nav.depth_model.reseed_noise([room_seed, 1])
@@ -106,11 +113,14 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
     if not target.known:
         raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {target.text!r} "
                          f"(known: {', '.join(nav.high_level.prompts.class_names)})")
-    room = generate_room(room_seed, target_class=target.class_name)
+    room = generate(scene_cfg, target.class_name, body_width_m=embodiment.body.width)
+    width = room.options.get("door_width_m")
+    if width is not None and width < embodiment.body.width:
+        raise InputError(f"scene door_width_m {width:g}: narrower than robot {embodiment.name} "
+                         f"({embodiment.body.width:g} m wide), which could not leave its room")
     classes = dict(enumerate(room.world.labels))
     if recorder is not None:
-        recorder.log_document("scene", {"room_seed": room_seed, "target": target.class_name,
-                                        "segment_classes": classes, "start_pose": room.start_pose})
+        recorder.log_document("scene", scene_document(room, target.class_name))
     if hasattr(nav.high_level.scorer, "set_scene"):
         nav.high_level.scorer.set_scene(classes)
     w_max = max(c.intrinsics.width for c in embodiment.cameras)
@@ -175,7 +185,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall, extra)
+                         time.perf_counter() - t_wall, extra, room, room.kind)
 
 
 def _decision_text(hl) -> str:

@@ -51,6 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
     v.add_argument("--policy", default=None, choices=["paper", "look_around"],
                    help="override the config's high-level policy")
+    v.add_argument("--scene-kind", default="room", choices=["room", "apartment"],
+                   help="the kind of every episode's scene: one room, or an apartment of 2-4 rooms joined by "
+                        "doorways (default: %(default)s)")
     v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
     v.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
@@ -118,7 +121,7 @@ def _vln(args: argparse.Namespace) -> int:
         robots = args.robot or ["dmr1"]
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
-                                 max_time_s=args.max_time,
+                                 max_time_s=args.max_time, scene_kind=args.scene_kind,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
         if rows_path:
             rows_path.parent.mkdir(parents=True, exist_ok=True)
@@ -130,7 +133,7 @@ def _vln(args: argparse.Namespace) -> int:
             if rows_path and rows_path.is_file() and rows_path.stat().st_size == 0:
                 rows_path.unlink()
             raise
-        what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
+        what = (f"{args.episodes} {args.scene_kind}s x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
                 f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "")
                 + f", depth {args.depth}, safety {args.safety}")
     wall_s = time.perf_counter() - t0

@@ -19,8 +19,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "the robot's cameras -> depth -> scale correction -> virtual scan -> local planner, "
                     "the CLIP (or oracle) high-level planner, everything recorded to a rerun .rrd.")
     p.add_argument("instruction", help='what to look for, e.g. "find a chair", "go to the sofa"')
-    p.add_argument("--scene", default="0", help="room seed (an integer >= 0) or a scene YAML holding it as "
-                                                "'seed: N' (the seed fixes the whole room) (default: %(default)s)")
+    p.add_argument("--scene", default="0",
+                   help="a room seed (an integer >= 0), or a scene YAML: kind (room | apartment), seed, appearance "
+                        "(varied | fixed), and for apartments rooms (2-4) and door_width_m; the seed fixes the "
+                        "whole scene (default: %(default)s)")
     p.add_argument("--robot", default="dmr1", help="robot config name or YAML (default: %(default)s)")
     p.add_argument("--scorer", default="auto", choices=["auto", "clip", "oracle"],
                    help="auto: CLIP where its weights load, else the privileged oracle (default: %(default)s)")
@@ -42,9 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _room_seed(scene: str) -> int:
-    """``--scene``: a room seed, or a scene YAML holding one (``seed: N``)."""
-    from cerlp_vln.config import load_yaml, looks_like_path
+def parse_scene(scene: str):
+    """``--scene``: a room seed, or a scene YAML (``sim.scenes.SceneConfig``) -> SceneConfig."""
+    from cerlp_vln.config import looks_like_path
+    from cerlp_vln.sim.scenes import SceneConfig, load_scene_config
 
     text = scene.strip()
     if re.fullmatch(r"[+-]?[0-9]+", text):
@@ -52,18 +55,10 @@ def _room_seed(scene: str) -> int:
             raise InputError(f"--scene: a room seed of {len(text)} digits is not one")
         if int(text) < 0:
             raise InputError(f"--scene {scene}: a room seed must be an integer >= 0")
-        return int(text)
+        return SceneConfig(seed=int(text))
     if not looks_like_path(text) and not Path(text).is_file():
         raise InputError(f"--scene {scene!r}: neither a room seed (an integer >= 0) nor a scene file")
-    data = load_yaml(text)
-    unknown = sorted(set(data) - {"seed"}, key=str)
-    if unknown:
-        raise InputError(f"{scene}: key '{unknown[0]}': not a scene key; a scene file holds only 'seed' "
-                         "(the seed fixes the room's size, furniture and clutter)")
-    seed = data.get("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError(f"{scene}: key 'seed': must be an integer >= 0, got {seed!r}")
-    return seed
+    return load_scene_config(text)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
 
-    seed = _room_seed(args.scene)
+    scene = parse_scene(args.scene)
+    seed = scene.seed
     if not args.no_log:
         from cerlp_vln.fileio import check_output_dir
 
@@ -90,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
                                      safety=safety_config(args))
     say(f"depth: {depth_label}")
-    say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, room seed {seed}, "
+    say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, {scene.kind} seed {seed}, "
         f"cameras at {cfg.render_width} px wide")
     target = nav.high_level.set_instruction(args.instruction)   # refuse before a recording is opened
     if not target.known:
@@ -101,10 +97,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_log:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
 
-        config = {"instruction": args.instruction, "robot": emb.name, "room_seed": seed, "planner": args.planner,
+        config = {"instruction": args.instruction, "robot": emb.name, "room_seed": seed, "scene": scene,
+                  "planner": args.planner,
                   "safety": safety_config(args),
                   "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
-        recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, seed), emb, config, args.instruction,
+        name = seed if scene.kind == "room" else f"{scene.kind}-{seed}"
+        recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, name), emb, config, args.instruction,
                                    serve_web=args.serve_web)
         if args.serve_web:
             say("live viewer: http://localhost:9090 (Ctrl-C ends the episode; the log stays readable)")
@@ -115,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         bar = tqdm(total=args.max_time, unit="sim s", desc="episode", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} sim s")
     progress = (lambda t: bar.update(t + cfg.control_period_s - bar.n)) if bar else None
     try:
-        res = run_vln_episode(args.instruction, seed, emb, nav, cfg, recorder, scorer.label, progress)
+        res = run_vln_episode(args.instruction, scene, emb, nav, cfg, recorder, scorer.label, progress)
     except CerlpError:
         if recorder is not None and not recorder._trajectory:   # refused before its first tick: no log
             recorder.rec.disconnect()                            # of an episode that never ran
@@ -125,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
         if bar:
             bar.close()
     s = res.summary
-    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "safety": safety_config(args),
+    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "scene_kind": res.scene_kind,
+           "safety": safety_config(args),
            "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2)}
     if args.json:
         print(json.dumps(out))

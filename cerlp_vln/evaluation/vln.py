@@ -1,7 +1,7 @@
-"""Goal-reach evaluation of the VLN application over seeded rooms (``cerlp-vln eval vln``).
+"""Goal-reach evaluation of the VLN application over seeded scenes (``cerlp-vln eval vln``).
 
-Episode k of a run with seed S: room seed S + k, target class TARGETS[k % 6], instruction
-"find a <target>", one episode per robot. Rows are appended to a JSONL file as they finish
+Episode k of a run with seed S: scene seed S + k (of the run's scene kind: room or apartment),
+target class TARGETS[k % 6], instruction "find a <target>", one episode per robot. Rows are appended to a JSONL file as they finish
 (a crash or Ctrl-C keeps what was done); the summary is written atomically at the end.
 """
 
@@ -33,6 +33,7 @@ class EpisodeSpec:
     log_dir: str | None = None
     clip_weights: str | None = None
     safety: str | None = "default"   # safety config name (None: off)
+    scene_kind: str = "room"         # room | apartment (sim/scenes.py)
 
     @property
     def instruction(self) -> str:
@@ -68,13 +69,18 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     if depth != GROUND_TRUTH and depth not in DEPTH_MODELS and "/" not in depth and not Path(depth).expanduser().exists():
         raise InputError(f"--depth {depth!r}: not {GROUND_TRUTH}, a known depth model ({', '.join(DEPTH_MODELS)}) "
                          "or a checkpoint folder")
+    from cerlp_vln.sim.scenes import SCENE_KINDS
+
+    if kw.get("scene_kind", "room") not in SCENE_KINDS:
+        raise InputError(f"--scene-kind {kw['scene_kind']!r}: not one of {', '.join(SCENE_KINDS)}")
     policy = kw.get("policy")
     load_vln_config(kw.get("vln_config", "default"), [f"policy={policy}"] if policy else [])
     return [EpisodeSpec(r, seed + k, TARGETS[k % len(TARGETS)], **kw) for r in robots for k in range(episodes)]
 
 
 def shortest_to_target(room, target: str, width_m: float, reach_m: float) -> float:
-    """Shortest collision-free path from the room's start to within ``reach_m`` of a target object."""
+    """Shortest collision-free path from the scene's start to within ``reach_m`` of a target object
+    (through doorways in an apartment: the walls are obstacles, the openings free space)."""
     from cerlp_vln.sim.shortest_path import clearance_m, shortest_path_m
     from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -94,7 +100,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.sim.rooms import generate_room
+    from cerlp_vln.sim.scenes import SceneConfig
     from cerlp_vln.vln.config import load_vln_config
 
     cfg = EpisodeConfig(max_time_s=spec.max_time_s)
@@ -111,17 +117,22 @@ def run_one(spec: EpisodeSpec) -> dict:
     if spec.log_dir:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
 
-        recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, spec.room_seed), emb,
+        name = spec.room_seed if spec.scene_kind == "room" else f"{spec.scene_kind}-{spec.room_seed}"
+        recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, name), emb,
                                    {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
                                     "episode": cfg}, spec.instruction)
-    res = run_vln_episode(spec.instruction, spec.room_seed, emb, nav, cfg, recorder, scorer_label)
-    room = generate_room(spec.room_seed, target_class=spec.target)
-    shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
-    row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
+    res = run_vln_episode(spec.instruction, SceneConfig(kind=spec.scene_kind, seed=spec.room_seed), emb, nav, cfg,
+                          recorder, scorer_label)
+    shortest = shortest_to_target(res.room, spec.target, emb.body.width, cfg.reach_m)
+    row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label,
+                 res.room)
     return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
 
 
-def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
+def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str,
+           room=None) -> dict:
+    """One episode's row; ``room`` (the scene) adds its kind and whether the target was in another
+    room than the start (``target_elsewhere``, apartments)."""
     success = summary["outcome"] == "reached"
     p = summary["path_length_m"]
     spl = float(success) * shortest_m / max(p, shortest_m) if math.isfinite(shortest_m) and shortest_m > 0 else float(success)
@@ -130,7 +141,9 @@ def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_l
             "outcome": summary["outcome"],
             "steps": summary["steps"], "sim_time_s": summary["sim_time_s"], "path_length_m": p,
             "shortest_m": round(shortest_m, 3) if math.isfinite(shortest_m) else None, "spl": round(spl, 4),
-            "wall_s": round(wall_s, 2), "scorer": scorer_label, "depth": depth_label, "log": summary.get("log", "")}
+            "wall_s": round(wall_s, 2), "scorer": scorer_label, "depth": depth_label, "log": summary.get("log", ""),
+            "scene_kind": getattr(room, "kind", "room"),
+            "target_elsewhere": None if room is None else room.start_room not in room.target_rooms}
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -150,6 +163,10 @@ def summarize(rows: list[dict]) -> dict:
     s = rates(rows)
     s["per_robot"] = {r: rates([x for x in rows if x["robot"] == r]) for r in sorted({x["robot"] for x in rows})}
     s["per_target"] = {t: rates([x for x in rows if x["target"] == t]) for t in TARGETS if any(x["target"] == t for x in rows)}
+    if any(x.get("scene_kind") == "apartment" for x in rows):
+        # Apartments: is a target in another room than the start (to be found beyond a doorway) harder?
+        s["per_start"] = {name: rates([x for x in rows if x.get("target_elsewhere") is flag])
+                          for name, flag in (("target: other", True), ("target: start", False))}
     s["scorer"] = sorted({x["scorer"] for x in rows})
     s["safety"] = sorted({str(x.get("safety")) for x in rows})
     return s
@@ -168,6 +185,8 @@ def format_table(summary: dict, title: str) -> str:
     for k, v in summary["per_robot"].items():
         lines.append(line(f"robot {k}", v))
     for k, v in summary["per_target"].items():
+        lines.append(line(k, v))
+    for k, v in summary.get("per_start", {}).items():
         lines.append(line(k, v))
     lines.append("  scorer: " + "; ".join(summary["scorer"]))
     return "\n".join(lines)
@@ -245,7 +264,7 @@ def rows_from_logs(log_dir: str | Path) -> list[dict]:
     from cerlp_vln.app.replay_log import read_episode, summarize as summarize_log
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.errors import InputError
-    from cerlp_vln.sim.rooms import generate_room
+    from cerlp_vln.sim.scenes import scene_from_document
 
     paths = sorted(Path(log_dir).glob("*.rrd"))
     if not paths:
@@ -256,15 +275,14 @@ def rows_from_logs(log_dir: str | Path) -> list[dict]:
         scene = log.scene
         if not scene.get("target"):
             raise InputError(f"{p}: not an episode log of `run` / `eval vln` (no scene document)")
-        seed, target = scene.get("room_seed"), scene["target"]
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0 or not isinstance(target, str):
-            raise InputError(f"{p}: its scene document is damaged (room_seed {seed!r}, target {target!r})")
+        if not isinstance(scene["target"], str):
+            raise InputError(f"{p}: its scene document is damaged (target {scene['target']!r})")
+        room = scene_from_document(scene, str(p))
         s = summarize_log(log).to_dict()
         robot = log.config.get("robot", "?")
-        room = generate_room(int(scene["room_seed"]), target_class=scene["target"])
         reach = log.config.get("episode", {}).get("reach_m", 1.0)
         shortest = shortest_to_target(room, scene["target"], load_embodiment(robot).body.width, reach)
         spec = {"robot": robot, "room_seed": scene["room_seed"], "target": scene["target"],
                 "planner": log.config.get("planner", "?"), "policy": log.config.get("policy", "paper")}
-        rows.append(row_of(spec, s, shortest, 0.0, s["scorer"], str(log.config.get("depth", "?"))))
+        rows.append(row_of(spec, s, shortest, 0.0, s["scorer"], str(log.config.get("depth", "?")), room))
     return rows

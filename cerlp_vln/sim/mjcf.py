@@ -88,6 +88,25 @@ class Part:
 
 
 @dataclass(frozen=True)
+class Light:
+    """A MuJoCo light: ``directional`` (a sun along ``dir``) or a ``point`` lamp at ``pos`` whose
+    intensity falls off as 1 / (a0 + a1 d + a2 d^2) (``attenuation``); world frame, metres."""
+
+    kind: str = "directional"
+    pos: tuple[float, float, float] = (0.0, 0.0, 10.0)
+    dir: tuple[float, float, float] = (-0.3, -0.2, -1.0)
+    diffuse: tuple[float, float, float] = (0.55, 0.55, 0.55)
+    attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("directional", "point"):
+            raise ValueError(f"light kind {self.kind!r} is not 'directional' or 'point'")
+
+
+SUN = Light()  # the one light every scene had before lighting was varied per seed
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     """Everything the renderer draws. ``floor_material`` None: plain grey floor; ``floor`` False: none."""
 
@@ -100,6 +119,9 @@ class SceneSpec:
     floor_half_size_m: float = 50.0
     name: str = "scene"
     n_objects: int = 0  # object ids run 0 .. n_objects - 1 (those of the WorldSpec)
+    lights: tuple[Light, ...] = (SUN,)
+    headlight_ambient: float = 0.35   # the viewer's headlight, grey levels 0-1
+    headlight_diffuse: float = 0.35
 
 
 @dataclass(frozen=True)
@@ -198,6 +220,13 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
         geoms.append(f'<geom type="{p.shape}" size="{_f(p.size)}" pos="{_f(p.pos)}" quat="{_f(p.quat)}"{look}/>')
         ids.append(p.object_id)
     cast = "true" if shadows else "false"
+    light_xml = []
+    for k, lt in enumerate(spec.lights):
+        name = "sun" if k == 0 and lt.kind == "directional" else f"light{k}"
+        where = (f'directional="true" pos="{_f(lt.pos)}" dir="{_f(lt.dir)}"' if lt.kind == "directional"
+                 else f'type="point" pos="{_f(lt.pos)}" attenuation="{_f(lt.attenuation)}"')
+        light_xml.append(f'<light name="{name}" {where} diffuse="{_f(lt.diffuse)}" castshadow="{cast}"/>')
+    amb, dif = spec.headlight_ambient, spec.headlight_diffuse
     # A static scene: no contacts or dynamics are ever computed, only kinematics for rendering.
     xml = f"""<mujoco model={quoteattr(spec.name)}>
   <compiler autolimits="true"/>
@@ -208,14 +237,14 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
     <!-- No multisampling: the resolved depth of an MSAA buffer is one sub-sample, 0.375 px off the
          pixel centre (measured), and averaged id colours would corrupt segmentation at edges. -->
     <quality shadowsize="2048" offsamples="0"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
+    <headlight ambient="{amb:g} {amb:g} {amb:g}" diffuse="{dif:g} {dif:g} {dif:g}" specular="0 0 0"/>
   </visual>
   <asset>
     {chr(10).join('    ' + x for x in tex_xml).strip()}
     {chr(10).join('    ' + x for x in mat_xml).strip()}
   </asset>
   <worldbody>
-    <light name="sun" directional="true" pos="0 0 10" dir="-0.3 -0.2 -1" diffuse="0.55 0.55 0.55" castshadow="{cast}"/>
+    {chr(10).join('    ' + x for x in light_xml).strip()}
     {chr(10).join('    ' + g for g in geoms).strip()}
     <camera name="cam" mode="fixed" pos="0 0 1" resolution="{max_width} {max_height}" sensorsize="{max_width * 1e-3:g} {max_height * 1e-3:g}" focalpixel="{max_width} {max_width}"/>
   </worldbody>

@@ -10,12 +10,14 @@ REP-103 world, metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
 from cerlp_vln.errors import InputError
-from cerlp_vln.sim.mjcf import Footprint, Material, Part, SceneSpec, Texture, extrude, quat_from_yaw, scene_from_world
+from cerlp_vln.sim.looks import FIXED, Look, look_for
+from cerlp_vln.sim.mjcf import Footprint, Part, SceneSpec, extrude, quat_from_yaw, scene_from_world
 from cerlp_vln.sim.world_spec import WorldSpec
 
 FURNITURE = ("chair", "sofa", "table", "potted plant", "traffic cone", "box")
@@ -33,21 +35,13 @@ _SIZES = {
     "clutter": ("circle", (0.06, 0.12), None, (0.08, 0.25)),
 }
 
-TEXTURES = (Texture("wall", "gradient", (0.85, 0.84, 0.8), (0.65, 0.64, 0.6), 256),
-            Texture("wood", "checker", (0.55, 0.36, 0.2), (0.5, 0.32, 0.18), 64),
-            Texture("fabric", "checker", (0.25, 0.3, 0.55), (0.22, 0.27, 0.5), 32),
-            Texture("cardboard", "gradient", (0.72, 0.55, 0.33), (0.6, 0.45, 0.27), 64))
-MATERIALS = (Material("wall", "wall", texrepeat=(4.0, 1.0)), Material("wood", "wood", texrepeat=(3.0, 3.0)),
-             Material("fabric", "fabric", texrepeat=(4.0, 4.0)), Material("cardboard", "cardboard"))
-
-
 def _local(fp: Footprint, x: float, y: float, z: float) -> tuple[float, float, float]:
     """A point of the object's own frame (x along half_size[0]) in the world."""
     c, s = np.cos(fp.yaw_rad), np.sin(fp.yaw_rad)
     return (fp.center[0] + c * x - s * y, fp.center[1] + s * x + c * y, z)
 
 
-def chair(fp: Footprint) -> list[Part]:
+def chair(fp: Footprint, look: Look = FIXED) -> list[Part]:
     hx, hy, h = fp.half_size[0], fp.half_size[1], fp.height_m
     q, seat_z, leg = quat_from_yaw(fp.yaw_rad), 0.45, 0.02
     parts = [Part("box", (hx, hy, 0.03), _local(fp, 0, 0, seat_z), fp.object_id, q, material="wood"),
@@ -56,11 +50,11 @@ def chair(fp: Footprint) -> list[Part]:
     for sx in (-1, 1):
         for sy in (-1, 1):
             parts.append(Part("box", (leg, leg, seat_z / 2), _local(fp, sx * (hx - leg), sy * (hy - leg), seat_z / 2),
-                              fp.object_id, q, rgba=(0.2, 0.15, 0.1, 1.0)))
+                              fp.object_id, q, rgba=look.leg_rgba))
     return parts
 
 
-def sofa(fp: Footprint) -> list[Part]:
+def sofa(fp: Footprint, look: Look = FIXED) -> list[Part]:
     hx, hy, h = fp.half_size[0], fp.half_size[1], fp.height_m
     q = quat_from_yaw(fp.yaw_rad)
     return [Part("box", (hx, hy, 0.21), _local(fp, 0, 0, 0.21), fp.object_id, q, material="fabric"),
@@ -72,7 +66,7 @@ def sofa(fp: Footprint) -> list[Part]:
 TABLE_LEG_HALF_M, TABLE_LEG_INSET_M, TABLE_TOP_THICKNESS_M = 0.03, 0.06, 0.04
 
 
-def table(fp: Footprint) -> list[Part]:
+def table(fp: Footprint, look: Look = FIXED) -> list[Part]:
     hx, hy, h = fp.half_size[0], fp.half_size[1], fp.height_m
     q, leg = quat_from_yaw(fp.yaw_rad), TABLE_LEG_HALF_M
     parts = [Part("box", (hx, hy, TABLE_TOP_THICKNESS_M / 2), _local(fp, 0, 0, h - TABLE_TOP_THICKNESS_M / 2),
@@ -129,15 +123,15 @@ def _half_height(p: Part) -> float:
     return p.size[1]                 # cylinder: (radius, half length)
 
 
-def potted_plant(fp: Footprint) -> list[Part]:
+def potted_plant(fp: Footprint, look: Look = FIXED) -> list[Part]:
     r, h = fp.half_size[0], fp.height_m
     pot_r, pot_h = 0.55 * r, 0.35 * h
-    return [Part("cylinder", (pot_r, pot_h / 2), _local(fp, 0, 0, pot_h / 2), fp.object_id, rgba=(0.6, 0.3, 0.2, 1)),
+    return [Part("cylinder", (pot_r, pot_h / 2), _local(fp, 0, 0, pot_h / 2), fp.object_id, rgba=look.pot_rgba),
             Part("ellipsoid", (r, r, (h - pot_h) / 2), _local(fp, 0, 0, (h + pot_h) / 2), fp.object_id,
-                 rgba=(0.2, 0.5, 0.2, 1))]
+                 rgba=look.foliage_rgba)]
 
 
-def traffic_cone(fp: Footprint) -> list[Part]:
+def traffic_cone(fp: Footprint, look: Look = FIXED) -> list[Part]:
     r, h = fp.half_size[0], fp.height_m
     parts = [Part("box", (r, r, 0.015), _local(fp, 0, 0, 0.015), fp.object_id, quat_from_yaw(fp.yaw_rad),
                   rgba=(0.9, 0.35, 0.05, 1))]
@@ -151,15 +145,15 @@ def traffic_cone(fp: Footprint) -> list[Part]:
     return parts
 
 
-def cardboard_box(fp: Footprint) -> list[Part]:
+def cardboard_box(fp: Footprint, look: Look = FIXED) -> list[Part]:
     return extrude(fp, material="cardboard")
 
 
-def wall(fp: Footprint) -> list[Part]:
+def wall(fp: Footprint, look: Look = FIXED) -> list[Part]:
     return extrude(fp, material="wall")
 
 
-def clutter(fp: Footprint) -> list[Part]:
+def clutter(fp: Footprint, look: Look = FIXED) -> list[Part]:
     hue = (fp.object_id * 0.37) % 1.0  # varied colours, deterministic per object
     return extrude(fp, rgba=(0.3 + 0.6 * hue, 0.8 - 0.5 * hue, 0.4 + 0.3 * (1 - hue), 1.0))
 
@@ -167,28 +161,130 @@ def clutter(fp: Footprint) -> list[Part]:
 APPEARANCE = {"chair": chair, "sofa": sofa, "table": table, "potted plant": potted_plant,
               "traffic cone": traffic_cone, "box": cardboard_box, "wall": wall, "clutter": clutter}
 
+Outline = tuple[float, float, float, float]    # x0, y0, x1, y1 of a room's floor (m, world)
+Segment = tuple[float, float, float, float]    # x0, y0, x1, y1 of a doorway's opening (m, world)
+# One placed object: label, footprint kind, x, y, half x, half y, yaw, height (m, rad).
+Placed = tuple[str, str, float, float, float, float, float, float]
+
 
 @dataclass(frozen=True)
 class Room:
-    """A generated room: collision world, what to render, and a free start pose (x, y, yaw)."""
+    """A generated scene (one room, or an apartment of several): collision world, what to render,
+    and a free start pose (x, y, yaw).
+
+    ``outlines`` holds each room's floor rectangle and ``doorways`` each opening between two
+    rooms (what a top-down picture draws); ``start_room`` / ``target_rooms`` index ``outlines``
+    (``target_rooms``: every room holding an object of the target class, empty without one).
+    ``options`` are the generator's keyword arguments beyond (kind, seed, target), so
+    ``sim.scenes.generate_scene(kind, seed, target, **options)`` makes this scene again.
+    """
 
     world: WorldSpec
     scene: SceneSpec
     start_pose: tuple[float, float, float]
     size_m: tuple[float, float]
     seed: int
+    kind: str = "room"
+    outlines: tuple[Outline, ...] = ()
+    doorways: tuple[Segment, ...] = ()
+    start_room: int = 0
+    target_rooms: tuple[int, ...] = ()
+    options: dict = field(default_factory=dict)
+
+    def room_index(self, xy) -> int:
+        """Index into ``outlines`` of the room holding point ``xy`` (-1: none, e.g. in a doorway)."""
+        x, y = float(xy[0]), float(xy[1])
+        for k, (x0, y0, x1, y1) in enumerate(self.outlines):
+            if x0 <= x <= x1 and y0 <= y <= y1:
+                return k
+        return -1
 
 
 def _radius(kind: str, hx: float, hy: float) -> float:
     return hx if kind == "circle" else float(np.hypot(hx, hy))
 
 
+def place_objects(rng: np.random.Generator, classes: list[str], outline: Outline,
+                  occupied: list[tuple[float, float, float]], required: str | None = None,
+                  where: str = "") -> list[Placed]:
+    """Rejection-sample each class's footprint inside ``outline`` (0.15 m from its walls), 0.25 m
+    clear of every ``occupied`` circle (x, y, r), which grows with what is placed. A crowded room
+    just gets fewer objects, except that ``required`` (the target) must find a place."""
+    x0, y0, x1, y1 = outline
+    placed: list[Placed] = []
+    for label in classes:
+        kind, hx_rng, hy_rng, h_rng = _SIZES[label]
+        for _ in range(200):
+            hx = float(rng.uniform(*hx_rng))
+            hy = float(rng.uniform(*hy_rng)) if hy_rng else hx
+            r = _radius(kind, hx, hy)
+            x, y = rng.uniform(x0 + r + 0.15, x1 - r - 0.15), rng.uniform(y0 + r + 0.15, y1 - r - 0.15)
+            if all(np.hypot(x - ox, y - oy) > r + orad + 0.25 for ox, oy, orad in occupied):
+                placed.append((label, kind, x, y, hx, hy, float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(*h_rng))))
+                occupied.append((x, y, r))
+                break
+        else:
+            if label == required:
+                raise InputError(f"{where}: no free place for the target {required!r}")
+    return placed
+
+
+def labelled_world(placed: list[Placed], walls: list[tuple[float, float, float, float, float]], name: str) -> WorldSpec:
+    """The labelled world of placed objects and wall boxes: circles, then boxes, then the walls."""
+    circles = [(p[2], p[3], p[4]) for p in placed if p[1] == "circle"]
+    boxes = [(p[2], p[3], p[4], p[5], p[6]) for p in placed if p[1] == "box"] + list(walls)
+    labels = tuple([p[0] for p in placed if p[1] == "circle"] + [p[0] for p in placed if p[1] == "box"]
+                   + ["wall"] * len(walls))
+    return WorldSpec(circles=np.array(circles).reshape(-1, 3), boxes=np.array(boxes).reshape(-1, 5),
+                     circle_heights=np.array([p[7] for p in placed if p[1] == "circle"]),
+                     box_heights=np.array([p[7] for p in placed if p[1] == "box"] + [WALL_HEIGHT_M] * len(walls)),
+                     labels=labels, name=name)
+
+
+def dress(world: WorldSpec, look: Look, size_m: tuple[float, float]) -> SceneSpec:
+    """What MuJoCo draws of ``world`` in ``look``, with a ceiling over the ``size_m`` floor at the origin."""
+    lx, ly = size_m
+    t = WALL_HALF_THICKNESS_M
+    builders = {label: partial(build, look=look) for label, build in APPEARANCE.items()}
+    scene = scene_from_world(world, builders)
+    # A ceiling (decoration, id -1): wide cameras would otherwise see past the walls' tops.
+    ceiling = Part("box", (lx / 2 + 2 * t, ly / 2 + 2 * t, t), (lx / 2, ly / 2, WALL_HEIGHT_M + t), -1,
+                   material="wall")
+    return replace(scene, parts=scene.parts + (ceiling,), textures=look.textures, materials=look.materials,
+                   lights=look.lights, headlight_ambient=look.headlight_ambient,
+                   headlight_diffuse=look.headlight_diffuse)
+
+
+def outer_walls(lx: float, ly: float) -> list[tuple[float, float, float, float, float]]:
+    """Four wall boxes just outside the floor [0, lx] x [0, ly]."""
+    t = WALL_HALF_THICKNESS_M
+    return [(lx / 2, -t, lx / 2 + t, t, 0.0), (lx / 2, ly + t, lx / 2 + t, t, 0.0),
+            (-t, ly / 2, t, ly / 2 + t, 0.0), (lx + t, ly / 2, t, ly / 2 + t, 0.0)]
+
+
+def rooms_holding(world: WorldSpec, label: str | None, outlines: tuple[Outline, ...]) -> tuple[int, ...]:
+    """Indices of the outlines whose floor holds the centre of an object labelled ``label``."""
+    if label is None:
+        return ()
+    centres = np.concatenate([world.circles[:, :2], world.boxes[:, :2]])
+    out = set()
+    for (x, y), lab in zip(centres, world.labels):
+        if lab == label:
+            out |= {k for k, (x0, y0, x1, y1) in enumerate(outlines) if x0 <= x <= x1 and y0 <= y <= y1}
+    return tuple(sorted(out))
+
+
+LOOK_STREAM_ROOM = 1  # the look's random stream beside the layout's (np.random.default_rng([seed, 1]))
+
+
 def generate_room(seed: int, target_class: str | None = None, n_furniture: tuple[int, int] = (4, 7),
-                  n_clutter: tuple[int, int] = (2, 6), clearance_m: float = 0.6) -> Room:
+                  n_clutter: tuple[int, int] = (2, 6), clearance_m: float = 0.6, appearance: str = "varied") -> Room:
     """A rectangular room of 5-9 m a side with furniture and clutter placed without overlap.
 
     ``target_class`` (one of ``FURNITURE``) appears at least once. The start pose keeps
     ``clearance_m`` from every object's bounding circle and faces the room's centre.
+    ``appearance`` "varied" draws colours, textures and lights from the seed (``sim/looks.py``);
+    "fixed" is the one look of every room before that (the layout is the same either way).
     """
     if target_class is not None and target_class not in FURNITURE:
         raise InputError(f"unknown target class {target_class!r} (known: {', '.join(FURNITURE)})")
@@ -199,37 +295,11 @@ def generate_room(seed: int, target_class: str | None = None, n_furniture: tuple
     n_more = int(rng.integers(*n_furniture, endpoint=True)) - len(classes)
     classes += [str(c) for c in rng.choice(FURNITURE, max(n_more, 0))]
     classes += ["clutter"] * int(rng.integers(*n_clutter, endpoint=True))
-    placed: list[tuple[str, str, float, float, float, float, float, float]] = []  # label kind x y hx hy yaw h
-    occupied = [(start_xy[0], start_xy[1], clearance_m)]
-    for label in classes:
-        kind, hx_rng, hy_rng, h_rng = _SIZES[label]
-        for _ in range(200):  # rejection sampling; a crowded room just gets fewer objects
-            hx = float(rng.uniform(*hx_rng))
-            hy = float(rng.uniform(*hy_rng)) if hy_rng else hx
-            r = _radius(kind, hx, hy)
-            x, y = rng.uniform(r + 0.15, lx - r - 0.15), rng.uniform(r + 0.15, ly - r - 0.15)
-            if all(np.hypot(x - ox, y - oy) > r + orad + 0.25 for ox, oy, orad in occupied):
-                placed.append((label, kind, x, y, hx, hy, float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(*h_rng))))
-                occupied.append((x, y, r))
-                break
-        else:
-            if label == target_class:
-                raise InputError(f"room seed {seed}: no free place for the target {target_class!r}")
-    t = WALL_HALF_THICKNESS_M
-    walls = [(lx / 2, -t, lx / 2 + t, t, 0.0), (lx / 2, ly + t, lx / 2 + t, t, 0.0),
-             (-t, ly / 2, t, ly / 2 + t, 0.0), (lx + t, ly / 2, t, ly / 2 + t, 0.0)]
-    circles = [(p[2], p[3], p[4]) for p in placed if p[1] == "circle"]
-    boxes = [(p[2], p[3], p[4], p[5], p[6]) for p in placed if p[1] == "box"] + walls
-    labels = tuple([p[0] for p in placed if p[1] == "circle"] + [p[0] for p in placed if p[1] == "box"]
-                   + ["wall"] * 4)
-    world = WorldSpec(circles=np.array(circles).reshape(-1, 3), boxes=np.array(boxes).reshape(-1, 5),
-                      circle_heights=np.array([p[7] for p in placed if p[1] == "circle"]),
-                      box_heights=np.array([p[7] for p in placed if p[1] == "box"] + [WALL_HEIGHT_M] * 4),
-                      labels=labels, name=f"room_{seed}")
+    placed = place_objects(rng, classes, (0.0, 0.0, lx, ly), [(start_xy[0], start_xy[1], clearance_m)],
+                           required=target_class, where=f"room seed {seed}")
+    world = labelled_world(placed, outer_walls(lx, ly), f"room_{seed}")
     yaw = float(np.arctan2(ly / 2 - start_xy[1], lx / 2 - start_xy[0]))
-    scene = scene_from_world(world, APPEARANCE, textures=TEXTURES, materials=MATERIALS)
-    # A ceiling (decoration, id -1): wide cameras would otherwise see past the walls' tops.
-    ceiling = Part("box", (lx / 2 + 2 * t, ly / 2 + 2 * t, t), (lx / 2, ly / 2, WALL_HEIGHT_M + t), -1,
-                   material="wall")
-    scene = replace(scene, parts=scene.parts + (ceiling,))
-    return Room(world, scene, (float(start_xy[0]), float(start_xy[1]), yaw), (lx, ly), seed)
+    outlines = ((0.0, 0.0, lx, ly),)
+    scene = dress(world, look_for(appearance, seed, LOOK_STREAM_ROOM, outlines), (lx, ly))
+    return Room(world, scene, (float(start_xy[0]), float(start_xy[1]), yaw), (lx, ly), seed, "room", outlines,
+                (), 0, rooms_holding(world, target_class, outlines), {"appearance": appearance})
