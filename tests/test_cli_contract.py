@@ -29,6 +29,9 @@ CASES = [
     # run
     (["run", "find a chair", "--scene", "-1"], ["--scene"]),
     (["run", "find a chair", "--scene", "{d}/scene.yaml"], ["scene.yaml", "n_furniture"]),
+    (["run", "find a chair", "--scene", "{d}/apartment.yaml"], ["apartment.yaml", "door_width_m"]),
+    (["run", "find a chair", "--scene", "{d}/narrow.yaml", "--robot", "dmr4", "--out", "{out}"],
+     ["door_width_m", "dmr4"]),
     (["run", "find a chair", "--max-time", "-5"], ["--max-time"]),
     (["run", "find a chair", "--out", "{d}/afile"], ["--out", "afile"]),
     (["run", "find a chair", "--out", "{ro}/logs"], ["--out"]),
@@ -56,6 +59,7 @@ CASES = [
     (["eval", "vln", "--plot", "{out}/x.txt"], ["--plot", "x.txt"]),
     (["eval", "vln", "--planner", "nosuch", "--json", "{out}/x.json"], ["--planner", "nosuch"]),
     (["eval", "vln", "--logs", "{d}/nologs"], ["--logs", "nologs"]),
+    (["eval", "vln", "--scene-kind", "house"], ["--scene-kind"]),
     # calibrate
     (["calibrate", "--min-spread", "-5"], ["--min-spread"]),
     (["calibrate", "--ridge", "nan"], ["--ridge"]),
@@ -100,6 +104,8 @@ def _inputs(d: Path) -> None:
     (d / "emptybarn" / "cylinder_files").mkdir(parents=True)
     (d / "bad.yaml").write_text("image_width: 640\nimage_height: [360\n")
     (d / "scene.yaml").write_text("seed: 3\nn_furniture: [2, 4]\n")
+    (d / "apartment.yaml").write_text("kind: apartment\nseed: 3\ndoor_width_m: 5\n")
+    (d / "narrow.yaml").write_text("kind: apartment\nseed: 3\ndoor_width_m: 0.8\n")
     cam = yaml.safe_load(CAMERA.read_text())
     cam["camera_matrix"]["data"][0] = "abc"
     (d / "camstr.yaml").write_text(yaml.safe_dump(cam))

@@ -78,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
     if not emb.cameras:
         raise InputError(f"--robot {args.robot}: robot {emb.name} has no cameras; a VLN episode needs one")
+    from cerlp_vln.sim.scenes import check_body_fits
+
+    check_body_fits(scene, emb.body.width, emb.name, args.scene)
     with overrides_blamed(args.set):
         vln_cfg = load_vln_config(args.vln_config, args.set)
     scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)

@@ -94,6 +94,13 @@ def check_scene_config(cfg: SceneConfig, source: str) -> SceneConfig:
     return cfg
 
 
+def check_body_fits(cfg: SceneConfig, body_width_m: float, robot: str, source: str) -> None:
+    """A set ``door_width_m`` must let the robot leave its room (a ConfigError naming ``source``)."""
+    if cfg.door_width_m is not None and cfg.door_width_m < body_width_m:
+        raise ConfigError(source, "door_width_m", f"{cfg.door_width_m:g} m is narrower than robot {robot} "
+                                                  f"({body_width_m:g} m wide), which could not leave its room")
+
+
 def load_scene_config(path: str | Path) -> SceneConfig:
     """A scene YAML (``kind``, ``seed``, ``appearance``, ``rooms``, ``door_width_m``), strictly."""
     from cerlp_vln.config import from_dict, load_yaml

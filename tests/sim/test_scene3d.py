@@ -121,3 +121,53 @@ def test_barn_cylinders_stand_half_a_metre():
     # v = 110 - 180 * (0.5 - 0.4) / 1.925 = 100.6: row 101 hits, row 100 does not.
     assert seg[101, 150] == 0 and seg[100, 150] != 0
     assert depth[105, 150] == pytest.approx(1.925, abs=1e-3)
+
+
+def _world_points(depth: np.ndarray, cam: Camera, pose) -> np.ndarray:
+    """(H, W, 3) world point of every pixel (its optical depth along the pixel's ray)."""
+    from cerlp_vln.sim.scene3d import world_from_base_se3
+
+    k = cam.intrinsics
+    v, u = np.mgrid[0:k.height, 0:k.width]
+    rays = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones_like(u, dtype=float)], -1)
+    pts_opt = rays * depth[..., None]
+    t = world_from_base_se3(pose) @ cam.base_from_optical
+    return pts_opt @ t[:3, :3].T + t[:3, 3]
+
+
+@pytest.mark.parametrize("kind", ["room", "apartment"])
+def test_objects_are_drawn_where_the_collision_world_has_them(kind):
+    # Cameras under the ceiling looking straight down, every 2 m over every room: each pixel's 3D
+    # point on an object between the floor filter and the body's top lies inside that object's
+    # footprint and inside the 2D collision world, and every object is seen so. One source of truth.
+    # (Floor pixels may lie inside the 2D world: under a chair's seat or a plant's foliage, seen
+    # obliquely, is floor the 2D world blocks for a robot as tall as the overhang.)
+    from cerlp_vln.sim.rooms import collision_world
+    from cerlp_vln.sim.scenes import generate_scene
+    from cerlp_vln.sim.shortest_path import clearance_m
+
+    room = generate_scene(kind, 4, "chair")
+    body_h, h_min = 0.45, 0.05
+    world2d = collision_world(room, body_h, h_min)
+    w = room.world
+    nc = len(w.circles)
+    cam = Camera("down", Intrinsics(160, 160, 80.0, 80.0, 79.5, 79.5), Mount(0.0, 0.0, 2.4, pitch=np.pi / 2))
+    seen: dict[int, int] = {}
+    with Scene3D(room.scene, 160, 160) as s:
+        for x0, y0, x1, y1 in room.outlines:
+            for x in np.arange(x0 + 1.0, x1, 2.0):
+                for y in np.arange(y0 + 1.0, y1, 2.0):
+                    _, depth, seg = s.render((x, y, 0.0), cam)
+                    pts = _world_points(depth, cam, (x, y, 0.0))
+                    band = (seg >= 0) & (pts[..., 2] > h_min + 0.01) & (pts[..., 2] < body_h - 0.01)
+                    assert np.all(clearance_m(world2d, pts[band][:, :2]) <= 0.01)
+                    for i in np.unique(seg[band]):
+                        own = WorldSpec(circles=w.circles[i:i + 1]) if i < nc else WorldSpec(
+                            boxes=w.boxes[i - nc:i - nc + 1])
+                        mine = pts[band & (seg == i)][:, :2]
+                        assert np.all(clearance_m(own, mine) <= 0.01), (w.labels[i], i)
+                        seen[int(i)] = seen.get(int(i), 0) + len(mine)
+    low = [i for i, lab in enumerate(w.labels) if lab != "wall" and
+           (w.circle_heights[i] if i < nc else w.box_heights[i - nc]) > h_min + 0.05]
+    assert all(seen.get(i, 0) >= 5 for i in low), [(w.labels[i], seen.get(i, 0)) for i in low]
+    assert any(w.labels[i] == "wall" for i in seen)
