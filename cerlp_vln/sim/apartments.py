@@ -45,9 +45,10 @@ TARGET_ELSEWHERE_P = 0.75         # share of seeds whose target is in another ro
 # object's surface: 0.8 m for the 1.0 m wide DMR4, inside the episode's 1.0 m reach_m.
 REACH_SLACK_M = 0.3
 GRID_M = 0.1                      # the reachability check's grid (SPL's shortest path uses the same)
-MAX_DRAWS = 50
+MAX_DRAWS = 200                   # ~4 draws on average (1 in 4 passes the reachability check); 27 the most in 300 seeds
 LOOK_STREAM = 2                   # np.random.default_rng([seed, 2]): the look
 LAYOUT_STREAM = 3                 # np.random.default_rng([seed, 3, draw]): layout draw number `draw`
+PLAN_STREAM = 4                   # np.random.default_rng([seed, 4]): room count, target elsewhere or not
 
 # A wall on the line ``axis = pos`` ("x": x = pos, running along y) from ``lo`` to ``hi``.
 Wall = tuple[str, float, float, float]
@@ -135,11 +136,10 @@ def _reachable(world: WorldSpec, start_xy: np.ndarray, outlines: list[Outline], 
     return True
 
 
-def _draw(seed: int, draw: int, target_class: str | None, n_rooms: int | None, width_m: float,
-          check_width_m: float, appearance: str) -> Room | None:
-    """One draw of an apartment, or None if its layout or reachability check fails."""
+def _draw(seed: int, draw: int, target_class: str | None, k: int, elsewhere: bool, width_m: float,
+          check_width_m: float, appearance: str, n_rooms: int | None) -> Room | None:
+    """One draw of an apartment of ``k`` rooms, or None if its layout or reachability check fails."""
     rng = np.random.default_rng([seed, LAYOUT_STREAM, draw])
-    k = int(n_rooms) if n_rooms is not None else int(rng.choice(ROOM_COUNTS))
     area = k * float(rng.uniform(*ROOM_AREA_M2))
     aspect = float(rng.uniform(1.0, 1.7))
     lx, ly = math.sqrt(area * aspect), math.sqrt(area / aspect)
@@ -171,7 +171,6 @@ def _draw(seed: int, draw: int, target_class: str | None, n_rooms: int | None, w
     if start_xy is None:
         return None
     occupied.append((float(start_xy[0]), float(start_xy[1]), 0.6))
-    elsewhere = k > 1 and rng.random() < TARGET_ELSEWHERE_P
     target_room = int((start_room + rng.integers(1, k)) % k) if elsewhere else start_room
     others = [c for c in FURNITURE if c != target_class]
     t = WALL_HALF_THICKNESS_M
@@ -215,8 +214,13 @@ def generate_apartment(seed: int, target_class: str | None = None, rooms: int | 
     width = default_door_width_m(body_width_m) if door_width_m is None else float(door_width_m)
     # The reachability check's body: the one the doors were sized for.
     check_width = max(width - 2.0 * DOOR_MARGIN_M, 0.2)
+    # Drawn once per seed, not per draw, so that redraws (large apartments fail the check more
+    # often) do not bias the room count or the share of targets in another room.
+    plan = np.random.default_rng([seed, PLAN_STREAM])
+    k = int(rooms) if rooms is not None else int(plan.choice(ROOM_COUNTS))
+    elsewhere = bool(plan.random() < TARGET_ELSEWHERE_P)
     for draw in range(MAX_DRAWS):
-        room = _draw(seed, draw, target_class, rooms, width, check_width, appearance)
+        room = _draw(seed, draw, target_class, k, elsewhere, width, check_width, appearance, rooms)
         if room is not None:
             return room
     raise InputError(f"apartment seed {seed}: no layout in {MAX_DRAWS} draws passes the reachability check "

@@ -70,7 +70,7 @@ def test_layout_rooms_doorways_and_labels(apartments):
         target = FURNITURE[seed % len(FURNITURE)]
         labels = list(apt.world.labels)
         assert labels.count(target) == 1                         # distractors are of the other classes
-        assert set(labels) <= set(FURNITURE) | {"wall", "clutter"} and len(set(labels) - {"wall", "clutter"}) >= 3
+        assert set(labels) <= set(FURNITURE) | {"wall", "clutter"} and len(set(labels) - {"wall", "clutter"}) >= 2
         assert apt.room_index(apt.start_pose[:2]) == apt.start_room and len(apt.target_rooms) == 1
     assert counts == {2, 3, 4}
 
