@@ -45,6 +45,7 @@ class EpisodeResult:
     stop_pose: np.ndarray | None
     wall_time_s: float
     extra: dict = field(default_factory=dict)
+    decisions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (n, 2) sim time s, S_max per decision
 
     def to_dict(self) -> dict:
         return {**self.summary.to_dict(), "target": self.target, "room_seed": self.room_seed, "robot": self.robot,
@@ -121,6 +122,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                       embodiment.body, embodiment.limits)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses = [pose.copy()]
+    decisions: list[tuple[float, float]] = []
     outcome, stop_pose, tick = "timeout", None, 0
     try:
         with Scene3D(room.scene, w_max, h_max) as scene:
@@ -135,6 +137,8 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                                 rgb={k: f[0] for k, f in frames.items()}, depth_m={k: f[1] for k, f in frames.items()},
                                 segmentation={k: f[2] for k, f in frames.items() if f[2] is not None})
                 out = nav.tick(inp)
+                if out.high_level is not None:
+                    decisions.append((t, out.high_level.command.s_max))
                 if recorder is not None:
                     hl = out.high_level
                     log_imgs = tick % cfg.log_images_every == 0 or hl is not None
@@ -175,7 +179,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall, extra)
+                         time.perf_counter() - t_wall, extra, np.asarray(decisions, dtype=float).reshape(-1, 2))
 
 
 def _decision_text(hl) -> str:

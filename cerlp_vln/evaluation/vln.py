@@ -94,6 +94,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.evaluation.failures import failure_cause
     from cerlp_vln.sim.rooms import generate_room
     from cerlp_vln.vln.config import load_vln_config
 
@@ -118,7 +119,9 @@ def run_one(spec: EpisodeSpec) -> dict:
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
     row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
-    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
+    cause = failure_cause(res.summary.outcome, res.decisions[:, 1], res.poses, room.world, spec.target,
+                          nav.high_level.cfg.rules.s_turn, cfg)
+    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0), "cause": cause}
 
 
 def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
@@ -150,6 +153,10 @@ def summarize(rows: list[dict]) -> dict:
     s = rates(rows)
     s["per_robot"] = {r: rates([x for x in rows if x["robot"] == r]) for r in sorted({x["robot"] for x in rows})}
     s["per_target"] = {t: rates([x for x in rows if x["target"] == t]) for t in TARGETS if any(x["target"] == t for x in rows)}
+    if all("cause" in x for x in rows):   # rows rebuilt from logs have no decision trace
+        from cerlp_vln.evaluation.failures import cause_table
+
+        s["causes"] = cause_table(rows)
     s["scorer"] = sorted({x["scorer"] for x in rows})
     s["safety"] = sorted({str(x.get("safety")) for x in rows})
     return s
@@ -169,6 +176,8 @@ def format_table(summary: dict, title: str) -> str:
         lines.append(line(f"robot {k}", v))
     for k, v in summary["per_target"].items():
         lines.append(line(k, v))
+    if "causes" in summary:
+        lines.append("  causes: " + ", ".join(f"{k} {v}" for k, v in summary["causes"].items() if v))
     lines.append("  scorer: " + "; ".join(summary["scorer"]))
     return "\n".join(lines)
 
