@@ -2,8 +2,8 @@
 
 The causes (issue 11's diagnosis), checked in this order for a timeout:
 
-- ``stop_never_fired``: the robot was at the target (within reach, facing it: where a stop
-  counts as ``reached``) at some tick, and the stop rule did not fire;
+- ``stop_never_fired``: the high level decided at least once from a pose at the target (within
+  reach, facing it: where a stop counts as ``reached``), and the stop rule did not fire;
 - ``stuck``: over the last ``stuck_window_s`` the base moved less than ``stuck_m`` and turned
   less than ``stuck_turn_rad``: the local planner made no progress towards its goal;
 - ``saw_and_lost``: some decision saw the target (S_max > s_turn), the episode still timed out;
@@ -50,20 +50,31 @@ def is_stuck(poses: np.ndarray, control_period_s: float, rule: StuckRule = Stuck
     return moved < rule.stuck_m and turned < rule.stuck_turn_rad
 
 
-def failure_cause(outcome: str, decision_s_max: np.ndarray, poses: np.ndarray, world: WorldSpec, target: str,
-                  s_turn: float, cfg: EpisodeConfig = EpisodeConfig(), rule: StuckRule = StuckRule()) -> str:
-    """One of ``CAUSES`` for an episode (see the module docstring for the order of the checks)."""
+def episode_features(decision_times_s: np.ndarray, decision_s_max: np.ndarray, poses: np.ndarray, world: WorldSpec,
+                     target: str, s_turn: float, cfg: EpisodeConfig = EpisodeConfig(),
+                     rule: StuckRule = StuckRule()) -> dict:
+    """What the cause is read from (kept in the rows, so causes can be re-read without re-running):
+    decisions that saw the target, decisions taken where a stop would have counted, stuck at the end."""
+    poses = np.asarray(poses)
+    ticks = np.clip(np.round(np.asarray(decision_times_s) / cfg.control_period_s).astype(int), 0, len(poses) - 1)
+    return {"seen_decisions": int(np.sum(np.asarray(decision_s_max) > s_turn)),
+            "at_target_decisions": int(at_target(world, target, poses[ticks], cfg).sum()) if len(ticks) else 0,
+            "stuck_at_end": bool(is_stuck(poses, cfg.control_period_s, rule))}
+
+
+def failure_cause(outcome: str, features: dict) -> str:
+    """One of ``CAUSES`` from an outcome and its ``episode_features`` (the module docstring gives the order)."""
     if outcome == "reached":
         return "reached"
     if outcome == "wrong_object":
         return "wrong_object"
     if outcome == "collision":
         return "collided"
-    if at_target(world, target, poses, cfg).any():
+    if features["at_target_decisions"] > 0:
         return "stop_never_fired"
-    if is_stuck(poses, cfg.control_period_s, rule):
+    if features["stuck_at_end"]:
         return "stuck"
-    if np.any(np.asarray(decision_s_max) > s_turn):
+    if features["seen_decisions"] > 0:
         return "saw_and_lost"
     return "never_saw_target"
 

@@ -94,7 +94,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.evaluation.failures import failure_cause
+    from cerlp_vln.evaluation.failures import episode_features, failure_cause
     from cerlp_vln.sim.rooms import generate_room
     from cerlp_vln.vln.config import load_vln_config
 
@@ -119,9 +119,10 @@ def run_one(spec: EpisodeSpec) -> dict:
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
     row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
-    cause = failure_cause(res.summary.outcome, res.decisions[:, 1], res.poses, room.world, spec.target,
-                          nav.high_level.cfg.rules.s_turn, cfg)
-    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0), "cause": cause}
+    features = episode_features(res.decisions[:, 0], res.decisions[:, 1], res.poses, room.world, spec.target,
+                                nav.high_level.cfg.rules.s_turn, cfg)
+    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0),
+            "cause": failure_cause(res.summary.outcome, features), **features}
 
 
 def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
