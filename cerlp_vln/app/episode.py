@@ -1,5 +1,6 @@
 """One VLN episode in the embedded simulator: a seeded MuJoCo scene (a room or an apartment,
-``sim/scenes.py``), a 2D world for motion and collisions, the Navigator in the loop at 10 Hz of simulated time, everything recorded.
+``sim/scenes.py``), a 2D world for motion and collisions, the Navigator in the loop at 10 Hz of
+simulated time, everything recorded.
 
 Outcomes: ``reached`` (the stop rule fired within ``reach_m`` of an object of the named
 class, facing it), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
@@ -45,6 +46,7 @@ class EpisodeResult:
     stop_pose: np.ndarray | None
     wall_time_s: float
     extra: dict = field(default_factory=dict)
+    decisions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (n, 2) sim time s, S_max per decision
     room: object = None              # the generated scene (sim.rooms.Room) the episode ran in
     scene_kind: str = "room"
 
@@ -131,6 +133,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                       embodiment.body, embodiment.limits)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses = [pose.copy()]
+    decisions: list[tuple[float, float]] = []
     outcome, stop_pose, tick = "timeout", None, 0
     try:
         with Scene3D(room.scene, w_max, h_max) as scene:
@@ -145,6 +148,8 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                                 rgb={k: f[0] for k, f in frames.items()}, depth_m={k: f[1] for k, f in frames.items()},
                                 segmentation={k: f[2] for k, f in frames.items() if f[2] is not None})
                 out = nav.tick(inp)
+                if out.high_level is not None:
+                    decisions.append((t, out.high_level.command.s_max))
                 if recorder is not None:
                     hl = out.high_level
                     log_imgs = tick % cfg.log_images_every == 0 or hl is not None
@@ -185,7 +190,8 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall, extra, room, room.kind)
+                         time.perf_counter() - t_wall, extra, np.asarray(decisions, dtype=float).reshape(-1, 2),
+                         room=room, scene_kind=room.kind)
 
 
 def _decision_text(hl) -> str:

@@ -100,6 +100,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.evaluation.failures import episode_features, failure_cause
     from cerlp_vln.sim.scenes import SceneConfig
     from cerlp_vln.vln.config import load_vln_config
 
@@ -123,10 +124,13 @@ def run_one(spec: EpisodeSpec) -> dict:
                                     "episode": cfg}, spec.instruction)
     res = run_vln_episode(spec.instruction, SceneConfig(kind=spec.scene_kind, seed=spec.room_seed), emb, nav, cfg,
                           recorder, scorer_label)
-    shortest = shortest_to_target(res.room, spec.target, emb.body.width, cfg.reach_m)
-    row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label,
-                 res.room)
-    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
+    room = res.room
+    shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
+    row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label, room)
+    features = episode_features(res.decisions[:, 0], res.decisions[:, 1], res.poses, room.world, spec.target,
+                                nav.high_level.cfg.rules.s_turn, cfg)
+    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0),
+            "cause": failure_cause(res.summary.outcome, features), **features}
 
 
 def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str,
@@ -167,6 +171,10 @@ def summarize(rows: list[dict]) -> dict:
         # Apartments: is a target in another room than the start (to be found beyond a doorway) harder?
         s["per_start"] = {name: rates([x for x in rows if x.get("target_elsewhere") is flag])
                           for name, flag in (("target: other", True), ("target: start", False))}
+    if all("cause" in x for x in rows):   # rows rebuilt from logs have no decision trace
+        from cerlp_vln.evaluation.failures import cause_table
+
+        s["causes"] = cause_table(rows)
     s["scorer"] = sorted({x["scorer"] for x in rows})
     s["safety"] = sorted({str(x.get("safety")) for x in rows})
     return s
@@ -188,6 +196,8 @@ def format_table(summary: dict, title: str) -> str:
         lines.append(line(k, v))
     for k, v in summary.get("per_start", {}).items():
         lines.append(line(k, v))
+    if "causes" in summary:
+        lines.append("  causes: " + ", ".join(f"{k} {v}" for k, v in summary["causes"].items() if v))
     lines.append("  scorer: " + "; ".join(summary["scorer"]))
     return "\n".join(lines)
 
