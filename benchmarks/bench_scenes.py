@@ -60,13 +60,15 @@ def bench_episodes(vln_config: str, seed: int = 0) -> list[dict]:
     emb = scaled_embodiment(load_embodiment("dmr1"), cfg.render_width)
     vln = load_vln_config(vln_config)
     scorer, _ = sim_scorer("oracle", vln, None)
-    nav, _ = sim_navigator(emb, "dclp", "simulated", scorer, vln)
+    nav, _ = sim_navigator(emb, "dclp", "simulated", scorer, vln, safety="default")   # as `run` does
     rows = []
-    for scene in (SceneConfig(kind="room", seed=seed, appearance="fixed"), SceneConfig(kind="apartment", seed=seed)):
+    # The room first and again last: the first episode of a process also pays for warm-up.
+    for scene in (SceneConfig(kind="room", seed=seed), SceneConfig(kind="apartment", seed=seed),
+                  SceneConfig(kind="room", seed=seed)):
         nav.reset()
         res = run_vln_episode("find a chair", scene, emb, nav, cfg, None, scorer.label)
         s = res.summary
-        rows.append({"case": f"episode {scene.kind} {seed} ({vln_config}, dclp, oracle): {s.outcome}",
+        rows.append({"case": f"episode {scene.kind} {seed} ({vln_config}, dclp + safety, oracle): {s.outcome}",
                      "ms": 1e3 * res.wall_time_s / s.steps, "wall_s": res.wall_time_s, "sim_s": s.sim_time_s})
     return rows
 
