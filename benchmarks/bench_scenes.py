@@ -49,14 +49,14 @@ def bench_render(seeds: range, repeats: int = 10) -> list[dict]:
     return rows
 
 
-def bench_episodes(vln_config: str, seed: int = 0) -> list[dict]:
+def bench_episodes(vln_config: str, seed: int = 0, max_time_s: float = 90.0) -> list[dict]:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.sim.scenes import SceneConfig
     from cerlp_vln.vln.config import load_vln_config
 
-    cfg = EpisodeConfig()
+    cfg = EpisodeConfig(max_time_s=max_time_s)
     emb = scaled_embodiment(load_embodiment("dmr1"), cfg.render_width)
     vln = load_vln_config(vln_config)
     scorer, _ = sim_scorer("oracle", vln, None)
@@ -103,12 +103,13 @@ def main() -> None:
     p.add_argument("--apartments", type=int, default=10, help="apartments in the table (seeds 0..N-1)")
     p.add_argument("--episodes", action="store_true", help="also one VLN episode in a room and in an apartment")
     p.add_argument("--vln-config", default="look_around")
+    p.add_argument("--max-time", type=float, default=90.0, help="simulated seconds per episode")
     args = p.parse_args()
     print(apartments_table(args.apartments))
     _print(bench_generation(range(10)), "\ngeneration, median of seeds 0-9 (ratio: against the fixed-look room)")
     _print(bench_render(range(4)), "\nrendering RGB + depth + ids, median of seeds 0-3 (ratio: against the fixed-look room)")
     if args.episodes:
-        _print(bench_episodes(args.vln_config), "\none episode each, wall time per 0.1 s tick (ratio: against the room)")
+        _print(bench_episodes(args.vln_config, max_time_s=args.max_time), "\none episode each, wall time per 0.1 s tick (ratio: against the room)")
 
 
 if __name__ == "__main__":
