@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from cerlp_vln.app.navigator import Navigator, TickInput
+from cerlp_vln.app.navigator import FrameNeeds, Navigator, TickInput
 from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord, path_length_m
 from cerlp_vln.embodiment import Embodiment, Lidar
 from cerlp_vln.errors import InputError
@@ -33,6 +33,8 @@ class EpisodeConfig:
     facing_deg: float = 45.0        # ... with the object within this of the heading
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
     log_images_every: int = 5       # camera frames into the recording every N ticks
+    scan_width: int | None = None   # depth for the scan rendered at this width (px) when the depth source
+                                    # reads no RGB; None: at render_width (the scan of every earlier run)
 
 
 @dataclass
@@ -45,6 +47,7 @@ class EpisodeResult:
     stop_pose: np.ndarray | None
     wall_time_s: float
     extra: dict = field(default_factory=dict)
+    stage_ms: dict = field(default_factory=dict)   # wall time per stage over the episode (profiling)
 
     def to_dict(self) -> dict:
         return {**self.summary.to_dict(), "target": self.target, "room_seed": self.room_seed, "robot": self.robot,
@@ -95,6 +98,8 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
     reproducible from (instruction, room seed, config, planner weights).
     """
+    import numba
+
     from cerlp_vln.sim.rooms import collision_world, generate_room
     from cerlp_vln.sim.scene3d import Scene3D
     from cerlp_vln.sim.world2d.world import BatchedWorld
@@ -122,22 +127,27 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses = [pose.copy()]
     outcome, stop_pose, tick = "timeout", None, 0
+    scan_shape = _scan_shape(embodiment, cfg, nav)
+    stage_ms: dict[str, float] = {}
+    # One robot in the 2D world: numba's thread pool costs more than the step (measured 7 ms a
+    # step under load against 0.015 ms on one thread), and the renderer wants the cores.
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
     try:
         with Scene3D(room.scene, w_max, h_max) as scene:
             n_ticks = int(round(cfg.max_time_s / cfg.control_period_s))
             for tick in range(n_ticks):
                 t = tick * cfg.control_period_s
-                # Segmentation (for the oracle) only of the scored camera, only when a decision is due.
-                seg_cam = nav.high_level.camera.name if nav.decision_due(t) else None
-                frames = {c.name: scene.render(tuple(pose), c, segmentation=c.name == seg_cam)
-                          for c in embodiment.cameras}
-                inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])),
-                                rgb={k: f[0] for k, f in frames.items()}, depth_m={k: f[1] for k, f in frames.items()},
-                                segmentation={k: f[2] for k, f in frames.items() if f[2] is not None})
+                t0 = time.perf_counter()
+                # The recorder's image ticks; otherwise only what the navigator reads this tick.
+                log_imgs = recorder is not None and (tick % cfg.log_images_every == 0 or nav.decision_due(t))
+                inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])))
+                render_frames(scene, tuple(pose), embodiment.cameras, nav.frame_needs(t), inp, log_imgs, scan_shape)
+                t1 = time.perf_counter()
                 out = nav.tick(inp)
+                t2 = time.perf_counter()
                 if recorder is not None:
                     hl = out.high_level
-                    log_imgs = tick % cfg.log_images_every == 0 or hl is not None
                     recorder.log_tick(TickRecord(
                         tick, t, pose.copy(), out.cmd, (float(vel[0]), float(vel[1])), out.scan, out.goal_world,
                         None if hl is None else hl.scores.scores,
@@ -148,13 +158,17 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                         depths=out.depth_m if log_imgs else {},
                     segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms,
                         safety=out.safety))
+                _add_stages(stage_ms, {"render": (t1 - t0) * 1e3, **out.timings_ms,
+                                       "logging": (time.perf_counter() - t2) * 1e3})
                 if out.reached:
                     stop_pose = pose.copy()
                     outcome = judge_stop(room.world, target.class_name, pose, cfg)
                     break
+                t3 = time.perf_counter()
                 res = world.step(np.array([out.cmd[0]]), np.array([out.cmd[1]]))
                 pose, vel = res.pose[0].copy(), res.velocity[0].copy()
                 poses.append(pose.copy())
+                _add_stages(stage_ms, {"world_step": (time.perf_counter() - t3) * 1e3})
                 if progress:
                     progress(t)
                 if res.collided[0]:
@@ -167,6 +181,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
         outcome = "error"
         raise
     finally:
+        numba.set_num_threads(threads)
         # Written on every exit (Ctrl-C included), so the log says how the episode ended.
         poses_arr = np.asarray(poses)
         summary = EpisodeSummary(outcome, tick + 1, (tick + 1) * cfg.control_period_s, path_length_m(poses_arr),
@@ -175,7 +190,49 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall, extra)
+                         time.perf_counter() - t_wall, extra, stage_ms)
+
+
+def _scan_shape(embodiment: Embodiment, cfg: EpisodeConfig, nav: Navigator) -> tuple[int, int] | None:
+    """(H, W) of the depth rendered for the scan, or None: the camera's own size."""
+    if cfg.scan_width is None:
+        return None
+    if isinstance(cfg.scan_width, bool) or not isinstance(cfg.scan_width, int) or cfg.scan_width < 1:
+        raise InputError(f"--scan-width must be an integer >= 1, got {cfg.scan_width!r}")
+    if nav.depth_reads_rgb:
+        raise InputError("--scan-width: the depth model reads the RGB image; the scan's depth has its size "
+                         "(use it with --depth simulated or ground-truth)")
+    cam = embodiment.cameras[0]
+    if any(c.intrinsics.width != cam.intrinsics.width or c.intrinsics.height != cam.intrinsics.height
+           for c in embodiment.cameras) or cfg.scan_width > cam.intrinsics.width:
+        raise InputError(f"--scan-width {cfg.scan_width}: must be <= the render width {cam.intrinsics.width} "
+                         "on a robot whose cameras share one image size")
+    return max(1, round(cam.intrinsics.height * cfg.scan_width / cam.intrinsics.width)), cfg.scan_width
+
+
+def render_frames(scene, pose: tuple, cameras, needs: dict[str, FrameNeeds], inp: TickInput,
+                  all_rgb: bool = False, scan_shape: tuple[int, int] | None = None) -> None:
+    """Render into ``inp`` what ``needs`` asks of each camera (and RGB of all when ``all_rgb``):
+    one lit pass where RGB is wanted, a flat pass for depth alone or object ids (scene3d.py)."""
+    for c in cameras:
+        n = needs.get(c.name, FrameNeeds())
+        want_rgb = n.rgb or all_rgb
+        own_depth = n.depth and scan_shape is None
+        if want_rgb or own_depth or n.segmentation:
+            rgb, depth, seg = scene.render(pose, c, segmentation=n.segmentation, rgb=want_rgb, depth=own_depth)
+            if rgb is not None:
+                inp.rgb[c.name] = rgb
+            if depth is not None:
+                inp.depth_m[c.name] = depth
+            if seg is not None:
+                inp.segmentation[c.name] = seg
+        if n.depth and scan_shape is not None:
+            inp.depth_m[c.name] = scene.render(pose, c, scan_shape, segmentation=False, rgb=False)[1]
+
+
+def _add_stages(total: dict[str, float], ms: dict[str, float]) -> None:
+    for k, v in ms.items():
+        total[k] = total.get(k, 0.0) + v
 
 
 def _decision_text(hl) -> str:

@@ -48,6 +48,15 @@ class TickInput:
     lidar: Scan | None = None
 
 
+@dataclass(frozen=True)
+class FrameNeeds:
+    """What one camera's frame must hold on a tick: a simulator renders only that."""
+
+    rgb: bool = False
+    depth: bool = False
+    segmentation: bool = False
+
+
 @dataclass
 class TickOutput:
     cmd: tuple[float, float]
@@ -141,17 +150,35 @@ class Navigator:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
         return self.high_level is not None and self._vln and not self.reached and time_s >= self._next_decision_s
 
+    @property
+    def depth_reads_rgb(self) -> bool:
+        """Whether the depth model looks at the image (a real one does; the simulated one reads
+        only the renderer's depth and says so with ``needs_rgb = False``)."""
+        return self.depth_model is not None and getattr(self.depth_model, "needs_rgb", True)
+
+    def frame_needs(self, time_s: float) -> dict[str, FrameNeeds]:
+        """Per camera, what a tick at ``time_s`` reads: depth for the scan on every tick, RGB where
+        the depth model reads it and for the high level's camera when a decision is due, the
+        segmentation (the oracle's input, logged with the decision) of that camera then too."""
+        decide = self.decision_due(time_s)
+        hl_cam = self.high_level.camera.name if decide else None
+        rgb_all = self.depth_reads_rgb
+        return {c.name: FrameNeeds(rgb=rgb_all or c.name == hl_cam, depth=True, segmentation=c.name == hl_cam)
+                for c in self.embodiment.cameras}
+
     def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
         """Per camera metric depth: the depth model + its scale correction, or the given depth."""
         out = {}
+        reads_rgb = self.depth_reads_rgb
         for cam in self.embodiment.cameras:
             if self.depth_model is None:
                 if cam.name in inp.depth_m:
                     out[cam.name] = inp.depth_m[cam.name]
                 continue
-            if cam.name not in inp.rgb:
+            if reads_rgb and cam.name not in inp.rgb or not reads_rgb and cam.name not in inp.depth_m:
                 continue
-            rel = self.depth_model(inp.rgb[cam.name], depth_m=inp.depth_m.get(cam.name), camera=cam.name)
+            rel = self.depth_model(inp.rgb.get(cam.name) if reads_rgb else None, depth_m=inp.depth_m.get(cam.name),
+                                   camera=cam.name)
             out[cam.name] = self.corrections[cam.name].metric_depth(rel)
         return out
 

@@ -98,6 +98,10 @@ class SceneSpec:
     floor: bool = True
     floor_material: str | None = "floor"
     floor_half_size_m: float = 50.0
+    # MuJoCo draws a plane as a grid of quads this far apart (it only refines per-vertex lighting):
+    # 0.1 m on a 100 m floor is 10^6 quads, ~4x the render time of a whole room frame (measured,
+    # llvmpipe); at 10 m RGB moves by <= 4 of 255 on floor pixels and depth by < 0.4 mm.
+    floor_grid_m: float = 10.0
     name: str = "scene"
     n_objects: int = 0  # object ids run 0 .. n_objects - 1 (those of the WorldSpec)
 
@@ -191,7 +195,7 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
     if spec.floor:
         mat = f" material={quoteattr(spec.floor_material)}" if spec.floor_material else ' rgba="0.5 0.5 0.5 1"'
         s = spec.floor_half_size_m
-        geoms.append(f'<geom name="floor" type="plane" size="{s:g} {s:g} 0.1"{mat}/>')
+        geoms.append(f'<geom name="floor" type="plane" size="{s:g} {s:g} {spec.floor_grid_m:g}"{mat}/>')
         ids.append(-1)
     for p in spec.parts:
         look = f" material={quoteattr(p.material)}" if p.material else f' rgba="{_f(p.rgba)}"'

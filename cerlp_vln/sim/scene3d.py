@@ -123,7 +123,7 @@ class Scene3D:
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._cam.fixedcamid = 0
         self.shadows = shadows
-        self._buffers: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
+        self._buffers: dict[tuple[int, int], _FrameBuffers] = {}
         near = float(self.model.vis.map.znear * self.model.stat.extent)
         far = float(self.model.vis.map.zfar * self.model.stat.extent)
         # Reversed-z depth buffer -> eye-space z, as mujoco's own Renderer does (float32 glFrustum
@@ -160,14 +160,22 @@ class Scene3D:
         d.cam_xmat[0] = (world_from_optical[:3, :3] @ OPTICAL_TO_MJCAM).ravel()
 
     def render(self, pose_world, camera: Camera, shape: tuple[int, int] | None = None,
-               segmentation: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """What ``camera`` on a robot at ``pose_world = (x, y, yaw)`` sees.
+               segmentation: bool = True, *, rgb: bool = True, depth: bool = True
+               ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """What ``camera`` on a robot at ``pose_world = (x, y, yaw)`` sees: the channels asked for.
+
+        RGB needs the lit, textured pass; depth and object ids come from one flat pass (no lights,
+        textures, skybox or reflections: about half the time on llvmpipe), whose depth buffer is
+        the lit pass's bit for bit (the same triangles, the same depth test). So a depth-only frame
+        costs one flat pass, RGB + depth one lit pass, and ids one flat pass more.
 
         Args:
             shape: (H, W) to render at instead of the intrinsics' size (K scaled to match).
+            segmentation, rgb, depth: which channels to make (at least one).
         Returns:
             rgb (H, W, 3) uint8 (RGB order), depth_m (H, W) float32 optical z (inf: nothing hit),
-            seg (H, W) int32 object id of the ``WorldSpec`` (-1: floor / background), or None.
+            seg (H, W) int32 object id of the ``WorldSpec`` (-1: floor / background); None for
+            a channel not asked for.
         """
         mj = self._mj
         intr = camera.intrinsics
@@ -179,30 +187,42 @@ class Scene3D:
                              f"{self.max_size[0]}x{self.max_size[1]} (Scene3D max_width / max_height)")
         if self._con is None:
             raise CerlpError("render called after close")
-        rgb, raw, seg_rgb = self._buffers.get((w, h)) or self._buffers.setdefault((w, h), (
-            np.empty((h, w, 3), np.uint8), np.empty((h, w), np.float32), np.empty((h, w, 3), np.uint8)))
+        if not (rgb or depth or segmentation):
+            raise CerlpError("render: ask for at least one of rgb, depth, segmentation")
+        buf = self._buffers.get((w, h)) or self._buffers.setdefault((w, h), _FrameBuffers(h, w))
         _gl_context.make_current()
         self._pose_camera(pose_world, camera, intr)
         mj.mjv_updateScene(self.model, self.data, self._opt, None, self._cam, mj.mjtCatBit.mjCAT_ALL, self._scene)
         flags = self._scene.flags
-        flags[mj.mjtRndFlag.mjRND_SHADOW] = self.shadows
         rect = mj.MjrRect(0, 0, w, h)
-        mj.mjr_render(rect, self._scene, self._con)
-        mj.mjr_readPixels(rgb, raw, rect, self._con)
-        seg = None
-        if segmentation:
+        depth_read = False
+        if rgb:
+            flags[mj.mjtRndFlag.mjRND_SHADOW] = self.shadows
+            mj.mjr_render(rect, self._scene, self._con)
+            mj.mjr_readPixels(buf.rgb, buf.raw if depth else None, rect, self._con)
+            depth_read = depth
+        if segmentation or (depth and not depth_read):
             flags[mj.mjtRndFlag.mjRND_SEGMENT] = True
             flags[mj.mjtRndFlag.mjRND_IDCOLOR] = True
             flags[mj.mjtRndFlag.mjRND_SHADOW] = False
             mj.mjr_render(rect, self._scene, self._con)
-            mj.mjr_readPixels(seg_rgb, None, rect, self._con)
+            mj.mjr_readPixels(buf.seg_rgb if segmentation else None, buf.raw if depth and not depth_read else None,
+                              rect, self._con)
             flags[mj.mjtRndFlag.mjRND_SEGMENT] = False
             flags[mj.mjtRndFlag.mjRND_IDCOLOR] = False
-            seg = self._decode_segmentation(seg_rgb[::-1])
+        seg = self._decode_segmentation(buf.seg_rgb[::-1]) if segmentation else None
+        return (buf.rgb[::-1].copy() if rgb else None), (self._metric_depth(buf) if depth else None), seg
+
+    def _metric_depth(self, buf: "_FrameBuffers") -> np.ndarray:
+        """Reversed-z buffer (bottom row first) -> optical z, top row first; the arithmetic of
+        mujoco's Renderer (float64), in preallocated buffers."""
+        raw = buf.raw[::-1]
+        np.add(raw, self._c, out=buf.f64, dtype=np.float64)
         with np.errstate(divide="ignore"):
-            depth = (self._d / (raw[::-1].astype(np.float64) + self._c)).astype(np.float32)
-        depth[raw[::-1] <= 0.0] = np.inf  # reversed z: 0 is the far plane, i.e. nothing was hit
-        return rgb[::-1].copy(), depth, seg
+            np.divide(self._d, buf.f64, out=buf.f64)
+        depth = buf.f64.astype(np.float32)
+        depth[raw <= 0.0] = np.inf  # reversed z: 0 is the far plane, i.e. nothing was hit
+        return depth
 
     def _decode_segmentation(self, seg_rgb: np.ndarray) -> np.ndarray:
         # IDCOLOR writes scene-geom index + 1 as a 24-bit colour; 0 is background.
@@ -219,6 +239,16 @@ class Scene3D:
     def render_cameras(self, pose_world, cameras, shape=None, segmentation: bool = True) -> dict:
         """``{camera name: (rgb, depth_m, seg)}`` for every camera of a robot at ``pose_world``."""
         return {c.name: self.render(pose_world, c, shape, segmentation) for c in cameras}
+
+
+class _FrameBuffers:
+    """Read-back buffers of one image size, reused frame after frame (MuJoCo writes bottom row first)."""
+
+    def __init__(self, h: int, w: int):
+        self.rgb = np.empty((h, w, 3), np.uint8)
+        self.seg_rgb = np.empty((h, w, 3), np.uint8)
+        self.raw = np.empty((h, w), np.float32)
+        self.f64 = np.empty((h, w), np.float64)
 
 
 def world_from_base_se3(pose_world) -> np.ndarray:

@@ -32,6 +32,7 @@ class SimulatedRelativeDepth:
 
     name = "simulated"
     label = LABEL
+    needs_rgb = False   # it reads the renderer's depth only: a simulator need not render RGB for it
 
     def __init__(self, maps: dict[str, tuple[float, float]] | None = None, noise_std: float = 0.01,
                  edge_blur_px: float = 1.0, seed: int = 0):
@@ -56,10 +57,12 @@ class SimulatedRelativeDepth:
             self._maps[key] = (float(rng.uniform(0.3, 0.6)), float(rng.uniform(0.01, 0.08)))
         return self._maps[key]
 
-    def __call__(self, rgb: np.ndarray, *, depth_m: np.ndarray | None = None, camera: str | None = None) -> np.ndarray:
+    def __call__(self, rgb: np.ndarray | None, *, depth_m: np.ndarray | None = None,
+                 camera: str | None = None) -> np.ndarray:
+        """``rgb`` may be None (it is read for its size only, to check it against ``depth_m``)."""
         if depth_m is None:
             raise CerlpError("simulated depth needs the renderer's ground-truth depth_m (it is not a depth model)")
-        if depth_m.shape != rgb.shape[:2]:
+        if rgb is not None and depth_m.shape != rgb.shape[:2]:
             raise CerlpError(f"simulated depth: depth_m is {depth_m.shape}, the image {rgb.shape[:2]}")
         s1, s2 = self.hidden_map(camera)
         inv = np.where(np.isfinite(depth_m) & (depth_m > 0), 1.0 / np.maximum(depth_m, 1e-6), 0.0).astype(np.float32)
