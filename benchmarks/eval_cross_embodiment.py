@@ -25,13 +25,18 @@ def main() -> int:
     ap.add_argument("--planners", default="dclp,dwa")
     ap.add_argument("--weights", default=None, help="DCLP weights (default: the shipped file)")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--backend", choices=["local", "ray"], default="local", help="ray: one Ray task per cell")
+    ap.add_argument("--ray-address", default=None, help="a running Ray cluster (default: a local Ray instance)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--merge", default=None, metavar="OLD.json",
                     help="add the rows of an earlier run (same episodes: same --episodes, --seed, --difficulty)")
     a = ap.parse_args()
     planners = {p: ({"weights": a.weights} if p == "dclp" and a.weights else {}) for p in a.planners.split(",")}
     t0 = time.perf_counter()
-    res = run_table(a.robots.split(",") if a.robots else None, planners, a.episodes, a.seed, a.difficulty, a.workers)
+    from cerlp_vln.evaluation.backends import Backend
+
+    res = run_table(a.robots.split(",") if a.robots else None, planners, a.episodes, a.seed, a.difficulty,
+                    backend=Backend(a.backend, a.workers, a.ray_address))
     wall = time.perf_counter() - t0
     if a.merge:
         import json

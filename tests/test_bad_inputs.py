@@ -579,7 +579,7 @@ def test_eval_vln_json_into_a_folder_that_does_not_exist(tmp_path, capsys, monke
 
     from cerlp_vln.evaluation import vln as ev
 
-    def fake_run_all(specs, workers, rows_path, progress):
+    def fake_run_all(specs, workers, rows_path, progress, **kw):
         rows = [ev.row_of({"robot": s.robot, "room_seed": s.room_seed, "target": s.target, "planner": s.planner},
                           {"outcome": "reached", "steps": 3, "sim_time_s": 0.3, "path_length_m": 1.0}, 1.0, 0.1,
                           "oracle", "simulated") for s in specs]
@@ -600,7 +600,7 @@ def test_eval_vln_json_into_a_folder_that_does_not_exist(tmp_path, capsys, monke
 def test_eval_vln_leaves_no_empty_rows_file_when_the_first_episode_is_refused(tmp_path, capsys, monkeypatch):
     from cerlp_vln.evaluation import vln as ev
 
-    def refused(specs, workers, rows_path, progress):
+    def refused(specs, workers, rows_path, progress, **kw):
         open(rows_path, "a").close()
         raise InputError("depth model folder X: no weights")
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 from cerlp_vln.commands.options import (add_safety_args, non_negative, positive, positive_int, safety_config,
                                        seed)
 from cerlp_vln.errors import CerlpError, InputError
+from cerlp_vln.evaluation.resumable import Interrupted
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,9 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="camera sensors: simulated | ground-truth | a depth model (default: %(default)s)")
     b.add_argument("--range-noise", type=non_negative, default=0.01,
                    help="lidar range noise std (m) (default: %(default)s)")
-    b.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
     b.add_argument("--seed", type=seed, default=0, help="seed of the lidar noise, >= 0 (default: %(default)s)")
-    b.add_argument("--json", default=None, metavar="OUT.json", help="per-trial rows and the summary")
+    b.add_argument("--json", default=None, metavar="OUT.json",
+                   help="per-trial rows and the summary (rows also stream to OUT.rows.jsonl as trials finish)")
+    add_backend_args(b)
     b.add_argument("--plot", default=None, metavar="DIR", help="one PNG per trial")
     b.set_defaults(func=_barn)
     v = sub.add_parser("vln", help="goal-reach of the VLN application over seeded rooms (or logged episodes)")
@@ -52,13 +55,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v.add_argument("--policy", default=None, choices=["paper", "look_around"],
                    help="override the config's high-level policy")
     v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
-    v.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
+    v.add_argument("--scan-width", type=positive_int, default=None, metavar="PX",
+                   help="render the scan's depth at this width (simulated / ground-truth depth only; default: "
+                        "the camera width, 320 px: every earlier result); fewer pixels, a faster tick, another scan")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
     v.add_argument("--logs", default=None, metavar="DIR", help="evaluate logged episodes in DIR instead of running")
-    v.add_argument("--json", default=None, metavar="OUT.json", help="per-episode rows and the summary")
+    v.add_argument("--json", default=None, metavar="OUT.json",
+                   help="per-episode rows and the summary (rows also stream to OUT.rows.jsonl as episodes finish)")
+    add_backend_args(v)
     v.add_argument("--plot", default=None, metavar="OUT.png", help="outcomes per robot as a bar chart")
     v.set_defaults(func=_vln)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
+
+
+def add_backend_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="parallel processes (--backend ray without --ray-address: CPUs of the local Ray "
+                        "instance) (default: %(default)s)")
+    p.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local: this machine's processes; ray: one Ray task per trial (pip install "
+                        "'cerlp-vln[cluster]') (default: %(default)s)")
+    p.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="a running Ray cluster (HEAD_IP:6379 of `ray start --head`; 'auto': the one on this "
+                        "machine); default: start a local Ray instance")
+    p.add_argument("--resume", action="store_true",
+                   help="go on from OUT.rows.jsonl of an interrupted run with the same options: its trials "
+                        "are kept, only the others are run")
+
+
+def _backend(args: argparse.Namespace):
+    from cerlp_vln.evaluation.backends import Backend
+
+    if args.ray_address is not None and args.backend != "ray":
+        raise InputError("--ray-address needs --backend ray")
+    if args.resume and not args.json:
+        raise InputError("--resume needs --json OUT.json (the rows are resumed from OUT.rows.jsonl)")
+    return Backend(args.backend, args.workers, args.ray_address)
 
 
 def _barn(args: argparse.Namespace) -> int:
@@ -67,19 +99,27 @@ def _barn(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
+    backend = _backend(args)
+    rows_path = None
     if args.json:
         check_output_file(args.json, "--json")
+        rows_path = check_output_file(Path(args.json).with_suffix(".rows.jsonl"), "--json (its rows file)")
     if args.plot:
         check_output_dir(args.plot, "--plot")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
                        args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth,
                        safety_config(args))
     t0 = time.perf_counter()
-    rows = ev.run_trials(specs, workers=args.workers)
+    try:
+        rows = ev.run_trials(specs, rows_path=rows_path, backend=backend, resume=args.resume)
+    except Interrupted as stop:
+        print(stop.message("eval barn"), file=sys.stderr)
+        return 130
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
     title = (f"eval barn: {args.planner} on {summary['n_worlds']} worlds x {args.runs} runs, robot {args.robot}, "
-             f"v_max {args.v_max} m/s, {args.sensor}, safety {args.safety}, seed {args.seed} ({wall_s:.0f} s wall, {args.workers} workers)")
+             f"v_max {args.v_max} m/s, {args.sensor}, safety {args.safety}, seed {args.seed} ({wall_s:.0f} s wall, "
+             f"{backend.describe()}{', resumed' if args.resume else ''})")
     print(ev.format_table(summary, title))
     if args.json:
         out = {"sr": summary["sr"], "cr": summary["cr"], "to": summary["to"],
@@ -91,13 +131,15 @@ def _barn(args: argparse.Namespace) -> int:
 
 
 def _vln(args: argparse.Namespace) -> int:
-    import sys
-
     from cerlp_vln.evaluation import vln as ev
+    from cerlp_vln.evaluation.resumable import count_rows
     from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file, check_picture_file
 
     if args.workers < 1 or args.episodes < 1:
         raise InputError("--workers and --episodes must be >= 1")
+    backend = _backend(args)
+    if args.logs and (args.resume or args.backend != "local"):
+        raise InputError("--logs reads logged episodes: --resume and --backend do not apply")
     # Every output is checked before the first episode, not found unwritable after the last.
     if args.json:
         check_output_file(args.json, "--json")
@@ -118,16 +160,18 @@ def _vln(args: argparse.Namespace) -> int:
         robots = args.robot or ["dmr1"]
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
-                                 max_time_s=args.max_time,
+                                 max_time_s=args.max_time, scan_width=args.scan_width,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
-        if rows_path:
-            rows_path.parent.mkdir(parents=True, exist_ok=True)
-            rows_path.unlink(missing_ok=True)
         try:
-            rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty())
+            rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty(), backend=backend,
+                              resume=args.resume)
+        except Interrupted as stop:
+            print(stop.message("eval vln"), file=sys.stderr)
+            return 130
         except CerlpError:
-            # Refused in the first episode (a depth model that does not load, say): leave no empty rows file.
-            if rows_path and rows_path.is_file() and rows_path.stat().st_size == 0:
+            # Refused in the first episode (a depth model that does not load, say): leave no rows file
+            # without rows (unless resuming: the earlier rows stay).
+            if rows_path and not args.resume and rows_path.is_file() and count_rows(rows_path) == 0:
                 rows_path.unlink()
             raise
         what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
@@ -135,7 +179,7 @@ def _vln(args: argparse.Namespace) -> int:
                 + f", depth {args.depth}, safety {args.safety}")
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
-    title = f"eval vln: {what} ({wall_s:.0f} s wall, {args.workers} workers)"
+    title = f"eval vln: {what} ({wall_s:.0f} s wall, {backend.describe()}{', resumed' if args.resume else ''})"
     print(ev.format_table(summary, title))
     if args.plot:
         print(f"picture: {ev.plot_summary(summary, args.plot, title)}")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -170,34 +169,34 @@ def summarize(rows: list[dict]) -> dict:
             "n_trials": len(rows), "n_worlds": len(worlds)}
 
 
-def _init_worker() -> None:
-    # One process per core: keep numba's thread pool to one thread in each.
-    import numba
-    numba.set_num_threads(1)
+def key_of_spec(s: TrialSpec) -> tuple:
+    return (s.world, s.run)
 
 
-def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None = None) -> list[dict]:
-    """Run trials, in ``workers`` processes when > 1; rows come back in spec order."""
+def key_of_row(r: dict) -> tuple:
+    return (r["world"], r["run"])
+
+
+def resume_config(specs: list[TrialSpec]) -> dict:
+    """What every trial of a run shares (its rows file's header; ``--resume`` checks it)."""
+    d = asdict(specs[0])
+    for k in ("world", "run", "plot_dir"):
+        d.pop(k)
+    return d
+
+
+def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None = None,
+               rows_path: Path | None = None, backend=None, resume: bool = False) -> list[dict]:
+    """Run trials (``backends.Backend``: this process, ``workers`` spawned processes, or Ray); rows
+    come back in spec order, each appended to ``rows_path`` as it finishes (``resume``: only the
+    trials not there yet are run)."""
+    from cerlp_vln.evaluation.backends import Backend
+    from cerlp_vln.evaluation.resumable import run_resumable
+
     if progress is None:
         progress = sys.stderr.isatty()
-    from tqdm import tqdm
-    bar = tqdm(total=len(specs), desc="eval barn", unit="trial", disable=not progress)
-    rows: list[dict | None] = [None] * len(specs)
-    try:
-        if workers <= 1:
-            for i, s in enumerate(specs):
-                rows[i] = run_trial(s)
-                bar.update(1)
-        else:
-            import multiprocessing as mp
-            with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker) as ex:
-                futs = {ex.submit(run_trial, s): i for i, s in enumerate(specs)}
-                for f in as_completed(futs):
-                    rows[futs[f]] = f.result()
-                    bar.update(1)
-    finally:
-        bar.close()
-    return [r for r in rows if r is not None]
+    return run_resumable(run_trial, specs, key_of_spec, key_of_row, rows_path, "eval barn", resume_config(specs),
+                         backend or Backend("local", workers), resume, progress, "eval barn")
 
 
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 
 import numpy as np
@@ -78,27 +77,29 @@ def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: floa
             "timeout": st.count("timeout") / n, "episodes": rows}
 
 
+def _robot_task(task: tuple) -> dict:
+    return run_robot(*task)
+
+
 def run_table(robots: list[str] | None, planners: dict[str, dict], n: int, seed: int, difficulty: float,
-              workers: int = 1) -> list[dict]:
-    robots = robots or list_configs("robots")
-    tasks = [(r, p) for r in robots for p in planners]
+              workers: int = 1, backend=None) -> list[dict]:
+    """One (robot, planner) cell per task on ``backend`` (``backends.Backend``; default: ``workers``
+    local processes); cells come back in (robot, planner) order whatever finished first."""
     from tqdm import tqdm
+
+    from cerlp_vln.evaluation.backends import Backend, run_indexed
+
+    robots = robots or list_configs("robots")
+    tasks = [(r, p, n, seed, difficulty, planners[p]) for r in robots for p in planners]
     bar = tqdm(total=len(tasks), desc="cross-embodiment", unit="robot x planner", disable=not sys.stderr.isatty())
-    out = []
-    if workers <= 1:
-        for r, p in tasks:
-            out.append(run_robot(r, p, n, seed, difficulty, planners[p]))
+    out: list[dict | None] = [None] * len(tasks)
+    try:
+        for i, cell in run_indexed(_robot_task, enumerate(tasks), backend or Backend("local", workers)):
+            out[i] = cell
             bar.update(1)
-    else:
-        import multiprocessing as mp
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
-            futs = [ex.submit(run_robot, r, p, n, seed, difficulty, planners[p]) for r, p in tasks]
-            for f in as_completed(futs):
-                out.append(f.result())
-                bar.update(1)
-    bar.close()
-    order = {(r, p): i for i, (r, p) in enumerate(tasks)}
-    return sorted(out, key=lambda d: order[(d["robot"], d["planner"])])
+    finally:
+        bar.close()
+    return [c for c in out if c is not None]
 
 
 def format_table(results: list[dict]) -> str:

@@ -7,9 +7,7 @@ Episode k of a run with seed S: room seed S + k, target class TARGETS[k % 6], in
 
 from __future__ import annotations
 
-import json
 import math
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -33,6 +31,7 @@ class EpisodeSpec:
     log_dir: str | None = None
     clip_weights: str | None = None
     safety: str | None = "default"   # safety config name (None: off)
+    scan_width: int | None = None    # EpisodeConfig.scan_width (None: depth at the render width)
 
     @property
     def instruction(self) -> str:
@@ -97,7 +96,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.sim.rooms import generate_room
     from cerlp_vln.vln.config import load_vln_config
 
-    cfg = EpisodeConfig(max_time_s=spec.max_time_s)
+    cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width)
     key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config, spec.safety)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
@@ -118,7 +117,10 @@ def run_one(spec: EpisodeSpec) -> dict:
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
     row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label)
-    return {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
+    row = {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0)}
+    if spec.scan_width is not None:
+        row["scan_width"] = spec.scan_width
+    return row
 
 
 def row_of(spec: dict, summary: dict, shortest_m: float, wall_s: float, scorer_label: str, depth_label: str) -> dict:
@@ -198,46 +200,31 @@ def plot_summary(summary: dict, out: str | Path, title: str) -> Path:
     return out
 
 
-def _init_worker() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
+def config_of(specs: list[EpisodeSpec]) -> dict:
+    """What every episode of a run shares (its rows file's header; ``--resume`` checks it)."""
+    d = asdict(specs[0])
+    for k in ("robot", "room_seed", "target", "log_dir"):
+        d.pop(k)
+    return d
 
 
-def run_all(specs: list[EpisodeSpec], workers: int, rows_path: Path | None, progress: bool) -> list[dict]:
-    """Run every episode (``workers`` processes, spawned: MuJoCo's GL context does not survive a fork)."""
-    import multiprocessing as mp
+def key_of_spec(s: EpisodeSpec) -> tuple:
+    return (s.robot, s.room_seed, s.target)
 
-    from tqdm import tqdm
 
-    rows = []
-    sink = open(rows_path, "a") if rows_path else None
-    try:
-        bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
-        if workers <= 1:
-            _init_worker()
-            results = map(run_one, specs)
-        else:
-            pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker)
-            results = pool.imap_unordered(run_one, specs)
-        for row in results:
-            rows.append(row)
-            if sink:
-                sink.write(json.dumps(row) + "\n")
-                sink.flush()
-            bar.update(1)
-        bar.close()
-        if workers > 1:
-            pool.close()
-            pool.join()
-    finally:
-        if sink:
-            sink.close()
-    return rows
+def key_of_row(r: dict) -> tuple:
+    return (r["robot"], r["room_seed"], r["target"])
+
+
+def run_all(specs: list[EpisodeSpec], workers: int, rows_path: Path | None, progress: bool,
+            backend=None, resume: bool = False) -> list[dict]:
+    """Every episode's row in spec order (``backends.Backend``: this process, a spawned pool, or
+    Ray), each appended to ``rows_path`` as it finishes; ``resume`` runs only those not there."""
+    from cerlp_vln.evaluation.backends import Backend
+    from cerlp_vln.evaluation.resumable import run_resumable
+
+    return run_resumable(run_one, specs, key_of_spec, key_of_row, rows_path, "eval vln", config_of(specs),
+                         backend or Backend("local", workers), resume, progress, "episodes")
 
 
 def rows_from_logs(log_dir: str | Path) -> list[dict]:

@@ -1,0 +1,129 @@
+"""Evaluations that survive interruption: every finished trial's row is appended to a
+``.rows.jsonl`` file at once, after a header line naming the command and its config; ``--resume``
+reads that file back, checks that it was made by the same command with the same config and
+seeds, and runs only the trials it lacks. Ctrl-C keeps the rows done (``Interrupted``).
+
+    {"rows_of": "eval barn", "config": {...}}      <- header
+    {"world": 1, "run": 0, "status": "success", ...}
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable, Hashable
+
+from cerlp_vln.errors import InputError
+from cerlp_vln.evaluation.backends import Backend, run_indexed
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during an evaluation: ``done`` of ``total`` trials are in ``rows_path``."""
+
+    def __init__(self, done: int, total: int, rows_path: Path | None):
+        super().__init__(done, total, rows_path)
+        self.done, self.total, self.rows_path = done, total, rows_path
+
+    def message(self, command: str) -> str:
+        where = (f"; their rows are in {self.rows_path} (run the same command with --resume to go on)"
+                 if self.rows_path else "")
+        return f"{command}: interrupted after {self.done} of {self.total} trials{where}"
+
+
+def _jsonable(obj: Any) -> Any:
+    return json.loads(json.dumps(obj, default=str))
+
+
+def read_rows(rows_path: Path, command: str, config: dict) -> tuple[list[dict], int]:
+    """The rows of an earlier run of ``command`` with ``config`` and the byte length of the file's
+    whole lines (a line cut short by a crash is dropped); refuses another command's or config's."""
+    where = f"--resume: {rows_path}"
+    if not rows_path.is_file():
+        raise InputError(f"{where}: no such file (nothing to resume; run without --resume)")
+    data = rows_path.read_bytes()
+    good = data.rfind(b"\n") + 1           # whole lines only: the last may be half-written
+    lines = data[:good].decode("utf-8", errors="replace").splitlines()
+    if not lines:
+        raise InputError(f"{where}: empty (nothing to resume; run without --resume)")
+    try:
+        head = json.loads(lines[0])
+    except json.JSONDecodeError:
+        head = None
+    if not isinstance(head, dict) or "rows_of" not in head:
+        raise InputError(f"{where}: line 1 is not the header of a rows file (written by an older version?)")
+    if head["rows_of"] != command:
+        raise InputError(f"{where}: holds the rows of `{head['rows_of']}`, not of `{command}`")
+    old = head.get("config", {})
+    want = _jsonable(config)
+    if old != want:
+        diff = sorted(k for k in set(old) | set(want) if old.get(k) != want.get(k))
+        k = diff[0]
+        raise InputError(f"{where}: made with another config ({k}: {old.get(k)!r} there, {want.get(k)!r} now); "
+                         "resume with the same options, or start again without --resume")
+    rows = []
+    for n, line in enumerate(lines[1:], start=2):
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            raise InputError(f"{where}: line {n} is not JSON") from None
+    return rows, good
+
+
+def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[[Any], Hashable],
+                  key_of_row: Callable[[dict], Hashable], rows_path: Path | None, command: str, config: dict,
+                  backend: Backend, resume: bool = False, progress: bool = False, desc: str = "trials") -> list[dict]:
+    """Every spec's row, in spec order: those already in ``rows_path`` (``resume``), the others run
+    on ``backend`` and appended to it as they finish. Raises ``Interrupted`` on Ctrl-C."""
+    from tqdm import tqdm
+
+    keys = [key_of_spec(s) for s in specs]
+    if len(set(keys)) != len(keys):
+        raise InputError(f"{command}: two trials share a key ({len(keys) - len(set(keys))} duplicates)")
+    done: dict[Hashable, dict] = {}
+    sink = None
+    if rows_path is not None:
+        if resume:
+            old, good = read_rows(rows_path, command, config)
+            index = set(keys)
+            for r in old:
+                k = key_of_row(r)
+                if k not in index:
+                    raise InputError(f"--resume: {rows_path}: holds trial {k} that this run does not have "
+                                     "(other seeds or counts); resume with the same options")
+                done[k] = r
+            with open(rows_path, "r+b") as f:   # drop a half-written last line before appending
+                f.truncate(good)
+            sink = open(rows_path, "a")
+        else:
+            rows_path.parent.mkdir(parents=True, exist_ok=True)
+            sink = open(rows_path, "w")
+            sink.write(json.dumps({"rows_of": command, "config": _jsonable(config)}) + "\n")
+            sink.flush()
+    elif resume:
+        raise InputError("--resume needs --json (the rows are resumed from OUT.rows.jsonl)")
+    todo = [(i, s) for i, s in enumerate(specs) if keys[i] not in done]
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc=desc, unit="trial", disable=not progress)
+    try:
+        for i, row in run_indexed(fn, todo, backend):
+            done[keys[i]] = row
+            if sink is not None:
+                sink.write(json.dumps(row) + "\n")
+                sink.flush()
+                os.fsync(sink.fileno())
+            bar.update(1)
+    except KeyboardInterrupt:
+        raise Interrupted(len(done), len(specs), rows_path) from None
+    finally:
+        bar.close()
+        if sink is not None:
+            sink.close()
+    return [done[k] for k in keys]
+
+
+def count_rows(rows_path: Path) -> int:
+    """Rows (not the header) in a rows file; 0 when it has none or does not exist."""
+    if not rows_path.is_file():
+        return 0
+    lines = rows_path.read_text().splitlines()
+    return max(0, len(lines) - 1) if lines and lines[0].startswith('{"rows_of"') else len(lines)
