@@ -53,7 +53,7 @@ def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> lis
     The reference is the 100 ms budget of a 10 Hz tick (the goal: three cameras within 50 ms).
     """
     from cerlp_vln.app.assembly import build_depth, build_navigator
-    from cerlp_vln.app.episode import scaled_embodiment
+    from cerlp_vln.app.episode import render_frames, scaled_embodiment
     from cerlp_vln.app.navigator import TickInput
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.geometry import se2_to_world
@@ -73,10 +73,11 @@ def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> lis
             for k in range(repeats + 3):
                 pose = np.array([room.start_pose[0], room.start_pose[1], room.start_pose[2] + 0.05 * k])
                 t0 = time.perf_counter()
-                frames = {c.name: scene.render(tuple(pose), c, segmentation=False) for c in emb_n.cameras}
+                # What the episode renders on a control tick: what the navigator reads (depth, here).
+                inp = TickInput(0.1 * k, pose, (0.2, 0.0))
+                render_frames(scene, tuple(pose), emb_n.cameras, nav.frame_needs(inp.time_s), inp)
                 render_ms = (time.perf_counter() - t0) * 1e3
-                out = nav.tick(TickInput(0.1 * k, pose, (0.2, 0.0), rgb={c: f[0] for c, f in frames.items()},
-                                         depth_m={c: f[1] for c, f in frames.items()}))
+                out = nav.tick(inp)
                 if k >= 3:   # warm-up: numba and the planner's first calls
                     stages["render"].append(render_ms)
                     for name in ("depth", "visual_to_scan", "planner"):

@@ -59,8 +59,10 @@ class CameraScanner:
 
     def scan(self, pose_world: np.ndarray, lidar_scan: Scan | None) -> Scan:
         depths = {}
+        # RGB only for a depth model that reads it: the simulated one reads the depth alone (one flat pass).
+        reads_rgb = self.model is not None and getattr(self.model, "needs_rgb", True)
         for cam in self.emb.cameras:
-            rgb, depth_m, _ = self.scene.render(tuple(pose_world), cam, segmentation=False)
+            rgb, depth_m, _ = self.scene.render(tuple(pose_world), cam, segmentation=False, rgb=reads_rgb)
             if self.model is None:
                 depths[cam.name] = depth_m
             else:

@@ -1,0 +1,129 @@
+"""Evaluation speed (issue 14), each figure against its reference measured in the same run:
+
+1. ``eval vln`` (oracle, simulated depth, DWA, one worker): simulated seconds per wall second of
+   this checkout against another checkout (``--ref-tree``: today's code in a git worktree), the
+   same episodes; their rows must agree (outcome, steps, path) unless the reference differs.
+2. ``bench tick`` (three cameras, 320x240) of both checkouts.
+3. ``eval barn`` on ``--barn-trials`` trials: the local pool against ``--backend ray`` (a local
+   head of the same CPUs); rows must be equal; the overhead is Ray's share of the wall time.
+
+    git worktree add --detach /tmp/ref <commit>
+    python benchmarks/bench_eval_scale.py --ref-tree /tmp/ref --episodes 20 --barn-trials 50 --workers 2
+
+Each step runs the CLI in a child process (``PYTHONPATH`` = the checkout), one after the other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1]
+
+
+def cli(tree: Path, args: list[str]) -> tuple[float, str]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "cerlp_vln.cli", *args], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        raise SystemExit(f"{tree}: cerlp-vln {' '.join(args)} failed:\n{out.stderr[-2000:]}")
+    return wall, out.stdout
+
+
+def vln_speed(tree: Path, episodes: int, seed: int, tmp: Path, tag: str, extra: list[str]) -> dict:
+    out = tmp / f"vln_{tag}.json"
+    wall, _ = cli(tree, ["eval", "vln", "--episodes", str(episodes), "--seed", str(seed), "--planner", "dwa",
+                         "--scorer", "oracle", "--depth", "simulated", "--json", str(out), *extra])
+    rows = json.loads(out.read_text())["episodes"]
+    sim_s = sum(r["sim_time_s"] for r in rows)
+    ep_wall = sum(r["wall_s"] for r in rows)
+    return {"sim_s": sim_s, "episode_wall_s": ep_wall, "command_wall_s": wall,
+            "x_real_time": sim_s / ep_wall, "x_real_time_command": sim_s / wall,
+            "rows": sorted(((r["robot"], r["room_seed"], r["outcome"], r["steps"], r["path_length_m"]) for r in rows))}
+
+
+def tick_ms(tree: Path) -> dict:
+    _, text = cli(tree, ["bench", "tick", "--quick"])
+    for line in text.splitlines():
+        if "x3 cam" in line:
+            cells = line.split()
+            return {"render_ms": float(cells[3]), "tick_ms": float(cells[-2])}
+    raise SystemExit(f"{tree}: no three-camera row in bench tick:\n{text}")
+
+
+def barn_backends(tree: Path, barn_dir: str, trials: int, workers: int, tmp: Path) -> dict:
+    from cerlp_vln.sim.barn import world_ids_in
+
+    ids = sorted(world_ids_in(barn_dir))[:trials]
+    worlds = ",".join(map(str, ids))
+    res = {}
+    for backend in ("local", "ray"):
+        out = tmp / f"barn_{backend}.json"
+        wall, _ = cli(tree, ["eval", "barn", "--barn-dir", barn_dir, "--worlds", worlds, "--planner", "dwa",
+                             "--workers", str(workers), "--backend", backend, "--json", str(out)])
+        data = json.loads(out.read_text())
+        res[backend] = {"wall_s": data["wall_s"], "command_wall_s": wall, "rows": data["trials"]}
+    res["same_rows"] = res["local"]["rows"] == res["ray"]["rows"]
+    res["ray_overhead"] = res["ray"]["wall_s"] / res["local"]["wall_s"] - 1.0
+    res["trials"] = len(ids)
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ref-tree", default=None, help="the checkout to compare with (skipped when not given)")
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=100)
+    ap.add_argument("--scan-width", type=int, default=None, help="also time this checkout with --scan-width PX")
+    ap.add_argument("--barn-dir", default=str(HERE.parent / "shared" / "barn"))
+    ap.add_argument("--barn-trials", type=int, default=50)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--skip", default="", help="comma list of vln,tick,barn to skip")
+    a = ap.parse_args()
+    skip = set(filter(None, a.skip.split(",")))
+    print(f"bench_eval_scale on {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        if "vln" not in skip:
+            new = vln_speed(HERE, a.episodes, a.seed, tmp, "new", [])
+            print(f"eval vln, {a.episodes} episodes (seeds {a.seed}..), DWA, oracle, simulated depth, 1 worker:")
+            print(f"  this checkout: {new['x_real_time']:.2f}x real time per worker "
+                  f"({new['sim_s']:.0f} sim s in {new['episode_wall_s']:.0f} s of episodes, "
+                  f"{new['command_wall_s']:.0f} s with start-up and calibration: {new['x_real_time_command']:.2f}x)")
+            if a.ref_tree:
+                ref = vln_speed(Path(a.ref_tree), a.episodes, a.seed, tmp, "ref", [])
+                print(f"  reference {a.ref_tree}: {ref['x_real_time']:.2f}x real time "
+                      f"({ref['command_wall_s']:.0f} s command)")
+                print(f"  speed-up: {new['x_real_time'] / ref['x_real_time']:.2f}x per episode, "
+                      f"{ref['command_wall_s'] / new['command_wall_s']:.2f}x per command; rows (outcome, steps, "
+                      f"path) {'identical' if new['rows'] == ref['rows'] else 'DIFFER'}")
+            if a.scan_width:
+                sw = vln_speed(HERE, a.episodes, a.seed, tmp, "sw", ["--scan-width", str(a.scan_width)])
+                same = sum(x[2] == y[2] for x, y in zip(sw["rows"], new["rows"]))
+                print(f"  --scan-width {a.scan_width}: {sw['x_real_time']:.2f}x real time; "
+                      f"{same}/{len(new['rows'])} outcomes as at full width")
+        if "tick" not in skip:
+            t_new = tick_ms(HERE)
+            line = f"bench tick, three cameras 320x240: this checkout {t_new['tick_ms']:.1f} ms " \
+                   f"(render {t_new['render_ms']:.1f} ms)"
+            if a.ref_tree:
+                t_ref = tick_ms(Path(a.ref_tree))
+                line += (f", reference {t_ref['tick_ms']:.1f} ms (render {t_ref['render_ms']:.1f} ms): "
+                         f"{t_new['tick_ms'] / t_ref['tick_ms']:.2f} of it")
+            print(line)
+        if "barn" not in skip:
+            b = barn_backends(HERE, a.barn_dir, a.barn_trials, a.workers, tmp)
+            print(f"eval barn, {b['trials']} trials, DWA, {a.workers} workers: local {b['local']['wall_s']:.1f} s, "
+                  f"ray {b['ray']['wall_s']:.1f} s (with starting the local head): overhead "
+                  f"{100 * b['ray_overhead']:+.1f} %; rows {'identical' if b['same_rows'] else 'DIFFER'}")
+
+
+if __name__ == "__main__":
+    main()
