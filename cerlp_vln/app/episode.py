@@ -47,6 +47,7 @@ class EpisodeResult:
     stop_pose: np.ndarray | None
     wall_time_s: float
     extra: dict = field(default_factory=dict)
+    decisions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (n, 2) sim time s, S_max per decision
     stage_ms: dict = field(default_factory=dict)   # wall time per stage over the episode (profiling)
 
     def to_dict(self) -> dict:
@@ -126,6 +127,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                       embodiment.body, embodiment.limits)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses = [pose.copy()]
+    decisions: list[tuple[float, float]] = []
     outcome, stop_pose, tick = "timeout", None, 0
     scan_shape = _scan_shape(embodiment, cfg, nav)
     stage_ms: dict[str, float] = {}
@@ -146,6 +148,8 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                 t1 = time.perf_counter()
                 out = nav.tick(inp)
                 t2 = time.perf_counter()
+                if out.high_level is not None:
+                    decisions.append((t, out.high_level.command.s_max))
                 if recorder is not None:
                     hl = out.high_level
                     recorder.log_tick(TickRecord(
@@ -190,7 +194,8 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
-                         time.perf_counter() - t_wall, extra, stage_ms)
+                         time.perf_counter() - t_wall, extra, np.asarray(decisions, dtype=float).reshape(-1, 2),
+                         stage_ms)
 
 
 def _scan_shape(embodiment: Embodiment, cfg: EpisodeConfig, nav: Navigator) -> tuple[int, int] | None:
