@@ -162,6 +162,8 @@ def _vln(args: argparse.Namespace) -> int:
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time, scan_width=args.scan_width,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
+        if rows_path:
+            rows_path.parent.mkdir(parents=True, exist_ok=True)
         try:
             rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty(), backend=backend,
                               resume=args.resume)
