@@ -49,6 +49,21 @@ def vln_speed(tree: Path, episodes: int, seed: int, tmp: Path, tag: str, extra: 
             "rows": sorted(((r["robot"], r["room_seed"], r["outcome"], r["steps"], r["path_length_m"]) for r in rows))}
 
 
+def vln_interleaved(trees: dict[str, Path], episodes: int, seed: int, tmp: Path, chunk: int) -> dict[str, dict]:
+    """``vln_speed`` of each tree, ``chunk`` episodes at a time in turn, so a change of load on a
+    shared machine hits every tree alike; the same episodes for each."""
+    parts: dict[str, list[dict]] = {k: [] for k in trees}
+    for start in range(0, episodes, chunk):
+        for name, tree in trees.items():
+            parts[name].append(vln_speed(tree, min(chunk, episodes - start), seed + start, tmp, name, []))
+    out = {}
+    for name, ps in parts.items():
+        sim_s, ep, cmd = (sum(p[k] for p in ps) for k in ("sim_s", "episode_wall_s", "command_wall_s"))
+        out[name] = {"sim_s": sim_s, "episode_wall_s": ep, "command_wall_s": cmd, "x_real_time": sim_s / ep,
+                     "x_real_time_command": sim_s / cmd, "rows": sorted(r for p in ps for r in p["rows"])}
+    return out
+
+
 def tick_ms(tree: Path) -> dict:
     _, text = cli(tree, ["bench", "tick", "--quick"])
     for line in text.splitlines():
@@ -81,6 +96,7 @@ def main() -> None:
     ap.add_argument("--ref-tree", default=None, help="the checkout to compare with (skipped when not given)")
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=100)
+    ap.add_argument("--chunk", type=int, default=5, help="episodes per command, the trees taking turns")
     ap.add_argument("--scan-width", type=int, default=None, help="also time this checkout with --scan-width PX")
     ap.add_argument("--barn-dir", default=str(HERE.parent / "shared" / "barn"))
     ap.add_argument("--barn-trials", type=int, default=50)
@@ -92,13 +108,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         if "vln" not in skip:
-            new = vln_speed(HERE, a.episodes, a.seed, tmp, "new", [])
+            trees = {"new": HERE, **({"ref": Path(a.ref_tree)} if a.ref_tree else {})}
+            speeds = vln_interleaved(trees, a.episodes, a.seed, tmp, a.chunk)
+            new = speeds["new"]
             print(f"eval vln, {a.episodes} episodes (seeds {a.seed}..), DWA, oracle, simulated depth, 1 worker:")
             print(f"  this checkout: {new['x_real_time']:.2f}x real time per worker "
                   f"({new['sim_s']:.0f} sim s in {new['episode_wall_s']:.0f} s of episodes, "
                   f"{new['command_wall_s']:.0f} s with start-up and calibration: {new['x_real_time_command']:.2f}x)")
             if a.ref_tree:
-                ref = vln_speed(Path(a.ref_tree), a.episodes, a.seed, tmp, "ref", [])
+                ref = speeds["ref"]
                 print(f"  reference {a.ref_tree}: {ref['x_real_time']:.2f}x real time "
                       f"({ref['command_wall_s']:.0f} s command)")
                 print(f"  speed-up: {new['x_real_time'] / ref['x_real_time']:.2f}x per episode, "
