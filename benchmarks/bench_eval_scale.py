@@ -30,7 +30,9 @@ HERE = Path(__file__).resolve().parents[1]
 def cli(tree: Path, args: list[str]) -> tuple[float, str]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "cerlp_vln.cli", *args], env=env, capture_output=True, text=True)
+    # cwd = the tree too: ``python -m`` puts the working folder first on sys.path, before PYTHONPATH.
+    out = subprocess.run([sys.executable, "-m", "cerlp_vln.cli", *args], env=env, capture_output=True, text=True,
+                         cwd=tree)
     wall = time.perf_counter() - t0
     if out.returncode != 0:
         raise SystemExit(f"{tree}: cerlp-vln {' '.join(args)} failed:\n{out.stderr[-2000:]}")
