@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from cerlp_vln.geometry import se2_to_base, se2_to_world
 from cerlp_vln.grid_search import path_cells
 
 
@@ -100,3 +101,53 @@ class OccupancyPlanner:
         if cells is None:
             return None
         return self.origin + (cells + 0.5) * self.cfg.resolution_m
+
+
+def lookahead_point(path_world: np.ndarray, xy: np.ndarray, lookahead_m: float, window_m: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The point ``lookahead_m`` along ``path_world`` (k, 2) from its point nearest ``xy`` (the last
+    point if the path is shorter), and the path from there up to ``window_m`` along it."""
+    k0 = int(np.argmin(np.hypot(*(path_world - xy).T)))
+    seg = np.hypot(*np.diff(path_world[k0:], axis=0).T)
+    along = np.concatenate([[0.0], np.cumsum(seg)])
+    k_goal = k0 + int(np.searchsorted(along, lookahead_m))
+    k_win = k0 + int(np.searchsorted(along, window_m))
+    return path_world[min(k_goal, len(path_world) - 1)], path_world[k0:k_win + 1]
+
+
+class PathFollower:
+    """The local goal of a path-following local planner (Nav2's controller on a global plan):
+    an occupancy grid of every scan seen this episode (``OccupancyPlanner``), A* re-planned every
+    ``replan_period_s``, and the point ``lookahead_m`` along the path. DWA and DCLP share it, so
+    both follow the same path from the same scans. A new grid starts when the goal moves > 0.5 m."""
+
+    def __init__(self, cfg: GlobalPathCfg):
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        self._grid: OccupancyPlanner | None = None
+        self._path: np.ndarray | None = None
+        self._goal_world: np.ndarray | None = None
+        self._since_plan_s = math.inf
+
+    def local_goal(self, pose_world: np.ndarray, goal_base: np.ndarray, points_base: np.ndarray, inscribed_m: float,
+                   dt_s: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """(local goal (2,), path window (k, 2) or None), both in the base frame; the goal itself and
+        None when there is no path (off the grid)."""
+        cfg = self.cfg
+        pose = np.asarray(pose_world, dtype=float)
+        goal_world = se2_to_world(pose, np.asarray(goal_base, dtype=float))
+        if self._grid is None or self._goal_world is None or np.hypot(*(goal_world - self._goal_world)) > 0.5:
+            self._grid = OccupancyPlanner(cfg, pose[:2], goal_world, inscribed_m)
+            self._goal_world, self._path, self._since_plan_s = goal_world, None, math.inf
+        if len(points_base):
+            self._grid.update(se2_to_world(pose, points_base))
+        self._since_plan_s += dt_s
+        if self._path is None or self._since_plan_s >= cfg.replan_period_s:
+            self._path = self._grid.plan(pose[:2], goal_world)
+            self._since_plan_s = 0.0
+        if self._path is None:
+            return np.asarray(goal_base, dtype=float), None
+        local, window = lookahead_point(self._path, pose[:2], cfg.lookahead_m, cfg.window_m)
+        return se2_to_base(pose, local), se2_to_base(pose, window)

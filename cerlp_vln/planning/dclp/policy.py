@@ -27,8 +27,10 @@ from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import limit_command, scale_action
 from cerlp_vln.planning.dclp.network import Actor, NetworkConfig
 from cerlp_vln.planning.features import FeatureConfig, limits_vector, observe
+from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower
 
 WEIGHTS_FORMAT = 1
+DCLP_LOOKAHEAD_M = 2.0     # within the 1-3 m of the training goals and the VLN high level's d_cmd
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "dclp.pt"
 
 
@@ -118,14 +120,30 @@ class DclpPlanner(LocalPlanner):
 
     name = "dclp"
 
-    def __init__(self, actor: Actor, cfg: DclpConfig, source: str = "?"):
+    def __init__(self, actor: Actor, cfg: DclpConfig, source: str = "?", global_path: GlobalPathCfg | None = None):
+        """``global_path`` (enabled): the goal input is the lookahead point on the A* path of the
+        scans seen so far (``planning.global_path.PathFollower``, as DWA's), needs ``pose_world``."""
         self.actor = actor
         self.cfg = cfg
         self.source = source
+        self.global_path = global_path if global_path is not None and global_path.enabled else None
+        self.reset()
+
+    def reset(self) -> None:
+        self._follower = PathFollower(self.global_path) if self.global_path is not None else None
+
+    def goal_input(self, inp: PlannerInput) -> np.ndarray:
+        """The goal the network is given (base frame): the goal itself, or the path's lookahead point."""
+        goal = np.asarray(inp.goal_base, dtype=float)
+        if self._follower is None or inp.pose_world is None or not np.all(np.isfinite(goal)):
+            return goal
+        local, _ = self._follower.local_goal(inp.pose_world, goal, inp.scan.points_base(), inp.body.width / 2.0,
+                                             inp.dt_s)
+        return local
 
     def action(self, inp: PlannerInput) -> np.ndarray:
         """(2,) the network's deterministic action in (-1, 1), before scaling and clipping."""
-        goal = np.asarray(inp.goal_base, dtype=float)
+        goal = self.goal_input(inp)
         if goal.shape != (2,) or not np.all(np.isfinite(goal)) or not (math.isfinite(inp.v_mps)
                                                                          and math.isfinite(inp.w_radps)):
             raise CerlpError(f"dclp: goal_base must be 2 finite numbers and v, w finite; got goal {goal}, "
@@ -142,10 +160,14 @@ class DclpPlanner(LocalPlanner):
         return float(v), float(w)
 
 
-def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1) -> DclpPlanner:
+def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1, global_path: bool = False,
+              overrides: list[str] | None = None) -> DclpPlanner:
     """The ``dclp`` planner from ``weights`` (default: the shipped file).
 
     Args:
+        global_path: follow the A* path of DWA's ``global_path`` block (``configs/planners/dwa.yaml``:
+            the same grid from the same scans) with the lookahead ``DCLP_LOOKAHEAD_M``; overrides
+            ``global_path.KEY=VALUE`` change that block (``global_path.enabled=true`` turns it on).
         torch_threads: if given, ``torch.set_num_threads`` (process-wide; None leaves it). Default 1:
             the fastest at batch 1, and on this shared 2-core machine two threads per evaluator
             worker made a batch-1 pass ~10x slower (measured during training).
@@ -154,7 +176,22 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1) 
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
     actor, cfg, _ = load_actor(path)
-    return DclpPlanner(actor, cfg, str(path))
+    gp = None
+    if global_path or overrides:
+        from cerlp_vln.planning.dwa.planner import load_dwa_cfg
+
+        keys = [o for o in overrides or [] if not o.startswith("global_path.")]
+        if keys:
+            raise ConfigError("--planner-set", keys[0].split("=")[0], "dclp takes global_path.KEY=VALUE only")
+        base = [f"global_path.lookahead_m={DCLP_LOOKAHEAD_M}"] + (["global_path.enabled=true"] if global_path else [])
+        gp = load_dwa_cfg("dwa", base + list(overrides or [])).global_path
+    return DclpPlanner(actor, cfg, str(path), gp)
 
 
-__all__ = ["DclpConfig", "DclpPlanner", "load_actor", "make_dclp", "save_policy"]
+def make_dclp_path(weights: str | Path | None = None, torch_threads: int | None = 1,
+                   overrides: list[str] | None = None) -> DclpPlanner:
+    """``dclp-path``: DCLP as the local controller of DWA's global path (``make_dclp(global_path=True)``)."""
+    return make_dclp(weights, torch_threads, True, overrides)
+
+
+__all__ = ["DclpConfig", "DclpPlanner", "load_actor", "make_dclp", "make_dclp_path", "save_policy"]

@@ -14,11 +14,10 @@ from typing import Any
 import numpy as np
 
 from cerlp_vln.config import apply_overrides, from_dict, load_yaml, positive, resolve_config
-from cerlp_vln.geometry import se2_to_base, se2_to_world
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.dwa import critics
 from cerlp_vln.planning.dwa.rollout import rollout
-from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
+from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower
 
 
 @dataclass(frozen=True)
@@ -59,40 +58,16 @@ class DwaPlanner(LocalPlanner):
         self.reset()
 
     def reset(self) -> None:
-        self._grid: OccupancyPlanner | None = None
-        self._path: np.ndarray | None = None
-        self._goal_world: np.ndarray | None = None
-        self._since_plan_s = np.inf
+        self._follower = PathFollower(self.cfg.global_path)
         self._escape_left_s = 0.0
         self._escape_cmd = (0.0, 0.0)
         self.last_shares: dict[str, float] = {}
 
     # --- global path -------------------------------------------------------------------
     def _local_goal(self, inp: PlannerInput, points_base: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        gp = self.cfg.global_path
-        if not gp.enabled or inp.pose_world is None:
+        if not self.cfg.global_path.enabled or inp.pose_world is None:
             return np.asarray(inp.goal_base, dtype=float), None
-        pose = np.asarray(inp.pose_world, dtype=float)
-        goal_world = se2_to_world(pose, np.asarray(inp.goal_base, dtype=float))
-        if self._grid is None or self._goal_world is None or np.hypot(*(goal_world - self._goal_world)) > 0.5:
-            self._grid = OccupancyPlanner(gp, pose[:2], goal_world, inp.body.width / 2.0)
-            self._goal_world, self._path, self._since_plan_s = goal_world, None, np.inf
-        if len(points_base):
-            self._grid.update(se2_to_world(pose, points_base))
-        self._since_plan_s += inp.dt_s
-        if self._path is None or self._since_plan_s >= gp.replan_period_s:
-            self._path = self._grid.plan(pose[:2], goal_world)
-            self._since_plan_s = 0.0
-        if self._path is None:
-            return np.asarray(inp.goal_base, dtype=float), None
-        path = self._path
-        k0 = int(np.argmin(np.hypot(*(path - pose[:2]).T)))
-        seg = np.hypot(*np.diff(path[k0:], axis=0).T)
-        along = np.concatenate([[0.0], np.cumsum(seg)])
-        k_goal = k0 + int(np.searchsorted(along, gp.lookahead_m))
-        k_win = k0 + int(np.searchsorted(along, gp.window_m))
-        local = path[min(k_goal, len(path) - 1)]
-        return se2_to_base(pose, local), se2_to_base(pose, path[k0:k_win + 1])
+        return self._follower.local_goal(inp.pose_world, inp.goal_base, points_base, inp.body.width / 2.0, inp.dt_s)
 
     # --- sampling and choice -------------------------------------------------------------
     def _targets(self, inp: PlannerInput) -> np.ndarray:
