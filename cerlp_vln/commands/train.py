@@ -85,11 +85,13 @@ def _train(args: argparse.Namespace) -> int:
                          cfg.imitation, out, seed=cfg.seed, minutes=args.minutes, resume=args.resume,
                          progress=progress, rerun=args.rerun)
     else:
+        from cerlp_vln.train.imitation import expert_env_kw
         from cerlp_vln.train.sim_env import SimVecEnv
         from cerlp_vln.train.trainer import train
 
         env = SimVecEnv(cfg.imitation.n_envs, seed=cfg.seed, n_worlds=cfg.imitation.n_worlds,
-                        allow_reverse=cfg.allow_reverse, features=cfg.features)
+                        allow_reverse=cfg.allow_reverse, features=cfg.features, margin_m=cfg.imitation.margin_m,
+                        history=cfg.network.history, **expert_env_kw(cfg.imitation))
         summary = train(cfg, env, out, resume=args.resume, progress=progress, rerun=args.rerun,
                         init_actor=args.init_actor, minutes=args.minutes)
     summary["wall_s_this_call"] = time.perf_counter() - t0

@@ -111,17 +111,46 @@ def point_features(pooled_m: np.ndarray, body_lr_hw: np.ndarray) -> np.ndarray:
     """Per-point features of Eq. 4, with ``d`` in place of ``1/(d - beta)``.
 
     Args:
-        pooled_m: (..., n_sectors) pooled ranges (m).
+        pooled_m: (..., n_sectors) pooled ranges (m), or (..., H, n_sectors) a scan history
+            (newest first, ``ScanHistory``): one axis more than ``body_lr_hw`` has.
         body_lr_hw: (..., 3) ``[L_front, L_rear, W/2]`` (m) of each robot.
     Returns:
-        (..., n_sectors, 6) float32 ``[sin phi, cos phi, d, L_front, L_rear, W/2]``.
+        (..., n_sectors, 6) float32 ``[sin phi, cos phi, d, L_front, L_rear, W/2]``; with a history
+        (..., n_sectors, 5 + H): the older ranges of each sector appended, ``d_{t-1} ... d_{t-H+1}``
+        (H = 1 is the one-frame layout exactly).
     """
     d = np.asarray(pooled_m, dtype=np.float32)
+    b = np.asarray(body_lr_hw, dtype=np.float32)
+    older = None
+    if d.ndim == b.ndim + 1:                     # a history: (..., H, n)
+        older = np.moveaxis(d[..., 1:, :], -2, -1)   # (..., n, H - 1)
+        d = d[..., 0, :]
     n = d.shape[-1]
     lead = d.shape[:-1]
     dirs = np.broadcast_to(sector_directions(n), lead + (n, 2))
-    body = np.broadcast_to(np.asarray(body_lr_hw, dtype=np.float32)[..., None, :], lead + (n, 3))
-    return np.concatenate([dirs, d[..., None], body], axis=-1)
+    body = np.broadcast_to(b[..., None, :], lead + (n, 3))
+    parts = [dirs, d[..., None], body] + ([older] if older is not None else [])
+    return np.concatenate(parts, axis=-1)
+
+
+class ScanHistory:
+    """The last ``history`` pooled scans of each of ``n`` robots, newest first (the network's
+    optional scan memory). ``reset`` starts robots' episodes: every slot holds their first scan,
+    so nothing of an earlier episode leaks into the new one."""
+
+    def __init__(self, n: int, history: int, n_sectors: int):
+        self.frames = np.zeros((n, history, n_sectors), np.float32)
+
+    def reset(self, ids: np.ndarray, pooled_m: np.ndarray) -> None:
+        self.frames[ids] = np.asarray(pooled_m, np.float32)[:, None, :]
+
+    def push(self, pooled_m: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray:
+        """Add the newest scans (of all robots, or of ``ids``); returns a copy of the (k, H, n) stack."""
+        sl = slice(None) if ids is None else ids
+        f = self.frames[sl]
+        f = np.concatenate([np.asarray(pooled_m, np.float32)[:, None, :], f[:, :-1]], axis=1)
+        self.frames[sl] = f
+        return f.copy()
 
 
 def body_vector(body: Body) -> np.ndarray:

@@ -24,6 +24,7 @@ import numpy as np
 from cerlp_vln import grid_search
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
+from cerlp_vln.train import pose_field
 
 RES_M = 0.05
 ESDF_CAP_M = 1.5          # distances are exact up to here (more is "far")
@@ -190,3 +191,124 @@ def expert_commands(pose, vel, goal, body, limits, env_world, fields, field_geo,
             out[e, 0], out[e, 1] = best_v, best_w
         else:
             out[e, 0], out[e, 1] = fb_v, fb_w
+
+
+@numba.njit(cache=True, inline="always")
+def _value(f, geo, x, y, th):
+    """The field at a pose: the pose field (K > 1 headings), or the point field (K == 1)."""
+    if f.shape[0] == 1:
+        return _lookup(f[0], geo[0], geo[1], geo[2], x, y)
+    return pose_field.pose_value(f, geo, x, y, th)
+
+
+@numba.njit(cache=True)
+def _brake_safe(p, q, lim, dt, w_id, lf, lr, hw, circ, box, world_i, world_f, cell_start, cell_items):
+    """True if braking from (p, q) under the acceleration limits stays clear of everything."""
+    p = p.copy()
+    q = q.copy()
+    for _ in range(200):
+        if abs(q[0, 0]) < 1e-6 and abs(q[0, 1]) < 1e-6:
+            return True
+        kernels.integrate(p, q, 0, 0.0, 0.0, lim, dt)
+        if kernels.footprint_collides(w_id, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw,
+                                      circ, box, world_i, world_f, cell_start, cell_items):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, horizon, hold_steps, dt, margin_m,
+              heading_w, circ, box, world_i, world_f, cell_start, cell_items):
+    """(found, v, w, fallback_v, fallback_w) for env ``e``.
+
+    A candidate (v, w) is held for the horizon, or, when ``hold_steps`` lists shorter holds, for the
+    longest of them after which braking to rest stays clear (a dynamic window's admissibility: the
+    robot may approach a gap it must turn in). Its cost is the lowest field value along the held
+    part. ``found``: some candidate is admissible with the margin; else the longest safe prefix wins.
+    """
+    lf, lr, hw = body[e, 0] + margin_m, body[e, 1] + margin_m, 0.5 * body[e, 2] + margin_m
+    best, best_v, best_w = np.inf, 0.0, 0.0
+    fb_steps, fb_cost, fb_v, fb_w = -1, np.inf, 0.0, 0.0
+    lim = limits[e:e + 1]
+    for a in range(v_fracs.shape[0]):
+        for b in range(w_fracs.shape[0]):
+            vd = v_fracs[a] * limits[e, 0]
+            wd = w_fracs[b] * limits[e, 1]
+            p = pose[e:e + 1].copy()
+            q = vel[e:e + 1].copy()
+            safe = 0
+            c = np.inf
+            c_ok = np.inf                      # cost up to the longest admissible hold
+            bx, by, bth = p[0, 0], p[0, 1], p[0, 2]
+            ok_x, ok_y, ok_th = bx, by, bth
+            h = 0
+            for _k in range(horizon):
+                kernels.integrate(p, q, 0, vd, wd, lim, dt)
+                if kernels.footprint_collides(w_id, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw,
+                                              circ, box, world_i, world_f, cell_start, cell_items):
+                    break
+                safe += 1
+                # The best point along the arc counts (an arc through the goal scores 0); within
+                # 1 m of the goal the exact distance replaces the grid's field (cell snapping).
+                ck = _value(f, geo, p[0, 0], p[0, 1], p[0, 2])
+                if ck < 1.0:
+                    ck = math.sqrt((p[0, 0] - goal[e, 0]) ** 2 + (p[0, 1] - goal[e, 1]) ** 2)
+                ck += 0.002 * _k
+                if ck < c:
+                    c, bx, by, bth = ck, p[0, 0], p[0, 1], p[0, 2]
+                if h < hold_steps.shape[0] and safe == hold_steps[h]:
+                    h += 1
+                    if _brake_safe(p, q, lim, dt, w_id, lf, lr, hw, circ, box, world_i, world_f, cell_start,
+                                   cell_items):
+                        c_ok, ok_x, ok_y, ok_th = c, bx, by, bth
+            if safe == 0:
+                c = _value(f, geo, p[0, 0], p[0, 1], p[0, 2])
+            admissible = safe == horizon
+            if not admissible and c_ok < np.inf:
+                admissible = True
+                c, bx, by, bth = c_ok, ok_x, ok_y, ok_th
+            if heading_w > 0.0:
+                # Heading (point field only): the heading there against the descent direction of the field.
+                gx = _value(f, geo, bx + geo[2], by, 0.0) - _value(f, geo, bx - geo[2], by, 0.0)
+                gy = _value(f, geo, bx, by + geo[2], 0.0) - _value(f, geo, bx, by - geo[2], 0.0)
+                gn = math.sqrt(gx * gx + gy * gy)
+                if gn > 1e-9 and c > 0.5:
+                    c += heading_w * (1.0 + (gx * math.cos(bth) + gy * math.sin(bth)) / gn)
+            if admissible:
+                if c < best:
+                    best, best_v, best_w = c, vd, wd
+            elif safe > fb_steps or (safe == fb_steps and c < fb_cost):
+                fb_steps, fb_cost, fb_v, fb_w = safe, c, vd, wd
+    return best < np.inf, best_v, best_w, fb_v, fb_w
+
+
+@numba.njit(cache=True, parallel=True)
+def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_geo, v_fracs, w_fracs, horizon,
+                       hold_steps, dt, margin_m, heading_w, circ, box, world_i, world_f, cell_start, cell_items, out):
+    """Best target (v, w) per env: ``expert_commands`` with the choices that fix its timeouts.
+
+    fields (n, K, ny_max, nx_max): the pose field (``train.pose_field``, K headings; field_geo (n, 6)
+    ``PoseField.geo``) or the point field as K = 1 (field_geo (n, 5) padded to 6); ``heading_w``
+    applies to the point field only (the pose field has the yaw in it). ``hold_steps``: shorter holds
+    admitted when braking after them is clear (empty: the old full-horizon rule). Arcs keep
+    ``margin_m``; when none is admissible with it (the robot already inside the margin), the arcs
+    are judged again with the bare footprint, then the longest safe prefix wins.
+    """
+    n = pose.shape[0]
+    for e in numba.prange(n):
+        nx, ny = int(field_geo[e, 3]), int(field_geo[e, 4])
+        f = fields[e, :, :ny, :nx]
+        geo = field_geo[e]
+        w_id = env_world[e]
+        hw_e = heading_w if fields.shape[1] == 1 else 0.0
+        found, v, w, fv, fw = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, horizon[e],
+                                        hold_steps, dt, margin_m, hw_e, circ, box, world_i, world_f, cell_start,
+                                        cell_items)
+        if not found and margin_m > 0.0:
+            found, v, w, fv, fw = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
+                                            horizon[e], hold_steps, dt, 0.0, hw_e, circ, box, world_i, world_f,
+                                            cell_start, cell_items)
+        if found:
+            out[e, 0], out[e, 1] = v, w
+        else:
+            out[e, 0], out[e, 1] = fv, fw

@@ -29,12 +29,28 @@ from cerlp_vln.fileio import atomic_write_json
 from cerlp_vln.planning.dclp.network import Actor
 from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
 from cerlp_vln.planning.features import point_features
+from cerlp_vln.train.camera_scan import SensorMix
 from cerlp_vln.train.curriculum import Curriculum, Stage
 from cerlp_vln.train.env import Obs
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
 from cerlp_vln.train.sim_env import SimVecEnv, V_FRACS, W_FRACS
 
 LABEL_CLIP = 0.97     # atanh(0.97) = 2.09: the likelihood stays finite at the action bounds
+
+
+@dataclass(frozen=True)
+class WorldMix:
+    """Weights of the world kinds of training episodes (``SimVecEnv``); the defaults are the
+    shipped policy's mix (no rooms)."""
+
+    barn_like: float = field(default=0.45, metadata={"min": 0.0})
+    clutter: float = field(default=0.35, metadata={"min": 0.0})
+    corridor: float = field(default=0.1, metadata={"min": 0.0})
+    gaps: float = field(default=0.1, metadata={"min": 0.0})
+    rooms: float = field(default=0.0, metadata={"min": 0.0})     # furnished rooms (sim.rooms), seeds >= 10000
+
+    def weights(self) -> dict[str, float]:
+        return {k: v for k, v in dataclasses.asdict(self).items() if v > 0}
 
 
 @dataclass(frozen=True)
@@ -58,15 +74,27 @@ class ImitationConfig:
     eval_episodes: int = field(default=64, metadata={"min": 1})
     eval_seed: int = 7_000_000        # held-out procedural worlds: never a training seed
     eval_max_steps: int | None = None  # cap on held-out episodes (tests); None: the env's time limits
-    margin_m: float = 0.03
+    margin_m: float = 0.03            # the expert's clearance margin (m)
     bf16: bool = True                 # bfloat16 autocast of the forward pass (CPU AMX): 75 vs 100 ms/step
+    # The expert (train.expert): "xy" point field + full-horizon arcs is the shipped policy's teacher;
+    # "pose" field + shorter holds is the one that fixes its timeouts (benchmarks/eval_expert.py).
+    expert_field: str = "xy"
+    expert_holds: tuple[int, ...] = ()
+    worlds: WorldMix = WorldMix()
+    sensors: SensorMix = SensorMix()
+
+
+def expert_env_kw(cfg: ImitationConfig) -> dict[str, Any]:
+    """The ``SimVecEnv`` keywords of the expert, the world mix and the sensors of a config."""
+    return dict(expert_field=cfg.expert_field, expert_holds=tuple(cfg.expert_holds), kinds=cfg.worlds.weights(),
+                sensors=cfg.sensors)
 
 
 class Dataset:
     """Aggregated (observation, expert action) pairs, oldest overwritten past ``capacity``."""
 
-    def __init__(self, capacity: int, n_sectors: int, seed: int):
-        self.ranges = np.zeros((capacity, n_sectors), np.float32)
+    def __init__(self, capacity: int, n_sectors: int, seed: int, history: int = 1):
+        self.ranges = np.zeros((capacity, n_sectors) if history == 1 else (capacity, history, n_sectors), np.float32)
         self.body = np.zeros((capacity, 3), np.float32)
         self.state = np.zeros((capacity, 8), np.float32)
         self.action = np.zeros((capacity, 2), np.float32)
@@ -268,13 +296,14 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
     out.mkdir(parents=True, exist_ok=True)
     opt = torch.optim.Adam(actor.parameters(), lr=cfg.lr)
     rng = np.random.default_rng(seed + 11)
-    data = Dataset(cfg.capacity, dclp_cfg.features.n_sectors, seed + 12)
+    data = Dataset(cfg.capacity, dclp_cfg.features.n_sectors, seed + 12, dclp_cfg.network.history)
     n = load_checkpoint(out, actor, opt, curriculum, rng, data) if resume else Counters()
     sinks = list(sinks or []) + [CsvMetrics(out / "imitation_metrics.csv", COLUMNS, n.env_steps if resume else None)]
     if rerun:
         sinks.append(RerunMetrics(out / ("imitation.rrd" if not resume else f"imitation_resume{n.it}.rrd"),
                                   f"imitation_seed{seed}"))
-    env_kw = dict(allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m)
+    env_kw = dict(allow_reverse=dclp_cfg.allow_reverse, features=dclp_cfg.features, margin_m=cfg.margin_m,
+                  history=dclp_cfg.network.history, **expert_env_kw(cfg))
     env = SimVecEnv(cfg.n_envs, seed=seed + n.it, n_worlds=cfg.n_worlds, **env_kw)
     env.set_stage(curriculum.stage)
     obs = env.reset(seed + 1000 * (n.it + 1))

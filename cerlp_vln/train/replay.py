@@ -29,15 +29,16 @@ class ReplayBuffer:
 
     _FIELDS = ("ranges", "body", "state", "actions", "rewards", "next_ranges", "next_state", "terminated")
 
-    def __init__(self, capacity: int, n_sectors: int, seed: int = 0):
+    def __init__(self, capacity: int, n_sectors: int, seed: int = 0, history: int = 1):
         self.capacity = int(capacity)
         c = self.capacity
-        self.ranges = np.zeros((c, n_sectors), np.float32)
+        scan = (n_sectors,) if history == 1 else (history, n_sectors)   # a scan history: (H, n), newest first
+        self.ranges = np.zeros((c, *scan), np.float32)
         self.body = np.zeros((c, 3), np.float32)
         self.state = np.zeros((c, STATE_DIM), np.float32)
         self.actions = np.zeros((c, 2), np.float32)
         self.rewards = np.zeros(c, np.float32)
-        self.next_ranges = np.zeros((c, n_sectors), np.float32)
+        self.next_ranges = np.zeros((c, *scan), np.float32)
         self.next_state = np.zeros((c, STATE_DIM), np.float32)
         self.terminated = np.zeros(c, np.float32)
         self.pos = 0

@@ -19,25 +19,54 @@ import numpy as np
 
 from cerlp_vln.embodiment import Lidar, Mount
 from cerlp_vln.planning.command import limit_command, scale_action
-from cerlp_vln.planning.features import FeatureConfig, pool_sectors, state_features
+from cerlp_vln.planning.features import FeatureConfig, ScanHistory, pool_sectors, state_features
 from cerlp_vln.sim.world2d import procedural
 from cerlp_vln.sim.world2d.world import BatchedWorld
 from cerlp_vln.embodiment import Body
-from cerlp_vln.train import expert
+from cerlp_vln.train import expert, pose_field
+from cerlp_vln.train.camera_scan import MODES, SensorMix, camera_masks, degrade
 from cerlp_vln.train.curriculum import Stage, sample_bodies, sample_limits
 from cerlp_vln.train.env import Obs, StepResult, dclp_reward
 
 DT_S = 0.1
+SAMPLE_TRIES = 200   # wide bodies in dense clutter are often infeasible: draw again
 JACKAL_LIDAR = Lidar(beams=360, fov_deg=360.0, range_min=0.1, range_max=30.0, mount=Mount())
 KIND_WEIGHTS = {"barn_like": 0.45, "clutter": 0.35, "corridor": 0.1, "gaps": 0.1}
 V_FRACS = np.array([-0.3, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
 W_FRACS = np.linspace(-1.0, 1.0, 13)
 
 
+ROOM_SEED0 = 10_000   # furnished rooms for training: seeds from here, never the evaluations' 0-299
+
+
 def make_world(kind: str, seed: int, difficulty: float, widest_m: float):
-    """A procedural world; ``gaps`` and ``corridor`` are sized for the stage's widest body."""
+    """A procedural world; ``gaps`` and ``corridor`` are sized for the stage's widest body;
+    ``rooms``: a furnished room (``sim.rooms``) as a robot of a random height collides with it,
+    half of them split by a wall with a doorway."""
     nominal = Body(0.3, 0.3, widest_m, 0.4)
+    if kind == "rooms":
+        return furnished_room(seed, difficulty, widest_m)
     return procedural.episode(kind, seed, difficulty, nominal)
+
+
+def furnished_room(seed: int, difficulty: float, widest_m: float) -> procedural.Episode:
+    """A room of ``sim.rooms`` (seed ``ROOM_SEED0 + seed``); with probability 1/2 a wall across it
+    with one doorway of the widest body + 0.1 m (hard) to + 0.7 m (easy)."""
+    from cerlp_vln.sim import rooms
+    from cerlp_vln.sim.world_spec import WorldSpec, wall
+
+    rng = np.random.default_rng([seed, 7])
+    room = rooms.generate_room(ROOM_SEED0 + seed % 1_000_000_000)
+    spec = rooms.collision_world(room, float(rng.uniform(0.3, 0.8)), 0.05)
+    lx, ly = room.size_m
+    boxes = spec.boxes
+    if rng.random() < 0.5:
+        door = widest_m + 0.1 + (1.0 - difficulty) * 0.6
+        x = lx * rng.uniform(0.35, 0.65)
+        c = rng.uniform(door / 2 + 0.1, ly - door / 2 - 0.1)
+        boxes = np.concatenate([boxes, [wall(x, 0.0, x, c - door / 2), wall(x, c + door / 2, x, ly)]])
+    spec = WorldSpec(spec.circles, boxes, name=f"train_room_{ROOM_SEED0 + seed}")
+    return procedural.Episode(spec, np.array(room.start_pose), np.array([lx / 2, ly / 2]))
 
 
 class SimVecEnv:
@@ -46,7 +75,22 @@ class SimVecEnv:
     def __init__(self, n_envs: int, seed: int = 0, n_worlds: int = 32, features: FeatureConfig = FeatureConfig(),
                  lidar: Lidar = JACKAL_LIDAR, range_noise_m: float = 0.01, allow_reverse: bool = True,
                  kinds: dict[str, float] | None = None, margin_m: float = 0.03, fixed_bodies: np.ndarray | None = None,
-                 fixed_limits: np.ndarray | None = None):
+                 fixed_limits: np.ndarray | None = None, expert_field: str = "xy", expert_holds: tuple[int, ...] = (),
+                 history: int = 1, sensors: SensorMix = SensorMix()):
+        """``expert_field``: ``xy``, the expert's point cost-to-go (the shipped policy's teacher), or
+        ``pose``, its cost-to-go over poses of the real footprint with the margin (``train.pose_field``).
+        ``expert_holds``: shorter holds (steps) of a candidate command the expert admits when braking
+        after them is clear; empty, with ``xy``: the shipped policy's teacher exactly."""
+        self.expert_holds = np.asarray(sorted(expert_holds), dtype=np.int64)
+        self.history = int(history)     # > 1: Obs.ranges is (n, history, n_sectors), newest first
+        self.sensors = sensors
+        self.sensor_p = sensors.weights()
+        self.sensor_mode = np.zeros(n_envs, np.int64)             # index into camera_scan.MODES
+        self.sensor_seen = np.zeros((n_envs, lidar.beams), bool)   # the beams the cameras see
+        self.sensor_scale = np.ones(n_envs)
+        if expert_field not in ("xy", "pose"):
+            raise ValueError(f"expert_field must be 'xy' or 'pose', got {expert_field!r}")
+        self.expert_field = expert_field
         self.n_envs = int(n_envs)
         self.n_worlds = int(n_worlds)
         self.features = features
@@ -81,10 +125,16 @@ class SimVecEnv:
         self.grids = [expert.NavGrid(ep.world, np.stack([ep.start[:2], ep.goal, ep.goal + 2.0, ep.goal - 2.0]))
                       for _, ep in self.episodes]
         self.sim = BatchedWorld([ep.world for _, ep in self.episodes], self.n_envs, self.lidar, dt_s=DT_S)
-        ny = max(g.ny for g in self.grids)
-        nx = max(g.nx for g in self.grids)
-        self.fields = np.zeros((self.n_envs, ny, nx), dtype=np.float32)
-        self.field_geo = np.zeros((self.n_envs, 5))
+        if self.expert_field == "pose":
+            ny = max(int((g.ny - 1) * g.res_m / pose_field.RES_M) + 1 for g in self.grids)
+            nx = max(int((g.nx - 1) * g.res_m / pose_field.RES_M) + 1 for g in self.grids)
+            self.fields = np.full((self.n_envs, pose_field.N_HEADINGS, ny, nx), pose_field.BLOCKED, dtype=np.float32)
+            self.field_geo = np.zeros((self.n_envs, 6))
+        else:
+            ny = max(g.ny for g in self.grids)
+            nx = max(g.nx for g in self.grids)
+            self.fields = np.zeros((self.n_envs, ny, nx), dtype=np.float32)
+            self.field_geo = np.zeros((self.n_envs, 5))
         self.limit_steps = np.zeros(self.n_envs, dtype=np.int64)
         self.t = np.zeros(self.n_envs, dtype=np.int64)
         self._pending = False
@@ -92,7 +142,7 @@ class SimVecEnv:
     def _sample(self, e: int) -> None:
         """Draw world, body, limits, start, goal for env ``e`` until the body fits and can reach."""
         st = self.stage
-        for _ in range(50):
+        for _ in range(SAMPLE_TRIES):
             w = int(self.rng.integers(self.n_worlds))
             kind, ep = self.episodes[w]
             grid = self.grids[w]
@@ -103,31 +153,52 @@ class SimVecEnv:
             start, goal = self._start_goal(kind, ep, grid, radius, hw)
             if start is None:
                 continue
-            fld = grid.field(goal, hw)
-            sij = grid.cell(start[:2])
-            c0 = float(fld[sij[1], sij[0]])
-            if c0 >= expert.REACHABLE_MAX:
-                continue
-            self.fields[e, : grid.ny, : grid.nx] = fld
-            self.field_geo[e] = (grid.x0, grid.y0, grid.res_m, grid.nx, grid.ny)
+            if self.expert_field == "pose":
+                pf = pose_field.PoseField(grid, self.sim.packed.args(), w, goal, body, lim,
+                                          self.margin_m + pose_field.SLACK_M)
+                c0 = pf.value(start)
+                if c0 >= pose_field.REACHABLE_MAX:
+                    continue
+                self.fields[e] = pose_field.BLOCKED
+                self.fields[e, :, : pf.ny, : pf.nx] = pf.values
+                self.field_geo[e] = pf.geo
+            else:
+                fld = grid.field(goal, hw)
+                sij = grid.cell(start[:2])
+                c0 = float(fld[sij[1], sij[0]])
+                if c0 >= expert.REACHABLE_MAX:
+                    continue
+                self.fields[e, : grid.ny, : grid.nx] = fld
+                self.field_geo[e] = (grid.x0, grid.y0, grid.res_m, grid.nx, grid.ny)
             # Timeout: 3x the cost-to-go at v_max, at least 20 s, at most 100 s (BARN's).
             self.limit_steps[e] = int(np.clip(3.0 * c0 / lim[0] / DT_S + 100, 200, 1000))
             self.t[e] = 0
+            self._sample_sensor(e)
             self.sim.reset([e], w, start[None], goal[None],
                            Body(lf, lr, 2.0 * hw, 0.4),
                            _limits(lim))
             return
-        raise RuntimeError("could not sample a feasible episode in 50 tries (stage too hard for its bodies?)")
+        raise RuntimeError(f"could not sample a feasible episode in {SAMPLE_TRIES} tries (stage too hard for its bodies?)")
+
+    def _sample_sensor(self, e: int) -> None:
+        mode = int(self.rng.choice(len(MODES), p=self.sensor_p)) if self.sensor_p[0] < 1.0 else 0
+        self.sensor_mode[e] = mode
+        if mode > 0:
+            masks = camera_masks(self.lidar.beams)[MODES[mode]]
+            self.sensor_seen[e] = masks[int(self.rng.integers(len(masks)))]
+            self.sensor_scale[e] = 1.0 + self.rng.uniform(-1.0, 1.0) * self.sensors.scale_error
 
     def _start_goal(self, kind, ep, grid, radius, hw):
         r = self.rng
         if kind == "barn_like":
             start = np.array([r.uniform(-3.6, -0.9), r.uniform(1.0, 4.0), r.uniform(0.8, 2.3)])
             goal = np.array([r.uniform(-4.0, -0.5), r.uniform(10.5, 14.0)])
-        elif kind == "clutter":
-            start = np.r_[r.uniform(0.5, 7.5, 2), r.uniform(-math.pi, math.pi)]
-            goal = r.uniform(0.5, 7.5, 2)
-            if np.hypot(*(goal - start[:2])) < 3.0:
+        elif kind in ("clutter", "rooms"):
+            x0, y0, x1, y1 = ep.world.bounds()
+            lo, hi = np.array([x0 + 0.5, y0 + 0.5]), np.array([x1 - 0.5, y1 - 0.5])
+            start = np.r_[r.uniform(lo, hi), r.uniform(-math.pi, math.pi)]
+            goal = r.uniform(lo, hi)
+            if np.hypot(*(goal - start[:2])) < (3.0 if kind == "clutter" else 2.0):
                 return None, None
         else:
             start = ep.start + np.r_[r.uniform(-0.3, 0.3, 2), r.uniform(-0.4, 0.4)]
@@ -144,7 +215,12 @@ class SimVecEnv:
         for e in range(self.n_envs):
             self._sample(e)
         self.d_prev = self.sim.dist.copy()
-        return self._obs()
+        obs = self._obs()
+        if self.history > 1:
+            self.hist = ScanHistory(self.n_envs, self.history, self.features.n_sectors)
+            self.hist.reset(np.arange(self.n_envs), obs.ranges)
+            obs = obs._replace(ranges=self.hist.frames.copy())
+        return obs
 
     def _obs(self, ids: np.ndarray | None = None) -> Obs:
         s = self.sim
@@ -154,6 +230,9 @@ class SimVecEnv:
             ranges = np.where(ranges >= self.lidar.range_max, self.lidar.range_max,
                               np.clip(noisy, self.lidar.range_min, self.lidar.range_max)).astype(np.float32)
         sl = slice(None) if ids is None else ids
+        if self.sensor_p[0] < 1.0:
+            ranges = degrade(ranges, self.sensor_mode[sl], self.sensor_seen[sl], self.sensor_scale[sl], self.sensors,
+                             self.lidar.range_max, self.rng)
         pose, goal, vel = s.pose[sl], s.goal[sl], s.vel[sl]
         c, si = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         d = goal - pose[:, :2]
@@ -174,6 +253,8 @@ class SimVecEnv:
         self.t += 1
         truncated = (self.t >= self.limit_steps) & ~terminated
         obs = self._obs()
+        if self.history > 1:
+            obs = obs._replace(ranges=self.hist.push(obs.ranges))
         final_obs = obs
         done = terminated | truncated
         if self._pending:                 # new stage: every episode restarts in the new worlds
@@ -187,6 +268,9 @@ class SimVecEnv:
                 self._sample(int(e))
             ids = np.flatnonzero(done)
             new = self._obs(ids)
+            if self.history > 1:               # a new episode's memory holds only its first scan
+                self.hist.reset(ids, new.ranges)
+                new = new._replace(ranges=self.hist.frames[ids].copy())
             for a, b in zip(obs, new):
                 a[ids] = b
         self.d_prev = self.sim.dist.copy()
@@ -198,8 +282,16 @@ class SimVecEnv:
         s = self.sim
         horizon = np.clip(np.ceil((1.2 * s.limits[:, 0] / s.limits[:, 2] + 1.5) / DT_S), 15, 40).astype(np.int64)
         out = np.zeros((self.n_envs, 2))
-        expert.expert_commands(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, self.fields, self.field_geo,
-                               V_FRACS, W_FRACS, horizon, DT_S, self.margin_m, 0.3, *s.packed.args(), out)
+        if self.expert_field == "pose" or len(self.expert_holds):
+            fields, geo = self.fields, self.field_geo
+            if self.expert_field == "xy":            # the point field as one heading
+                fields, geo = fields[:, None], np.pad(geo, ((0, 0), (0, 1)))
+            expert.expert_commands_v2(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, fields, geo,
+                                      V_FRACS, W_FRACS, horizon, self.expert_holds, DT_S, self.margin_m, 0.3,
+                                      *s.packed.args(), out)
+        else:
+            expert.expert_commands(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, self.fields, self.field_geo,
+                                   V_FRACS, W_FRACS, horizon, DT_S, self.margin_m, 0.3, *s.packed.args(), out)
         a = out / s.limits[:, :2]
         if not self.allow_reverse:
             a[:, 0] = 2.0 * a[:, 0] - 1.0

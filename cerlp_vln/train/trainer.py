@@ -105,7 +105,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
         raise ConfigError(str(ckpt_path), None, "resume asked for, but there is no checkpoint here")
 
     agent = Sac(cfg.network, cfg.sac, seed=cfg.seed, device=loop.device)
-    buffer = ReplayBuffer(loop.replay_capacity, cfg.features.n_sectors, seed=cfg.seed + 2)
+    buffer = ReplayBuffer(loop.replay_capacity, cfg.features.n_sectors, seed=cfg.seed + 2, history=cfg.network.history)
     curriculum = Curriculum(cfg.curriculum)
     rng = np.random.default_rng(cfg.seed + 3)                 # warm-up actions
     env_steps, owed, n_resets = 0, 0.0, 0

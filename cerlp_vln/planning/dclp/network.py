@@ -49,6 +49,7 @@ class NetworkConfig:
     n_components: int = field(default=4, metadata={"min": 1})  # mixture components (gmm)
     beta_max: float = 0.025                         # beta < beta_max; keep below range_min_m
     shared_critic_encoder: bool = True              # one encoder for Q1 and Q2 (DRL-DCLP)
+    history: int = field(default=1, metadata={"min": 1, "max": 4})  # scans per point (1: the paper's one frame)
 
     def __post_init__(self) -> None:
         if self.point_layer not in ("linear", "conv1d"):
@@ -63,7 +64,8 @@ class PointEncoder(nn.Module):
     def __init__(self, cfg: NetworkConfig):
         super().__init__()
         self.conv = cfg.point_layer == "conv1d"
-        dims = (POINT_DIM, *cfg.point_widths)
+        # A scan history appends each sector's older ranges to its point (features.point_features).
+        dims = (POINT_DIM + cfg.history - 1, *cfg.point_widths)
         make = (lambda i, o: nn.Conv1d(i, o, 1)) if self.conv else nn.Linear
         self.layers = nn.ModuleList(make(i, o) for i, o in zip(dims[:-1], dims[1:]))
         self.beta_max = cfg.beta_max
@@ -77,7 +79,10 @@ class PointEncoder(nn.Module):
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         inv = 1.0 / (points[..., RANGE_COLUMN:RANGE_COLUMN + 1] - self.beta)   # Eq. 4: 1/(d - beta)
-        x = torch.cat([points[..., :RANGE_COLUMN], inv, points[..., RANGE_COLUMN + 1:]], dim=-1)
+        parts = [points[..., :RANGE_COLUMN], inv, points[..., RANGE_COLUMN + 1:POINT_DIM]]
+        if points.shape[-1] > POINT_DIM:                                      # older ranges: the same map
+            parts.append(1.0 / (points[..., POINT_DIM:] - self.beta))
+        x = torch.cat(parts, dim=-1)
         if self.conv:
             x = x.transpose(1, 2)                       # [B, 6, N]
             for layer in self.layers:

@@ -26,7 +26,8 @@ from cerlp_vln.fileio import atomic_write_json
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import limit_command, scale_action
 from cerlp_vln.planning.dclp.network import Actor, NetworkConfig
-from cerlp_vln.planning.features import FeatureConfig, limits_vector, observe
+from cerlp_vln.planning.features import (RANGE_COLUMN, FeatureConfig, ScanHistory, body_vector, limits_vector, observe,
+                                         point_features)
 from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower
 
 WEIGHTS_FORMAT = 1
@@ -131,6 +132,7 @@ class DclpPlanner(LocalPlanner):
 
     def reset(self) -> None:
         self._follower = PathFollower(self.global_path) if self.global_path is not None else None
+        self._history: ScanHistory | None = None       # started by the episode's first scan
 
     def goal_input(self, inp: PlannerInput) -> np.ndarray:
         """The goal the network is given (base frame): the goal itself, or the path's lookahead point."""
@@ -149,6 +151,15 @@ class DclpPlanner(LocalPlanner):
             raise CerlpError(f"dclp: goal_base must be 2 finite numbers and v, w finite; got goal {goal}, "
                              f"v {inp.v_mps}, w {inp.w_radps}")
         points, state = observe(inp.scan, goal, inp.v_mps, inp.w_radps, inp.body, inp.limits, self.cfg.features)
+        if self.cfg.network.history > 1:
+            pooled = points[None, :, RANGE_COLUMN]
+            if self._history is None:
+                self._history = ScanHistory(1, self.cfg.network.history, len(pooled[0]))
+                self._history.reset(np.array([0]), pooled)
+                stack = self._history.frames.copy()
+            else:
+                stack = self._history.push(pooled)
+            points = point_features(stack[0], body_vector(inp.body))
         with torch.inference_mode():
             a = self.actor.deterministic(torch.from_numpy(points)[None], torch.from_numpy(state)[None])
         return a[0].numpy().astype(np.float64)

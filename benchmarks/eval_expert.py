@@ -1,0 +1,51 @@
+"""The privileged expert's success on a fixed held-out seeded set, per world family.
+
+The expert (``train.expert``) is the student's ceiling under DAgger. Each family is run as its own
+set of ``--episodes`` seeded episodes (seed 7,000,000, the imitation's held-out seed; furnished
+rooms from seeds 10000+, never the evaluations' 0-299) in the last curriculum stage (full bodies,
+limits and difficulty) unless ``--stage`` says otherwise. BARN-like worlds come from the procedural
+generator, never from BARN itself.
+
+    python benchmarks/eval_expert.py --field xy --margin 0.03                       # the shipped teacher
+    python benchmarks/eval_expert.py --field pose --margin 0.08 --holds 3,6,10      # the fixed one
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from cerlp_vln.train.curriculum import load_curriculum
+from cerlp_vln.train.imitation import evaluate
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kinds", default="barn_like,clutter,corridor,gaps,rooms")
+    ap.add_argument("--episodes", type=int, default=64)
+    ap.add_argument("--field", choices=["xy", "pose"], default="pose")
+    ap.add_argument("--margin", type=float, default=0.08)
+    ap.add_argument("--holds", default="3,6,10", help="shorter holds (steps), comma-separated; '' for none")
+    ap.add_argument("--stage", type=int, default=-1, help="curriculum stage index (default: the last)")
+    ap.add_argument("--seed", type=int, default=7_000_000)
+    ap.add_argument("--json", default=None, help="append one JSON line per family here")
+    a = ap.parse_args()
+    stage = load_curriculum().stages[a.stage]
+    holds = tuple(int(x) for x in a.holds.split(",") if x)
+    for kind in a.kinds.split(","):
+        t0 = time.perf_counter()
+        r = evaluate(lambda env, _obs: env.expert_actions(), stage, a.episodes, a.seed, kinds={kind: 1.0},
+                     margin_m=a.margin, expert_field=a.field, expert_holds=holds)
+        row = {"kind": kind, "field": a.field, "margin_m": a.margin, "holds": list(holds), "stage": stage.name,
+               "episodes": a.episodes, "seed": a.seed, **r, "wall_s": round(time.perf_counter() - t0, 1)}
+        print(f"{kind:10s} field={a.field} margin={a.margin} holds={list(holds)}  SR {r['success']:.1%}  "
+              f"CR {r['collision']:.1%}  TO {r['timeout']:.1%}  mean length {r['length']:.0f} steps  "
+              f"({row['wall_s']:.0f} s)", flush=True)
+        if a.json:
+            with open(a.json, "a") as f:
+                f.write(json.dumps(row) + "\n")
+
+
+if __name__ == "__main__":
+    main()
