@@ -29,6 +29,9 @@ def main() -> None:
     ap.add_argument("--holds", default="3,6,10", help="shorter holds (steps), comma-separated; '' for none")
     ap.add_argument("--stage", type=int, default=-1, help="curriculum stage index (default: the last)")
     ap.add_argument("--seed", type=int, default=7_000_000)
+    ap.add_argument("--filter", choices=["xy", "pose"], default=None,
+                    help="the field that decides which episodes are feasible (default: the expert's own); "
+                         "xy with --field pose: the pose expert on the shipped teacher's very episodes")
     ap.add_argument("--json", default=None, help="append one JSON line per family here")
     a = ap.parse_args()
     stage = load_curriculum().stages[a.stage]
@@ -36,10 +39,10 @@ def main() -> None:
     for kind in a.kinds.split(","):
         t0 = time.perf_counter()
         r = evaluate(lambda env, _obs: env.expert_actions(), stage, a.episodes, a.seed, kinds={kind: 1.0},
-                     margin_m=a.margin, expert_field=a.field, expert_holds=holds)
-        row = {"kind": kind, "field": a.field, "margin_m": a.margin, "holds": list(holds), "stage": stage.name,
+                     margin_m=a.margin, expert_field=a.field, expert_holds=holds, episode_filter=a.filter)
+        row = {"kind": kind, "field": a.field, "filter": a.filter or a.field, "margin_m": a.margin, "holds": list(holds), "stage": stage.name,
                "episodes": a.episodes, "seed": a.seed, **r, "wall_s": round(time.perf_counter() - t0, 1)}
-        print(f"{kind:10s} field={a.field} margin={a.margin} holds={list(holds)}  SR {r['success']:.1%}  "
+        print(f"{kind:10s} field={a.field} filter={a.filter or a.field} margin={a.margin} holds={list(holds)}  SR {r['success']:.1%}  "
               f"CR {r['collision']:.1%}  TO {r['timeout']:.1%}  mean length {r['length']:.0f} steps  "
               f"({row['wall_s']:.0f} s)", flush=True)
         if a.json:

@@ -82,12 +82,14 @@ class ImitationConfig:
     expert_holds: tuple[int, ...] = ()
     worlds: WorldMix = WorldMix()
     sensors: SensorMix = SensorMix()
+    goal_mode: str = "final"          # "path": goals are lookahead points on the path (planner dclp-path)
+    lookahead_m: tuple[float, float] = (1.0, 3.0)
 
 
 def expert_env_kw(cfg: ImitationConfig) -> dict[str, Any]:
     """The ``SimVecEnv`` keywords of the expert, the world mix and the sensors of a config."""
     return dict(expert_field=cfg.expert_field, expert_holds=tuple(cfg.expert_holds), kinds=cfg.worlds.weights(),
-                sensors=cfg.sensors)
+                sensors=cfg.sensors, goal_mode=cfg.goal_mode, lookahead_m=tuple(cfg.lookahead_m))
 
 
 class Dataset:

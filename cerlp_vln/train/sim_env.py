@@ -19,6 +19,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Lidar, Mount
 from cerlp_vln.planning.command import limit_command, scale_action
+from cerlp_vln.planning.global_path import lookahead_point
 from cerlp_vln.planning.features import FeatureConfig, ScanHistory, pool_sectors, state_features
 from cerlp_vln.sim.world2d import procedural
 from cerlp_vln.sim.world2d.world import BatchedWorld
@@ -76,13 +77,22 @@ class SimVecEnv:
                  lidar: Lidar = JACKAL_LIDAR, range_noise_m: float = 0.01, allow_reverse: bool = True,
                  kinds: dict[str, float] | None = None, margin_m: float = 0.03, fixed_bodies: np.ndarray | None = None,
                  fixed_limits: np.ndarray | None = None, expert_field: str = "xy", expert_holds: tuple[int, ...] = (),
-                 history: int = 1, sensors: SensorMix = SensorMix()):
+                 history: int = 1, sensors: SensorMix = SensorMix(), goal_mode: str = "final",
+                 lookahead_m: tuple[float, float] = (1.0, 3.0), episode_filter: str | None = None):
         """``expert_field``: ``xy``, the expert's point cost-to-go (the shipped policy's teacher), or
         ``pose``, its cost-to-go over poses of the real footprint with the margin (``train.pose_field``).
         ``expert_holds``: shorter holds (steps) of a candidate command the expert admits when braking
         after them is clear; empty, with ``xy``: the shipped policy's teacher exactly."""
         self.expert_holds = np.asarray(sorted(expert_holds), dtype=np.int64)
         self.history = int(history)     # > 1: Obs.ranges is (n, history, n_sectors), newest first
+        # goal_mode "path": the goal the policy sees is the point lookahead_m (drawn per episode) along
+        # the shortest path to the goal (the expert's map: DWA's A* path stands in for it at run time,
+        # planner dclp-path); "final": the goal itself. The reward is always the goal's.
+        if goal_mode not in ("final", "path", "mixed"):
+            raise ValueError(f"goal_mode must be 'final', 'path' or 'mixed' (half the episodes each), got {goal_mode!r}")
+        self.goal_mode, self.lookahead_range_m = goal_mode, lookahead_m
+        self.paths: list[np.ndarray | None] = [None] * n_envs
+        self.lookahead_m = np.full(n_envs, lookahead_m[1])
         self.sensors = sensors
         self.sensor_p = sensors.weights()
         self.sensor_mode = np.zeros(n_envs, np.int64)             # index into camera_scan.MODES
@@ -91,6 +101,9 @@ class SimVecEnv:
         if expert_field not in ("xy", "pose"):
             raise ValueError(f"expert_field must be 'xy' or 'pose', got {expert_field!r}")
         self.expert_field = expert_field
+        # Which field decides that an episode is feasible (and its time limit): the expert's own by
+        # default; "xy" with the pose expert runs it on the very episodes the shipped teacher had.
+        self.episode_filter = episode_filter or expert_field
         self.n_envs = int(n_envs)
         self.n_worlds = int(n_worlds)
         self.features = features
@@ -154,11 +167,18 @@ class SimVecEnv:
             if start is None:
                 continue
             if self.expert_field == "pose":
+                if self.episode_filter == "xy":
+                    fld = grid.field(goal, hw)
+                    sij = grid.cell(start[:2])
+                    c0 = float(fld[sij[1], sij[0]])
+                    if c0 >= expert.REACHABLE_MAX:
+                        continue
                 pf = pose_field.PoseField(grid, self.sim.packed.args(), w, goal, body, lim,
                                           self.margin_m + pose_field.SLACK_M)
-                c0 = pf.value(start)
-                if c0 >= pose_field.REACHABLE_MAX:
-                    continue
+                if self.episode_filter == "pose":
+                    c0 = pf.value(start)
+                    if c0 >= pose_field.REACHABLE_MAX:
+                        continue
                 self.fields[e] = pose_field.BLOCKED
                 self.fields[e, :, : pf.ny, : pf.nx] = pf.values
                 self.field_geo[e] = pf.geo
@@ -174,11 +194,32 @@ class SimVecEnv:
             self.limit_steps[e] = int(np.clip(3.0 * c0 / lim[0] / DT_S + 100, 200, 1000))
             self.t[e] = 0
             self._sample_sensor(e)
+            self.paths[e] = None
+            if self.goal_mode == "path" or (self.goal_mode == "mixed" and self.rng.random() < 0.5):
+                self._sample_path(e, grid, start, goal, hw)
             self.sim.reset([e], w, start[None], goal[None],
                            Body(lf, lr, 2.0 * hw, 0.4),
                            _limits(lim))
             return
         raise RuntimeError(f"could not sample a feasible episode in {SAMPLE_TRIES} tries (stage too hard for its bodies?)")
+
+    def _sample_path(self, e: int, grid, start: np.ndarray, goal: np.ndarray, hw: float) -> None:
+        from cerlp_vln.grid_search import path_cells
+
+        cells = path_cells(expert._step_cost(grid.esdf, hw, 0.3), grid.cell(start[:2]), grid.cell(goal), grid.res_m)
+        path = np.array([goal]) if cells is None else (grid.x0, grid.y0) + cells * grid.res_m
+        self.paths[e] = np.concatenate([path, [goal]])
+        self.lookahead_m[e] = self.rng.uniform(*self.lookahead_range_m)
+
+    def policy_goals(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """(k, 2) world-frame goals the policy is given: the goal, or the path's lookahead point."""
+        ids = np.arange(self.n_envs) if ids is None else np.asarray(ids)
+        goals = self.sim.goal[ids].copy()
+        if self.goal_mode != "final":
+            for k, e in enumerate(ids):
+                if self.paths[e] is not None:
+                    goals[k] = lookahead_point(self.paths[e], self.sim.pose[e, :2], self.lookahead_m[e], 0.0)[0]
+        return goals
 
     def _sample_sensor(self, e: int) -> None:
         mode = int(self.rng.choice(len(MODES), p=self.sensor_p)) if self.sensor_p[0] < 1.0 else 0
@@ -233,7 +274,8 @@ class SimVecEnv:
         if self.sensor_p[0] < 1.0:
             ranges = degrade(ranges, self.sensor_mode[sl], self.sensor_seen[sl], self.sensor_scale[sl], self.sensors,
                              self.lidar.range_max, self.rng)
-        pose, goal, vel = s.pose[sl], s.goal[sl], s.vel[sl]
+        pose, vel = s.pose[sl], s.vel[sl]
+        goal = self.policy_goals(ids)
         c, si = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         d = goal - pose[:, :2]
         goal_base = np.stack([c * d[:, 0] + si * d[:, 1], -si * d[:, 0] + c * d[:, 1]], axis=1)
