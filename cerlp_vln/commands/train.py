@@ -91,7 +91,8 @@ def _train(args: argparse.Namespace) -> int:
 
         env = SimVecEnv(cfg.imitation.n_envs, seed=cfg.seed, n_worlds=cfg.imitation.n_worlds,
                         allow_reverse=cfg.allow_reverse, features=cfg.features, margin_m=cfg.imitation.margin_m,
-                        history=cfg.network.history, **expert_env_kw(cfg.imitation))
+                        history=cfg.network.history, proximity_penalty=cfg.loop.proximity_penalty,
+                        proximity_margin_m=cfg.loop.proximity_margin_m, **expert_env_kw(cfg.imitation))
         summary = train(cfg, env, out, resume=args.resume, progress=progress, rerun=args.rerun,
                         init_actor=args.init_actor, minutes=args.minutes)
     summary["wall_s_this_call"] = time.perf_counter() - t0

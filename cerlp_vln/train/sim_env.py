@@ -78,7 +78,8 @@ class SimVecEnv:
                  kinds: dict[str, float] | None = None, margin_m: float = 0.03, fixed_bodies: np.ndarray | None = None,
                  fixed_limits: np.ndarray | None = None, expert_field: str = "xy", expert_holds: tuple[int, ...] = (),
                  history: int = 1, sensors: SensorMix = SensorMix(), goal_mode: str = "final",
-                 lookahead_m: tuple[float, float] = (1.0, 3.0), episode_filter: str | None = None):
+                 lookahead_m: tuple[float, float] = (1.0, 3.0), episode_filter: str | None = None,
+                 proximity_penalty: float = 0.0, proximity_margin_m: float = 0.1):
         """``expert_field``: ``xy``, the expert's point cost-to-go (the shipped policy's teacher), or
         ``pose``, its cost-to-go over poses of the real footprint with the margin (``train.pose_field``).
         ``expert_holds``: shorter holds (steps) of a candidate command the expert admits when braking
@@ -104,6 +105,9 @@ class SimVecEnv:
         # Which field decides that an episode is feasible (and its time limit): the expert's own by
         # default; "xy" with the pose expert runs it on the very episodes the shipped teacher had.
         self.episode_filter = episode_filter or expert_field
+        # SAC's grazing cost: -penalty * (1 - clearance / margin) per step while the footprint is
+        # closer than the margin to a lidar return (0: DRL-DCLP's reward exactly).
+        self.proximity_penalty, self.proximity_margin_m = float(proximity_penalty), float(proximity_margin_m)
         self.n_envs = int(n_envs)
         self.n_worlds = int(n_worlds)
         self.features = features
@@ -292,6 +296,10 @@ class SimVecEnv:
         cmd = self.commands(actions)
         res = self.sim.step(cmd[:, 0], cmd[:, 1])
         reward, terminated, reached = dclp_reward(self.d_prev, res.dist_to_goal, res.collided)
+        if self.proximity_penalty > 0:
+            clear = footprint_clearance(self.sim.ranges, self.sim.beam_c, self.sim.beam_s, self.sim.body)
+            graze = np.clip(1.0 - clear / self.proximity_margin_m, 0.0, 1.0) * ~terminated
+            reward = (reward - self.proximity_penalty * graze).astype(np.float32)
         self.t += 1
         truncated = (self.t >= self.limit_steps) & ~terminated
         obs = self._obs()
@@ -338,6 +346,15 @@ class SimVecEnv:
         if not self.allow_reverse:
             a[:, 0] = 2.0 * a[:, 0] - 1.0
         return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def footprint_clearance(ranges: np.ndarray, beam_c: np.ndarray, beam_s: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """(n,) distance (m) from each robot's rectangle to its nearest lidar return (lidar at the drive
+    centre facing forward, as ``JACKAL_LIDAR``); body (n, 3) [L_front, L_rear, W] as ``BatchedWorld``."""
+    x, y = ranges * beam_c, ranges * beam_s
+    ex = np.maximum(np.maximum(x - body[:, :1], -body[:, 1:2] - x), 0.0)
+    ey = np.maximum(np.abs(y) - 0.5 * body[:, 2:3], 0.0)
+    return np.hypot(ex, ey).min(axis=1)
 
 
 def _limits(lim: np.ndarray):

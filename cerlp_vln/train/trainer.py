@@ -49,6 +49,8 @@ class LoopConfig:
     episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
     save_replay: bool = True                                           # with each checkpoint (resume keeps data)
     critic_warmup_updates: int = field(default=0, metadata={"min": 0})   # critic-only updates (after --init-actor)
+    proximity_penalty: float = field(default=0.0, metadata={"min": 0.0})  # grazing cost per step (0: the paper's reward)
+    proximity_margin_m: float = field(default=0.1, metadata={"min": 0.0})  # ... while closer than this
     device: str = "cpu"
     torch_threads: int = field(default=2, metadata={"min": 1})
 

@@ -70,3 +70,42 @@ def test_seeded_runs_are_identical(tmp_path, free_space_env, tiny_curriculum):
     a = torch.load(tmp_path / "a" / "policy.pt", weights_only=True)
     b = torch.load(tmp_path / "b" / "policy.pt", weights_only=True)
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_sac_fine_tune_from_a_dagger_actor_with_the_grazing_cost_changes_the_actor(tmp_path):
+    """SAC from a saved (DAgger-style) actor in the real 2D simulator, with the proximity penalty:
+    the critic warms up first, then the actor moves away from its starting weights."""
+    import torch
+
+    from cerlp_vln.planning.dclp.network import Actor
+    from cerlp_vln.planning.dclp.policy import DclpConfig, load_actor, save_policy
+    from cerlp_vln.train.curriculum import CurriculumConfig, load_curriculum
+    from cerlp_vln.train.sim_env import SimVecEnv
+
+    net = NetworkConfig(point_widths=(16, 32), hidden=32, n_hidden=2)
+    torch.manual_seed(0)
+    init = save_policy(Actor(net), DclpConfig(network=net), tmp_path / "dagger" / "policy.pt", {"phase": "dagger"})
+    stage = load_curriculum().stages[0]
+    cfg = TrainConfig(seed=1, network=net, sac=SacConfig(batch_size=32),
+                      loop=LoopConfig(total_env_steps=240, warmup_env_steps=0, updates_per_step=0.25,
+                                      replay_capacity=2000, log_every_env_steps=80, checkpoint_every_env_steps=240,
+                                      episode_window=20, torch_threads=1, critic_warmup_updates=20,
+                                      proximity_penalty=1.0, proximity_margin_m=0.3),
+                      curriculum=CurriculumConfig(stages=(stage,), window_episodes=20))
+    env = SimVecEnv(4, seed=1, n_worlds=2, proximity_penalty=1.0, proximity_margin_m=0.3)
+    summary = train(cfg, env, tmp_path / "sac", progress=False, init_actor=str(init))
+    assert summary["updates"] > cfg.loop.critic_warmup_updates     # the actor was updated too
+    before, _, _ = load_actor(init)
+    after, _, _ = load_actor(tmp_path / "sac" / "policy.pt")
+    moved = [not torch.equal(a, b) for a, b in zip(before.state_dict().values(), after.state_dict().values())]
+    assert any(moved)
+
+
+def test_footprint_clearance_by_hand():
+    from cerlp_vln.train.sim_env import footprint_clearance
+
+    # Returns at 1.0 m ahead and 0.5 m to the left of a 0.4 x 0.4 body centred on the drive centre:
+    # 1.0 - 0.2 = 0.8 ahead, 0.5 - 0.2 = 0.3 to the left -> 0.3.
+    c = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    d = footprint_clearance(np.array([[1.0, 0.5]]), c[0], c[1], np.array([[0.2, 0.2, 0.4]]))
+    assert np.allclose(d, [0.3])
