@@ -105,6 +105,7 @@ class SimVecEnv:
         # Which field decides that an episode is feasible (and its time limit): the expert's own by
         # default; "xy" with the pose expert runs it on the very episodes the shipped teacher had.
         self.episode_filter = episode_filter or expert_field
+        self.n_filter_fallbacks = 0     # episodes the pose field could not find, drawn by the point field
         # SAC's grazing cost: -penalty * (1 - clearance / margin) per step while the footprint is
         # closer than the margin to a lidar return (0: DRL-DCLP's reward exactly).
         self.proximity_penalty, self.proximity_margin_m = float(proximity_penalty), float(proximity_margin_m)
@@ -159,7 +160,13 @@ class SimVecEnv:
     def _sample(self, e: int) -> None:
         """Draw world, body, limits, start, goal for env ``e`` until the body fits and can reach."""
         st = self.stage
-        for _ in range(SAMPLE_TRIES):
+        for attempt in range(2 * SAMPLE_TRIES):
+            # The pose field's test is stricter (the margin everywhere, the start included): in dense
+            # clutter with a wide body it can fail every try; then the point field decides, and the
+            # expert starts by leaving the margin band.
+            filt = self.episode_filter if attempt < SAMPLE_TRIES else "xy"
+            if attempt == SAMPLE_TRIES:
+                self.n_filter_fallbacks += 1
             w = int(self.rng.integers(self.n_worlds))
             kind, ep = self.episodes[w]
             grid = self.grids[w]
@@ -171,7 +178,7 @@ class SimVecEnv:
             if start is None:
                 continue
             if self.expert_field == "pose":
-                if self.episode_filter == "xy":
+                if filt == "xy":
                     fld = grid.field(goal, hw)
                     sij = grid.cell(start[:2])
                     c0 = float(fld[sij[1], sij[0]])
@@ -179,7 +186,7 @@ class SimVecEnv:
                         continue
                 pf = pose_field.PoseField(grid, self.sim.packed.args(), w, goal, body, lim,
                                           self.margin_m + pose_field.SLACK_M)
-                if self.episode_filter == "pose":
+                if filt == "pose":
                     c0 = pf.value(start)
                     if c0 >= pose_field.REACHABLE_MAX:
                         continue
@@ -205,7 +212,7 @@ class SimVecEnv:
                            Body(lf, lr, 2.0 * hw, 0.4),
                            _limits(lim))
             return
-        raise RuntimeError(f"could not sample a feasible episode in {SAMPLE_TRIES} tries (stage too hard for its bodies?)")
+        raise RuntimeError(f"could not sample a feasible episode in {2 * SAMPLE_TRIES} tries (stage too hard for its bodies?)")
 
     def _sample_path(self, e: int, grid, start: np.ndarray, goal: np.ndarray, hw: float) -> None:
         from cerlp_vln.grid_search import path_cells
