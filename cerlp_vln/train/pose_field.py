@@ -12,7 +12,7 @@ the robot standing still in front of such a gap, at a local minimum of the point
     blocked otherwise;
   * moves: forward and backward along the heading (the 16-direction lattice: (1, 0), (2, 1),
     (1, 1), ...; a knight move also checks the two cells it passes), and turning in place by one
-    heading step; a backward metre costs ``REVERSE_FACTOR`` forward ones, a radian of turning
+    heading step (the yaw halfway must not be blocked either: a wide body's corners sweep ~0.2 m); a backward metre costs ``REVERSE_FACTOR`` forward ones, a radian of turning
     ``v_max / w_max`` metres (the same time), a step near obstacles up to twice its length;
   * Dijkstra backwards from every heading of the cells within the goal radius.
 
@@ -49,11 +49,12 @@ _STEPS = np.array([(1, 0), (2, 1), (1, 1), (1, 2), (0, 1), (-1, 2), (-1, 1), (-2
 @numba.njit(cache=True)
 def _classify(w, x0, y0, res, nx, ny, lf, lr, hw, margin, esdf, e_x0, e_y0, e_res, circ, box, world_i, world_f,
               cell_start, cell_items):
-    """(K, ny, nx) int8: 0 free with the margin, 1 in the margin band, 2 blocked. The point
-    distance field prunes: beyond the grown rectangle's circumradius a cell is free at every
-    yaw; within the bare inscribed radius it is blocked at every yaw."""
-    K = _STEPS.shape[0]
-    out = np.zeros((K, ny, nx), dtype=np.int8)
+    """(2K, ny, nx) int8 at yaws k * pi / K: 0 free with the margin, 1 in the margin band, 2 blocked.
+    Even k are the lattice's headings; odd k lie halfway between two, to check the sweep of a turn.
+    The point distance field prunes: beyond the grown rectangle's circumradius a cell is free at
+    every yaw; within the bare inscribed radius it is blocked at every yaw."""
+    K2 = 2 * _STEPS.shape[0]
+    out = np.zeros((K2, ny, nx), dtype=np.int8)
     r_out = math.sqrt(max(lf, lr) ** 2 + hw ** 2) + margin
     r_in = min(min(lf, lr), hw)
     eny, enx = esdf.shape
@@ -67,11 +68,11 @@ def _classify(w, x0, y0, res, nx, ny, lf, lr, hw, margin, esdf, e_x0, e_y0, e_re
             if d > r_out:
                 continue
             if d < r_in:
-                for k in range(K):
+                for k in range(K2):
                     out[k, j, i] = 2
                 continue
-            for k in range(K):
-                th = k * 2.0 * math.pi / K
+            for k in range(K2):
+                th = k * 2.0 * math.pi / K2
                 if _collides(w, x, y, th, lf + margin, lr + margin, hw + margin, circ, box, world_i, world_f,
                              cell_start, cell_items):
                     if _collides(w, x, y, th, lf, lr, hw, circ, box, world_i, world_f, cell_start, cell_items):
@@ -82,8 +83,9 @@ def _classify(w, x0, y0, res, nx, ny, lf, lr, hw, margin, esdf, e_x0, e_y0, e_re
 
 
 @numba.njit(cache=True)
-def _dijkstra(state, soft, goal_i, goal_j, goal_r_cells, res, rot_cost):
-    """Backward Dijkstra over (K, ny, nx) states; soft (ny, nx) per-cell cost multipliers."""
+def _dijkstra(state, mid, soft, goal_i, goal_j, goal_r_cells, res, rot_cost):
+    """Backward Dijkstra over (K, ny, nx) states; mid (K, ny, nx) the yaw halfway to the next heading
+    (a turn k <-> k + 1 sweeps it: it must not be blocked); soft (ny, nx) per-cell cost multipliers."""
     K, ny, nx = state.shape
     n = K * ny * nx
     g = np.full(n, BLOCKED, dtype=np.float64)
@@ -130,7 +132,7 @@ def _dijkstra(state, soft, goal_i, goal_j, goal_r_cells, res, rot_cost):
                 heapq.heappush(heap, (c, p))
         for dk in (-1, 1):
             kk = (k + dk) % K
-            if state[kk, j, i] == 2:
+            if state[kk, j, i] == 2 or mid[k if dk > 0 else kk, j, i] == 2:
                 continue
             p = (kk * ny + j) * nx + i
             if closed[p]:
@@ -155,15 +157,16 @@ class PoseField:
         self.nx = int(math.floor((grid.nx - 1) * grid.res_m / res_m)) + 1
         self.ny = int(math.floor((grid.ny - 1) * grid.res_m / res_m)) + 1
         lf, lr, hw = (float(b) for b in body)
-        self.state = _classify(int(world_id), self.x0, self.y0, res_m, self.nx, self.ny, lf, lr, hw, float(margin_m),
-                               grid.esdf, grid.x0, grid.y0, grid.res_m, *sim_args)
+        both = _classify(int(world_id), self.x0, self.y0, res_m, self.nx, self.ny, lf, lr, hw, float(margin_m),
+                         grid.esdf, grid.x0, grid.y0, grid.res_m, *sim_args)
+        self.state, mid = np.ascontiguousarray(both[0::2]), np.ascontiguousarray(both[1::2])
         e = grid.esdf[:: int(round(res_m / grid.res_m)), :: int(round(res_m / grid.res_m))][: self.ny, : self.nx]
         e = e.astype(np.float64)
         soft = np.where(e < hw + SOFT_M, 1.0 + np.clip(hw + SOFT_M - e, 0.0, SOFT_M) / SOFT_M, 1.0)
         gi, gj = (int(v) for v in np.clip(np.floor((np.asarray(goal_xy) - (self.x0, self.y0)) / res_m + 0.5),
                                           0, [self.nx - 1, self.ny - 1]))
         self.rot_cost_m = float(limits[0] / limits[1]) * 2.0 * math.pi / N_HEADINGS
-        self.values = _dijkstra(self.state, np.ascontiguousarray(soft), gi, gj, goal_radius_m / res_m, res_m,
+        self.values = _dijkstra(self.state, mid, np.ascontiguousarray(soft), gi, gj, goal_radius_m / res_m, res_m,
                                 self.rot_cost_m)
 
     @property

@@ -63,3 +63,23 @@ def test_path_goals_are_lookahead_points(stage1):
     # BARN-like goals are ~10 m away; the policy's goal is 1-3 m along the path.
     assert np.all(env.sim.dist > 5.0)
     assert np.all(obs.state[:, 0] <= 3.0 + 0.1) and np.all(obs.state[:, 0] >= 0.9)
+
+
+def test_shipped_weights_drive_every_shipped_robot_for_100_seeded_steps(stage1):
+    from cerlp_vln.config import list_configs
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.planning.dclp.policy import SHIPPED_WEIGHTS, load_actor
+    from cerlp_vln.train.imitation import act_student
+
+    actor, _, _ = load_actor(SHIPPED_WEIGHTS)          # the one-frame network: history 1
+    embs = [load_embodiment(n) for n in list_configs("robots")]
+    bodies = np.array([[e.body.l_front, e.body.l_rear, e.body.width / 2] for e in embs], np.float32)
+    limits = np.array([[e.limits.v_max, e.limits.w_max, e.limits.a_v_max, e.limits.a_w_max] for e in embs], np.float32)
+    env = SimVecEnv(len(embs), seed=4, n_worlds=3, fixed_bodies=bodies, fixed_limits=limits)
+    env.set_stage(stage1)
+    obs = env.reset(4)
+    for _ in range(100):
+        a = act_student(actor, obs)
+        assert np.isfinite(a).all() and np.all(np.abs(a) <= 1.0)
+        obs = env.step(a).obs
+        assert np.isfinite(obs.ranges).all() and np.isfinite(obs.state).all()
