@@ -279,7 +279,7 @@ def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, 
                     best, best_v, best_w = c, vd, wd
             elif safe > fb_steps or (safe == fb_steps and c < fb_cost):
                 fb_steps, fb_cost, fb_v, fb_w = safe, c, vd, wd
-    return best < np.inf, best_v, best_w, fb_v, fb_w
+    return best < np.inf, best_v, best_w, fb_v, fb_w, best
 
 
 @numba.njit(cache=True, parallel=True)
@@ -301,13 +301,19 @@ def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_g
         geo = field_geo[e]
         w_id = env_world[e]
         hw_e = heading_w if fields.shape[1] == 1 else 0.0
-        found, v, w, fv, fw = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, horizon[e],
-                                        hold_steps, dt, margin_m, hw_e, circ, box, world_i, world_f, cell_start,
-                                        cell_items)
-        if not found and margin_m > 0.0:
-            found, v, w, fv, fw = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
-                                            horizon[e], hold_steps, dt, 0.0, hw_e, circ, box, world_i, world_f,
-                                            cell_start, cell_items)
+        found, v, w, fv, fw, c = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
+                                           horizon[e], hold_steps, dt, margin_m, hw_e, circ, box, world_i, world_f,
+                                           cell_start, cell_items)
+        # Standing still is always admissible; when nothing else is, with the margin, and the robot is
+        # at rest, the margin blocks the way (a gap barely wider than body + margin): judge again bare.
+        at_rest = abs(vel[e, 0]) < 1e-3 and abs(vel[e, 1]) < 1e-3
+        idle = found and abs(v) < 1e-9 and abs(w) < 1e-9 and at_rest
+        if (not found or idle) and margin_m > 0.0:
+            found2, v2, w2, fv, fw, c2 = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
+                                                   horizon[e], hold_steps, dt, 0.0, hw_e, circ, box, world_i,
+                                                   world_f, cell_start, cell_items)
+            if found2 and (not found or c2 < c - 0.01):
+                found, v, w = True, v2, w2
         if found:
             out[e, 0], out[e, 1] = v, w
         else:
