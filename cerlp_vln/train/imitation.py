@@ -48,6 +48,7 @@ class WorldMix:
     corridor: float = field(default=0.1, metadata={"min": 0.0})
     gaps: float = field(default=0.1, metadata={"min": 0.0})
     rooms: float = field(default=0.0, metadata={"min": 0.0})     # furnished rooms (sim.rooms), seeds >= 10000
+    apartments: float = field(default=0.0, metadata={"min": 0.0})  # 2-4 rooms and doorways (sim.apartments), same seeds
 
     def weights(self) -> dict[str, float]:
         return {k: v for k, v in dataclasses.asdict(self).items() if v > 0}

@@ -47,7 +47,22 @@ def make_world(kind: str, seed: int, difficulty: float, widest_m: float):
     nominal = Body(0.3, 0.3, widest_m, 0.4)
     if kind == "rooms":
         return furnished_room(seed, difficulty, widest_m)
+    if kind == "apartments":
+        return apartment(seed, difficulty, widest_m)
     return procedural.episode(kind, seed, difficulty, nominal)
+
+
+def apartment(seed: int, difficulty: float, widest_m: float) -> procedural.Episode:
+    """An apartment of ``sim.apartments`` (seed ``ROOM_SEED0 + seed``): 2-4 rooms joined by doorways
+    of the widest body + 0.1 m (hard) to + 0.7 m (easy), as a robot of a random height collides."""
+    from cerlp_vln.sim import apartments, rooms
+
+    rng = np.random.default_rng([seed, 8])
+    door = widest_m + 0.1 + (1.0 - difficulty) * 0.6
+    room = apartments.generate_apartment(ROOM_SEED0 + seed % 1_000_000_000, door_width_m=door)
+    spec = rooms.collision_world(room, float(rng.uniform(0.3, 0.8)), 0.05)
+    spec = type(spec)(spec.circles, spec.boxes, name=f"train_apartment_{ROOM_SEED0 + seed % 1_000_000_000}")
+    return procedural.Episode(spec, np.array(room.start_pose), np.array(room.start_pose[:2]))
 
 
 def furnished_room(seed: int, difficulty: float, widest_m: float) -> procedural.Episode:
@@ -66,7 +81,7 @@ def furnished_room(seed: int, difficulty: float, widest_m: float) -> procedural.
         x = lx * rng.uniform(0.35, 0.65)
         c = rng.uniform(door / 2 + 0.1, ly - door / 2 - 0.1)
         boxes = np.concatenate([boxes, [wall(x, 0.0, x, c - door / 2), wall(x, c + door / 2, x, ly)]])
-    spec = WorldSpec(spec.circles, boxes, name=f"train_room_{ROOM_SEED0 + seed}")
+    spec = WorldSpec(spec.circles, boxes, name=f"train_room_{ROOM_SEED0 + seed % 1_000_000_000}")
     return procedural.Episode(spec, np.array(room.start_pose), np.array([lx / 2, ly / 2]))
 
 
@@ -245,12 +260,12 @@ class SimVecEnv:
         if kind == "barn_like":
             start = np.array([r.uniform(-3.6, -0.9), r.uniform(1.0, 4.0), r.uniform(0.8, 2.3)])
             goal = np.array([r.uniform(-4.0, -0.5), r.uniform(10.5, 14.0)])
-        elif kind in ("clutter", "rooms"):
+        elif kind in ("clutter", "rooms", "apartments"):
             x0, y0, x1, y1 = ep.world.bounds()
             lo, hi = np.array([x0 + 0.5, y0 + 0.5]), np.array([x1 - 0.5, y1 - 0.5])
             start = np.r_[r.uniform(lo, hi), r.uniform(-math.pi, math.pi)]
             goal = r.uniform(lo, hi)
-            if np.hypot(*(goal - start[:2])) < (3.0 if kind == "clutter" else 2.0):
+            if np.hypot(*(goal - start[:2])) < (2.0 if kind == "rooms" else 3.0):
                 return None, None
         else:
             start = ep.start + np.r_[r.uniform(-0.3, 0.3, 2), r.uniform(-0.4, 0.4)]

@@ -110,7 +110,7 @@ imitation:
   margin_m: 0.08                # the expert keeps 8 cm from everything: the student learns to keep distance
   expert_field: pose
   expert_holds: [3, 6, 10]
-  worlds: {barn_like: 0.35, clutter: 0.25, corridor: 0.1, gaps: 0.1, rooms: 0.2}   # rooms: seeds >= 10000
+  worlds: {barn_like: 0.35, clutter: 0.2, corridor: 0.1, gaps: 0.1, rooms: 0.15, apartments: 0.1}   # seeds >= 10000
   sensors:                      # camera-derived scans (train/camera_scan.py) in 60% of episodes
     lidar: 0.4
     camera_lidar: 0.3           # Jackal: 75 deg front camera + lidar elsewhere

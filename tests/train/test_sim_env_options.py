@@ -13,12 +13,14 @@ def stage1():
     return load_curriculum().stages[1]
 
 
-def test_furnished_rooms_are_training_seeds_and_run(stage1):
-    env = SimVecEnv(4, seed=1, n_worlds=3, kinds={"rooms": 1.0})
+@pytest.mark.parametrize("kind", ["rooms", "apartments"])
+def test_furnished_rooms_are_training_seeds_and_run(stage1, kind):
+    env = SimVecEnv(4, seed=1, n_worlds=3, kinds={kind: 1.0})
     env.set_stage(stage1)
     obs = env.reset(1)
     names = [ep.world.name for _, ep in env.episodes]
-    assert all(n.startswith("train_room_") and int(n.rsplit("_", 1)[1]) >= ROOM_SEED0 for n in names)
+    prefix = "train_room_" if kind == "rooms" else "train_apartment_"
+    assert all(n.startswith(prefix) and int(n.rsplit("_", 1)[1]) >= ROOM_SEED0 for n in names)
     for _ in range(5):
         res = env.step(env.expert_actions())
     assert np.isfinite(res.obs.ranges).all() and np.isfinite(obs.state).all()
