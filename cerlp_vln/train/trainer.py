@@ -49,6 +49,8 @@ class LoopConfig:
     episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
     save_replay: bool = True                                           # with each checkpoint (resume keeps data)
     critic_warmup_updates: int = field(default=0, metadata={"min": 0})   # critic-only updates (after --init-actor)
+    proximity_penalty: float = field(default=0.0, metadata={"min": 0.0})  # grazing cost per step (0: the paper's reward)
+    proximity_margin_m: float = field(default=0.1, metadata={"min": 0.0})  # ... while closer than this
     device: str = "cpu"
     torch_threads: int = field(default=2, metadata={"min": 1})
 
@@ -105,7 +107,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
         raise ConfigError(str(ckpt_path), None, "resume asked for, but there is no checkpoint here")
 
     agent = Sac(cfg.network, cfg.sac, seed=cfg.seed, device=loop.device)
-    buffer = ReplayBuffer(loop.replay_capacity, cfg.features.n_sectors, seed=cfg.seed + 2)
+    buffer = ReplayBuffer(loop.replay_capacity, cfg.features.n_sectors, seed=cfg.seed + 2, history=cfg.network.history)
     curriculum = Curriculum(cfg.curriculum)
     rng = np.random.default_rng(cfg.seed + 3)                 # warm-up actions
     env_steps, owed, n_resets = 0, 0.0, 0
