@@ -127,9 +127,9 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
             n_ticks = int(round(cfg.max_time_s / cfg.control_period_s))
             for tick in range(n_ticks):
                 t = tick * cfg.control_period_s
-                # Segmentation (for the oracle) only of the scored camera, only when a decision is due.
-                seg_cam = nav.high_level.camera.name if nav.decision_due(t) else None
-                frames = {c.name: scene.render(tuple(pose), c, segmentation=c.name == seg_cam)
+                # Segmentation (for the oracle) only of the scored cameras, only when a decision is due.
+                seg_cams = {c.name for c in nav.high_level.cameras} if nav.decision_due(t) else set()
+                frames = {c.name: scene.render(tuple(pose), c, segmentation=c.name in seg_cams)
                           for c in embodiment.cameras}
                 inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])),
                                 rgb={k: f[0] for k, f in frames.items()}, depth_m={k: f[1] for k, f in frames.items()},

@@ -24,6 +24,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
 from cerlp_vln.geometry import se2_to_base, se2_to_world, wrap_angle
+from cerlp_vln.mapping.frontiers import lookahead_point
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
@@ -96,10 +97,12 @@ class Navigator:
         self.reached = False
         self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
+        self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
 
     def reset(self) -> None:
         self.planner.reset()
         self.goal_world = None
+        self.path_world = None
         self.reached = False
         self._vln = False
         self._next_decision_s = -math.inf
@@ -111,6 +114,7 @@ class Navigator:
     def set_goal_world(self, goal_xy: np.ndarray) -> None:
         """Point-to-point mode: drive to this world-frame goal (ends VLN mode: the high level stops deciding)."""
         self.goal_world = np.asarray(goal_xy, dtype=float).reshape(2)
+        self.path_world = None
         self.reached = False
         self._vln = False
 
@@ -120,6 +124,7 @@ class Navigator:
             raise ValueError("this navigator has no high-level planner (VLN mode)")
         self.reached = False
         self.goal_world = None
+        self.path_world = None
         self._vln = True
         self._next_decision_s = -math.inf
         return self.high_level.set_instruction(instruction)
@@ -164,14 +169,22 @@ class Navigator:
         t2 = time.perf_counter()
         timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         hl_step = None
+        if self.high_level is not None and self._vln and not self.reached:
+            self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
         if self.decision_due(inp.time_s):
             cam = self.high_level.camera.name
             if cam in inp.rgb:
-                hl_step = self.high_level.step(inp.rgb[cam], inp.pose_world, inp.segmentation.get(cam))
+                hl_step = self.high_level.step_views(inp.rgb, inp.pose_world, inp.segmentation, scan)
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
-                self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
+                self.path_world = hl_step.path_world
+                if self.path_world is None:
+                    self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
                 self.reached = hl_step.reached
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
+        if self.path_world is not None and self._vln:
+            # Follow the A* path to the frontier: the local planner gets a reachable point on it.
+            self.goal_world = lookahead_point(self.path_world, inp.pose_world,
+                                              self.high_level.cfg.explore.lookahead_m)
         t3 = time.perf_counter()
         cmd, status, safety = (0.0, 0.0), "ok", None
         if self.goal_world is None:

@@ -11,9 +11,10 @@ from pathlib import Path
 
 from cerlp_vln.config import apply_overrides, from_dict, load_yaml, positive, resolve_config
 from cerlp_vln.errors import ConfigError
+from cerlp_vln.vln.explore import ExploreConfig
 from cerlp_vln.vln.rules import LookAroundConfig, RulesConfig, StopConfig
 
-POLICIES = ("paper", "look_around")
+POLICIES = ("paper", "look_around", "explore")
 
 
 @dataclass(frozen=True)
@@ -42,13 +43,14 @@ class VlnConfig:
     prompts: str = "default"            # prompt set name or path
     camera: str = "front"               # camera whose image is scored
     decision_rate_hz: float = field(default=1.0, metadata=positive())
-    policy: str = "paper"               # paper | look_around
+    policy: str = "paper"               # paper | look_around | explore
     # Ours (0 = the paper): pull a decision's goal back to this far in front of the first obstacle
     # the scan shows along its heading, so the local planner is never sent into a wall or an object.
     goal_clearance_m: float = field(default=0.0, metadata={"min": 0.0})
     rules: RulesConfig = RulesConfig()
     stop: StopConfig = StopConfig()
     look_around: LookAroundConfig = LookAroundConfig()
+    explore: ExploreConfig = ExploreConfig()
     clip: ClipConfig = ClipConfig()
     oracle: OracleConfig = OracleConfig()
 

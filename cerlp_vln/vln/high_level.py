@@ -7,12 +7,16 @@ world-frame goal to the local planner every tick in between.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from cerlp_vln.embodiment import Camera
+from cerlp_vln.errors import InputError
+from cerlp_vln.geometry import wrap_angle
+from cerlp_vln.scan import Scan
 from cerlp_vln.vln.config import VlnConfig
+from cerlp_vln.vln.explore import EpisodeMemory, camera_wedges, side_command
 from cerlp_vln.vln.instruction import Target, parse_instruction
 from cerlp_vln.vln.prompts import PromptSet, load_prompts
 from cerlp_vln.vln.rules import HighLevelCommand, StopRule, make_policy, region_headings_rad
@@ -23,27 +27,45 @@ from cerlp_vln.vln.scorer import RegionScorer, RegionScores, make_scorer
 class HighLevelStep:
     """One decision: the command (base frame at decision time), its goal in the world frame,
     whether the stop rule fired, and the scores with their label (print it: it says when the
-    scores are privileged or from random weights)."""
+    scores are privileged or from random weights). The policy ``explore`` also gives every
+    camera's scores, the A* path to a chosen frontier (the navigator follows it) and the
+    frontiers it chose from."""
 
     command: HighLevelCommand
     goal_world: np.ndarray   # (2,) m
     reached: bool
-    scores: RegionScores
+    scores: RegionScores     # the front (configured) camera's
     policy: str
+    views: dict[str, RegionScores] = field(default_factory=dict)   # camera -> scores (explore)
+    path_world: np.ndarray | None = None    # (k, 2) path to the goal (rule "frontier")
+    frontiers: tuple = ()                   # mapping.frontiers.Frontier, reachable ones
 
 
 class HighLevelPlanner:
-    """Scorer + region headings + policy + stop rule, for one camera."""
+    """Scorer + region headings + policy + stop rule; the ``explore`` policy scores every camera
+    in ``cameras`` (the configured one first) and keeps the episode's map (``observe``)."""
 
-    def __init__(self, cfg: VlnConfig, camera: Camera, scorer: RegionScorer, prompts: PromptSet | None = None):
+    def __init__(self, cfg: VlnConfig, camera: Camera, scorer: RegionScorer, prompts: PromptSet | None = None,
+                 cameras: tuple[Camera, ...] = (), body_width_m: float = 0.5, all_beams_seen: bool = False):
         self.cfg = cfg
         self.camera = camera
         self.scorer = scorer
         self.prompts = prompts if prompts is not None else load_prompts(cfg.prompts)
         self.headings_rad = region_headings_rad(camera)
-        self.policy = make_policy(cfg.policy, cfg.rules, cfg.look_around)
+        self.policy = make_policy(cfg.policy if cfg.policy != "explore" else "paper", cfg.rules, cfg.look_around)
         self.stop_rule = StopRule(cfg.stop)
         self.target: Target | None = None
+        others = tuple(c for c in cameras if c.name != camera.name)
+        # The cameras each decision scores: the configured one, and with ``explore`` every other.
+        self.cameras = (camera, *others) if cfg.policy == "explore" else (camera,)
+        self._headings = {c.name: region_headings_rad(c) for c in self.cameras}
+        self._center_wedge = camera_wedges(camera)
+        self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen)
+                       if cfg.policy == "explore" else None)
+
+    @property
+    def policy_name(self) -> str:
+        return self.cfg.policy
 
     @classmethod
     def from_config(cls, cfg: VlnConfig, camera: Camera, **scorer_kwargs: object) -> "HighLevelPlanner":
@@ -56,7 +78,7 @@ class HighLevelPlanner:
         return cls(cfg, camera, make_scorer(cfg.scorer, **kwargs), prompts)
 
     def set_instruction(self, instruction: str) -> Target:
-        """Parse a new instruction; the policy and the stop rule start afresh."""
+        """Parse a new instruction; the policy, the stop rule and the map start afresh."""
         self.target = parse_instruction(instruction, self.prompts)
         self.reset()
         return self.target
@@ -64,12 +86,67 @@ class HighLevelPlanner:
     def reset(self) -> None:
         self.policy.reset()
         self.stop_rule.reset()
+        if self.memory is not None:
+            self.memory.reset()
 
-    def step(self, rgb: np.ndarray, pose_world: np.ndarray, segmentation: np.ndarray | None = None) -> HighLevelStep:
-        """One decision from the camera image and the robot pose (x, y, yaw) in the world frame."""
+    def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
+        """Every tick: the fused scan into the episode map (a no-op without one)."""
+        if self.memory is not None:
+            self.memory.observe(scan, pose_world)
+
+    def center_range_m(self, scan: Scan | None) -> float | None:
+        """Median scan range over the configured camera's center wedge (None without a scan)."""
+        if scan is None:
+            return None
+        e = self._center_wedge.edges_rad
+        off = wrap_angle(scan.grid.angles() - 0.5 * (e[1] + e[2]))
+        r = scan.ranges[np.abs(off) <= 0.5 * abs(wrap_angle(e[1] - e[2]))]
+        return float(np.median(r)) if r.size else None
+
+    def step(self, rgb: np.ndarray, pose_world: np.ndarray, segmentation: np.ndarray | None = None,
+             scan: Scan | None = None) -> HighLevelStep:
+        """One decision from the configured camera's image and the robot pose (x, y, yaw) in the world frame."""
+        return self.step_views({self.camera.name: rgb}, pose_world,
+                               {} if segmentation is None else {self.camera.name: segmentation}, scan)
+
+    def step_views(self, rgb: dict[str, np.ndarray], pose_world: np.ndarray,
+                   segmentation: dict[str, np.ndarray] | None = None, scan: Scan | None = None) -> HighLevelStep:
+        """One decision from the images of ``self.cameras`` (those present; the configured one
+        must be), all scored in one scorer call."""
         if self.target is None:
             raise RuntimeError("set_instruction() before step()")
-        scores = self.scorer.score(rgb, self.target, segmentation)
-        cmd = self.policy.decide(scores.scores, self.headings_rad)
-        reached = self.stop_rule.update(cmd)
-        return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, scores, self.policy.name)
+        segmentation = segmentation or {}
+        names = [c.name for c in self.cameras if c.name in rgb]
+        if self.camera.name not in names:
+            raise InputError(f"no image of the high-level camera {self.camera.name!r} (have: {sorted(rgb)})")
+        scored = self.scorer.score_batch([rgb[n] for n in names], self.target,
+                                         [segmentation.get(n) for n in names])
+        views = dict(zip(names, scored))
+        front = views[self.camera.name]
+        cmd = self.policy.decide(front.scores, self.headings_rad)
+        reached = self.stop_rule.update(cmd, self.center_range_m(scan) if self.cfg.stop.max_depth_m else None)
+        if self.memory is None or cmd.rule != "explore":
+            # The paper's decision, exactly, whenever its rules see the target (S_max > s_turn).
+            return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, front, self.cfg.policy, views)
+        return self._explore(cmd, views, pose_world, scan, reached)
+
+    def _explore(self, cmd: HighLevelCommand, views: dict[str, RegionScores], pose_world: np.ndarray,
+                 scan: Scan | None, reached: bool) -> HighLevelStep:
+        mem = self.memory
+        if mem.grid is None:
+            if scan is None:
+                raise RuntimeError("the explore policy needs the scan: observe() it or pass it to step()")
+            mem.observe(scan, pose_world)
+        for name, sc in views.items():
+            if scan is not None:
+                mem.write_scores(name, sc.scores, pose_world, scan)
+        front = views[self.camera.name]
+        if mem.cfg.side_cameras:
+            sides = [(views[n].scores.max(), n) for n in views if n != self.camera.name]
+            for _, name in sorted(sides, reverse=True):
+                side = side_command(views[name].scores, self._headings[name], self.cfg.rules)
+                if side is not None:
+                    return HighLevelStep(side, side.goal_world(pose_world), reached, front, "explore", views)
+        choice = mem.choose(pose_world, cmd, self.cfg.rules)
+        return HighLevelStep(choice.command, choice.goal_world, reached, front, "explore", views,
+                             choice.path_world, choice.frontiers)

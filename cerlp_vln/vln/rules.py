@@ -62,6 +62,10 @@ class StopConfig:
 
     k: int = field(default=3, metadata={"min": 1})
     threshold: float = field(default=0.80, metadata={"min": 0.0, "max": 1.0})
+    # Ours (None = the paper): also require the range measured in the center region (the median
+    # of the scan over its wedge) within this, so a large target filling the view from afar does
+    # not end the episode.
+    max_depth_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
 
 
 @dataclass(frozen=True)
@@ -253,7 +257,8 @@ class StopRule:
     """The paper's stop rule, stateful: ``update(cmd)`` is True once the target counts as reached.
 
     Reached when the best region is the center and S_max > threshold (strict: "exceeds") for
-    ``k`` consecutive decisions; any other decision resets the count.
+    ``k`` consecutive decisions; any other decision resets the count. With ``max_depth_m`` (ours)
+    a decision counts only when ``center_range_m`` is given and within it.
     """
 
     def __init__(self, cfg: StopConfig = StopConfig()):
@@ -263,8 +268,9 @@ class StopRule:
     def reset(self) -> None:
         self.count = 0
 
-    def update(self, cmd: HighLevelCommand) -> bool:
-        if cmd.best_region == REGIONS[_CENTER] and cmd.s_max > self.cfg.threshold:
+    def update(self, cmd: HighLevelCommand, center_range_m: float | None = None) -> bool:
+        near = self.cfg.max_depth_m is None or (center_range_m is not None and center_range_m <= self.cfg.max_depth_m)
+        if cmd.best_region == REGIONS[_CENTER] and cmd.s_max > self.cfg.threshold and near:
             self.count += 1
         else:
             self.count = 0

@@ -70,6 +70,15 @@ class RegionScorer(abc.ABC):
             segmentation: (H, W) integer segment ids; only privileged scorers use it.
         """
 
+    def score_batch(self, rgbs: list[np.ndarray], target: Target,
+                    segmentations: list[np.ndarray | None] | None = None) -> list[RegionScores]:
+        """Scores of several images (one per camera) in one call; the same as ``score`` on each.
+        Scorers with a model batch all crops into one forward pass (``ClipScorer``)."""
+        segs = segmentations if segmentations is not None else [None] * len(rgbs)
+        if len(segs) != len(rgbs):
+            raise InputError(f"{len(rgbs)} images but {len(segs)} segmentations")
+        return [self.score(rgb, target, seg) for rgb, seg in zip(rgbs, segs)]
+
 
 def check_rgb(rgb: np.ndarray) -> np.ndarray:
     """An (H, W, 3) uint8 array with W >= 3, or an InputError naming what is wrong."""

@@ -1,0 +1,125 @@
+"""Frontiers of an occupancy grid (Yamauchi 1997): free cells next to unknown ones, clustered,
+kept only where the body can get to them.
+
+Reachability is decided on the grid inflated by half the body's width (a cell closer than that
+to an occupied cell cannot hold the drive centre), by one Dijkstra from the robot's cell over
+free cells; a frontier cluster narrower than the body (its extent across the cells) is dropped,
+as is one with no reachable cell. The same cost grid gives the A* path to the chosen frontier.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from cerlp_vln.grid_search import cost_to_go, path_cells
+from cerlp_vln.mapping.occupancy import OccupancyGrid
+
+
+@dataclass(frozen=True)
+class FrontierConfig:
+    """Frontier extraction and the path cost (values ours)."""
+
+    min_size_cells: int = field(default=3, metadata={"min": 1})   # smaller clusters are noise
+    clearance_m: float = field(default=0.05, metadata={"min": 0.0})  # inflation beyond half the body width
+    near_cost: float = field(default=4.0, metadata={"min": 0.0})  # extra cost per cell next to the inflated zone ...
+    near_m: float = field(default=0.25, metadata={"min": 0.0})    # ... out to this far beyond it (paths keep off walls)
+
+
+@dataclass(frozen=True)
+class Frontier:
+    """One reachable frontier cluster: the cell of it nearest the robot by path, in the world."""
+
+    goal_xy: np.ndarray       # (2,) world frame, the cluster's cell of least path cost (m)
+    path_m: float             # path cost to it (m, weighted near walls)
+    size: int                 # cells in the cluster
+    extent_m: float           # largest extent of the cluster (m)
+    cells: np.ndarray         # (k, 2) cells (i, j) of the cluster
+
+
+def traversal_cost(grid: OccupancyGrid, half_width_m: float, cfg: FrontierConfig,
+                   robot_xy: np.ndarray) -> np.ndarray:
+    """(ny, nx) entry cost: 1 on free cells clear of obstacles, more near them, inf elsewhere.
+
+    Cells within ``half_width_m + clearance_m`` of an occupied cell are walls; the footprint of
+    the robot's own position is cleared (it stands there: a scan cannot see under itself)."""
+    res = grid.resolution_m
+    dist_m = ndimage.distance_transform_edt(~grid.occupied()) * res
+    inflate_m = half_width_m + cfg.clearance_m
+    cost = np.where(grid.free(), 1.0, np.inf)
+    if cfg.near_m > 0:
+        near = (dist_m > inflate_m) & (dist_m < inflate_m + cfg.near_m)
+        cost[near] += cfg.near_cost * (1.0 - (dist_m[near] - inflate_m) / cfg.near_m)
+    cost[dist_m <= inflate_m] = np.inf
+    rc = grid.cell(robot_xy)
+    r = int(np.ceil(half_width_m / res))
+    j0, j1 = max(rc[1] - r, 0), min(rc[1] + r + 1, grid.shape[0])
+    i0, i1 = max(rc[0] - r, 0), min(rc[0] + r + 1, grid.shape[1])
+    jj, ii = np.mgrid[j0:j1, i0:i1]
+    disk = (ii - rc[0]) ** 2 + (jj - rc[1]) ** 2 <= r * r
+    block = cost[j0:j1, i0:i1]
+    block[disk & ~grid.occupied()[j0:j1, i0:i1]] = 1.0
+    if grid.inside(rc):
+        cost[rc[1], rc[0]] = 1.0
+    return cost
+
+
+def frontier_cells(grid: OccupancyGrid) -> np.ndarray:
+    """(ny, nx) mask of free cells with an unknown 4-neighbour."""
+    unknown = grid.unknown()
+    near_unknown = ndimage.binary_dilation(unknown, structure=ndimage.generate_binary_structure(2, 1))
+    return grid.free() & near_unknown & ~unknown
+
+
+def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: float,
+                   cfg: FrontierConfig = FrontierConfig()) -> tuple[list[Frontier], np.ndarray]:
+    """Reachable frontier clusters no narrower than the body, nearest (by path) first, and the
+    traversal cost grid they were judged on."""
+    cost = traversal_cost(grid, 0.5 * body_width_m, cfg, robot_xy)
+    start = grid.cell(robot_xy)
+    if not grid.inside(start):
+        return [], cost
+    labels, n = ndimage.label(frontier_cells(grid), structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        return [], cost
+    dist = cost_to_go(np.where(np.isfinite(cost), cost, np.inf), start, grid.resolution_m)
+    res = grid.resolution_m
+    out = []
+    for lab, sl in enumerate(ndimage.find_objects(labels), start=1):
+        jj, ii = np.nonzero(labels[sl] == lab)
+        jj, ii = jj + sl[0].start, ii + sl[1].start
+        if len(ii) < cfg.min_size_cells:
+            continue
+        extent_m = res * float(np.hypot(ii.max() - ii.min() + 1, jj.max() - jj.min() + 1))
+        if extent_m < body_width_m:
+            continue   # an opening narrower than the body: the robot cannot go through it
+        d = dist[jj, ii]
+        k = int(np.argmin(d))
+        if not np.isfinite(d[k]):
+            continue
+        cells = np.stack([ii, jj], axis=1)
+        out.append(Frontier(grid.center_world(cells[k]), float(d[k]), len(ii), extent_m, cells))
+    out.sort(key=lambda f: f.path_m)
+    return out, cost
+
+
+def plan_path(grid: OccupancyGrid, cost: np.ndarray, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray | None:
+    """(k, 2) world path of cell centres from start to goal by A* on ``cost``, or None."""
+    s, g = grid.cell(start_xy), grid.cell(goal_xy)
+    if not (grid.inside(s) and grid.inside(g)):
+        return None
+    cells = path_cells(cost, s, g, grid.resolution_m)
+    return None if cells is None else grid.center_world(cells)
+
+
+def lookahead_point(path_world: np.ndarray, xy: np.ndarray, lookahead_m: float) -> np.ndarray:
+    """The point ``lookahead_m`` along ``path_world`` past its point nearest ``xy`` (its end when
+    closer): the local planner's goal while it follows the path."""
+    path = np.asarray(path_world, dtype=float)
+    k = int(np.argmin(np.linalg.norm(path - np.asarray(xy)[:2], axis=1)))
+    seg = np.linalg.norm(np.diff(path[k:], axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(seg)])
+    m = int(np.searchsorted(along, lookahead_m))
+    return path[min(k + m, len(path) - 1)].copy()

@@ -1,0 +1,137 @@
+"""Policy ``explore`` (ours, not the paper's): the paper's rules whenever they see the target,
+and otherwise the frontier of the episode map that is worth most, reached along an A* path.
+
+The paper leaves search open ("otherwise d_cmd = 3 m straight ahead"). Here, as VLFM
+(Yokoyama et al. 2024) and the modular ObjectNav of Gervet et al. (2023) do:
+
+1. the front camera's scores go through the paper's rules; when S_max > s_turn the decision is
+   the paper's, unchanged (and the stop rule is the paper's, on the same scores);
+2. else, when another camera (DMR1 has three) sees the target above s_turn, head for that
+   region with the paper's distance rules (rule ``side``);
+3. else, the goal is the reachable frontier of largest ``value_weight * value - distance_weight
+   * path_m`` (value: the value map's best cell on the frontier), reached along an A* path on
+   the occupancy grid inflated by half the body width (rule ``frontier``); the navigator hands
+   the local planner a point ``lookahead_m`` along that path, refreshed every tick;
+4. with no reachable frontier left, the paper's exploring step (rule ``explore``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cerlp_vln.embodiment import Camera
+from cerlp_vln.geometry import se2_to_base
+from cerlp_vln.mapping.frontiers import Frontier, FrontierConfig, find_frontiers, plan_path
+from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
+from cerlp_vln.mapping.value_map import CameraWedges, ValueMap, ValueMapConfig
+from cerlp_vln.scan import Scan
+from cerlp_vln.vln.rules import HighLevelCommand, RulesConfig, paper_command
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    """Settings of the ``explore`` policy (values ours)."""
+
+    value_weight: float = field(default=4.0, metadata={"min": 0.0})       # utility per unit of value ...
+    distance_weight: float = field(default=0.25, metadata={"min": 0.0})   # ... against this per m of path
+    min_goal_m: float = field(default=0.6, metadata={"min": 0.0})         # nearer frontiers count as visited
+    lookahead_m: float = field(default=1.0, metadata={"min": 0.0, "exclusive_min": True})
+    side_cameras: bool = True       # head for a side camera's sighting above s_turn
+    occupancy: OccupancyConfig = OccupancyConfig()
+    frontiers: FrontierConfig = FrontierConfig()
+    value: ValueMapConfig = ValueMapConfig()
+
+
+def camera_wedges(camera: Camera) -> CameraWedges:
+    """The camera's optical-axis yaw and its three regions' bearing edges, in the base frame (the
+    rays through the principal row at the image's column edges 0, W/3, 2W/3, W)."""
+    k = camera.intrinsics
+    x = np.array([round(n * k.width / 3) for n in range(4)], dtype=float) - 0.5
+    rays = np.stack([(x - k.cx) / k.fx, np.zeros(4), np.ones(4)], axis=1) @ camera.base_from_optical[:3, :3].T
+    axis = np.array([0.0, 0.0, 1.0]) @ camera.base_from_optical[:3, :3].T
+    return CameraWedges(math.atan2(axis[1], axis[0]), np.arctan2(rays[:, 1], rays[:, 0]))
+
+
+def coverage_mask(angles_rad: np.ndarray, cameras: tuple[Camera, ...]) -> np.ndarray:
+    """(bins,) whether some camera's horizontal field of view holds each scan bearing."""
+    out = np.zeros(len(angles_rad), dtype=bool)
+    for cam in cameras:
+        w = camera_wedges(cam)
+        off = (np.asarray(angles_rad) - w.axis_yaw_rad + np.pi) % (2 * np.pi) - np.pi
+        e = (w.edges_rad - w.axis_yaw_rad + np.pi) % (2 * np.pi) - np.pi
+        out |= (off <= e[0]) & (off >= e[3])
+    return out
+
+
+@dataclass(frozen=True)
+class ExploreChoice:
+    """What the exploration step decided, for the navigator and the recorder."""
+
+    command: HighLevelCommand
+    goal_world: np.ndarray
+    path_world: np.ndarray | None      # (k, 2) A* path to the frontier (rule "frontier" only)
+    frontiers: tuple[Frontier, ...]
+
+
+class EpisodeMemory:
+    """The episode's occupancy grid and value map, and the frontier choice on them."""
+
+    def __init__(self, cfg: ExploreConfig, body_width_m: float, cameras: tuple[Camera, ...],
+                 all_beams_seen: bool = False):
+        self.cfg = cfg
+        self.body_width_m = body_width_m
+        self.cameras = cameras
+        self.wedges = {c.name: camera_wedges(c) for c in cameras}
+        self.all_beams_seen = all_beams_seen     # a lidar covers every bin
+        self.grid: OccupancyGrid | None = None
+        self.values: ValueMap | None = None
+        self._mask: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.grid = None
+        self.values = None
+
+    def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
+        """Ray cast one fused scan (every tick); the first one centres the grid on the robot."""
+        if self.grid is None:
+            self.grid = OccupancyGrid(self.cfg.occupancy, np.asarray(pose_world)[:2])
+            self.values = ValueMap(self.grid, self.cfg.value)
+        if self._mask is None or len(self._mask) != scan.grid.bins:
+            angles = scan.grid.angles()
+            self._mask = np.ones(len(angles), bool) if self.all_beams_seen else coverage_mask(angles, self.cameras)
+        self.grid.integrate(scan, pose_world, self._mask)
+
+    def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan) -> None:
+        self.values.update(scores, self.wedges[camera], pose_world, scan)
+
+    def choose(self, pose_world: np.ndarray, front: HighLevelCommand, rules: RulesConfig) -> ExploreChoice:
+        """The frontier decision (step 3), or the paper's exploring step when none is left."""
+        xy = np.asarray(pose_world, dtype=float)[:2]
+        frontiers, cost = find_frontiers(self.grid, xy, self.body_width_m, self.cfg.frontiers)
+        best, best_u = None, -math.inf
+        for f in frontiers:
+            if f.path_m < self.cfg.min_goal_m:
+                continue
+            value = float(self.values.value[f.cells[:, 1], f.cells[:, 0]].max())
+            u = self.cfg.value_weight * value - self.cfg.distance_weight * f.path_m
+            if u > best_u:
+                best, best_u = f, u
+        path = None if best is None else plan_path(self.grid, cost, xy, best.goal_xy)
+        if path is None:
+            cmd = paper_command(np.asarray(front.scores), np.zeros(3), rules)   # straight ahead
+            return ExploreChoice(cmd, cmd.goal_world(pose_world), None, tuple(frontiers))
+        goal_base = se2_to_base(np.asarray(pose_world, dtype=float), best.goal_xy)
+        cmd = HighLevelCommand(math.atan2(goal_base[1], goal_base[0]), float(np.hypot(*goal_base)), front.s_max,
+                               front.best_region, front.scores, "frontier")
+        return ExploreChoice(cmd, best.goal_xy.copy(), path, tuple(frontiers))
+
+
+def side_command(scores: np.ndarray, headings_rad: np.ndarray, rules: RulesConfig) -> HighLevelCommand | None:
+    """A side camera's sighting as the paper's rules would treat it on the front camera (None below s_turn)."""
+    cmd = paper_command(scores, headings_rad, rules)
+    if cmd.rule == "explore":
+        return None
+    return HighLevelCommand(cmd.theta_cmd_rad, cmd.d_cmd_m, cmd.s_max, cmd.best_region, cmd.scores, "side")
