@@ -30,6 +30,7 @@ class EpisodeLog:
     images_jpeg: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
     segmentation: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # camera -> tick -> ids
     decision_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # (n, 4) theta, d, best, stop
+    scan_ranges: list[np.ndarray | None] = field(default_factory=list)  # per tick float32 (bins,), None: not logged
     config: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     instruction: str = ""
@@ -266,6 +267,8 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
                     f = fmt[i][0]
                     segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = (
                         np.asarray(v[0], dtype=np.uint8).view(np.int32).reshape(f["height"], f["width"]) - 1)
+    scans = [np.asarray(v[0]["buffer"], dtype=np.float32) if v else None
+             for v in ticked.get("/scan/ranges:Tensor:data", [None] * n)]
     decisions = [(int(ticked["tick"][i]), v[0]) for i, v in enumerate(ticked.get("/decisions:TextLog:text", []))
                  if v]
     config_text = _first_text(static, "config")
@@ -282,6 +285,7 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
         segmentation=segmentation,
         decision_values=np.c_[tuple(_column(ticked, f"/vln/{k}:Scalars:scalars", n, 1)
                                     for k in ("theta_cmd_rad", "d_cmd_m", "best_region", "stop"))],
+        scan_ranges=scans,
         config=_json_dict(config_text),
         scene=_json_dict(_first_text(static, "scene")),
         instruction=str(_first_text(static, "instruction") or ""),

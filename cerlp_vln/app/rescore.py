@@ -14,6 +14,7 @@ import numpy as np
 from cerlp_vln.app.records import REGIONS
 from cerlp_vln.app.replay_log import EpisodeLog
 from cerlp_vln.errors import InputError
+from cerlp_vln.scan import Scan, ScanGrid
 
 
 @dataclass(frozen=True)
@@ -35,8 +36,25 @@ def _describe(best: int, d_m: float, stop: bool) -> str:
     return f"{REGIONS[best]}, d {d_m:.2f} m" + (", STOP" if stop else "")
 
 
-def rescore(log: EpisodeLog, high_level, camera: str) -> list[DecisionDiff]:
-    """Every logged decision tick, re-decided by ``high_level`` (a fresh ``HighLevelPlanner``)."""
+def _frames(log: EpisodeLog, cameras: list[str], tick: int) -> tuple[dict, dict]:
+    """The logged RGB (decoded JPEG) and segmentation of each camera at ``tick``."""
+    rgb, seg = {}, {}
+    for cam in cameras:
+        jpeg = dict(log.images_jpeg.get(cam, [])).get(tick)
+        if jpeg is not None:
+            bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+            rgb[cam] = np.ascontiguousarray(bgr[..., ::-1])
+        s = log.segmentation.get(cam, {}).get(int(tick))
+        if s is not None:
+            seg[cam] = s
+    return rgb, seg
+
+
+def rescore(log: EpisodeLog, high_level, camera: str, scan_grid: ScanGrid | None = None) -> list[DecisionDiff]:
+    """Every logged decision tick, re-decided by ``high_level`` (a fresh ``HighLevelPlanner``).
+
+    A high level with an episode map (policy ``explore``) rebuilds it from the logged scans and
+    poses of every tick (``scan_grid``: the robot's scan geometry), as the navigator built it."""
     if not log.instruction or log.instruction == "(point-to-point)":
         raise InputError(f"{log.path}: a point-to-point episode has no high-level decisions to re-score")
     frames = dict(log.images_jpeg.get(camera, []))
@@ -50,14 +68,22 @@ def rescore(log: EpisodeLog, high_level, camera: str) -> list[DecisionDiff]:
                              "(simulation logs have them; use the CLIP scorer for robot logs)")
         scorer.set_scene({int(k): v for k, v in classes.items()})
     high_level.set_instruction(log.instruction)
+    mapped = getattr(high_level, "memory", None) is not None
+    if mapped and (scan_grid is None or not any(r is not None for r in log.scan_ranges)):
+        raise InputError(f"{log.path}: re-scoring with the explore policy rebuilds its map from the logged "
+                         "scans, and this log has none")
+    cameras = [c.name for c in high_level.cameras]
     out = []
     for i, tick in enumerate(log.ticks):
+        scan = None
+        if mapped and i < len(log.scan_ranges) and log.scan_ranges[i] is not None:
+            scan = Scan(scan_grid, log.scan_ranges[i])
+            high_level.observe(scan, log.poses_world[i])
         dv = log.decision_values[i]
         if not np.isfinite(dv).all() or tick not in frames:
             continue
-        bgr = cv2.imdecode(np.frombuffer(frames[tick], np.uint8), cv2.IMREAD_COLOR)
-        step = high_level.step(np.ascontiguousarray(bgr[..., ::-1]), log.poses_world[i],
-                               log.segmentation.get(camera, {}).get(int(tick)))
+        rgb, seg = _frames(log, cameras, int(tick))
+        step = high_level.step_views(rgb, log.poses_world[i], seg, scan)
         old = _describe(int(dv[2]), float(dv[1]), bool(dv[3]))
         new = _describe(REGIONS.index(step.command.best_region), step.command.d_cmd_m, step.reached)
         out.append(DecisionDiff(int(tick), tuple(float(v) for v in log.region_scores[i]),

@@ -85,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
     kw = {"fraction_scale": cfg.oracle.fraction_scale} if name == "oracle" else {"pretrained": args.clip_weights}
     scorer = make_scorer(name, **kw)
     high_level = build_high_level(emb, cfg, scorer)
-    diffs = rescore(log, high_level, high_level.camera.name)
+    from cerlp_vln.perception.visual_to_scan import VisualToScan
+
+    diffs = rescore(log, high_level, high_level.camera.name, VisualToScan(emb).grid)
     changed = [d for d in diffs if d.differs]
     if args.json:
         print(json.dumps({"log": str(args.log), "scorer": scorer.label, "decisions": len(diffs),
