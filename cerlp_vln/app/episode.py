@@ -147,7 +147,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                         images=inp.rgb if log_imgs else {},
                         depths=out.depth_m if log_imgs else {},
                     segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms,
-                        safety=out.safety))
+                        safety=out.safety, map_view=None if hl is None else nav.high_level.map_view(hl)))
                 if out.reached:
                     stop_pose = pose.copy()
                     outcome = judge_stop(room.world, target.class_name, pose, cfg)

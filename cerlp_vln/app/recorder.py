@@ -13,6 +13,9 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/goal                  Points3D of the local planner's goal
     vln/score/{left,center,right}, cmd/{v_mps,w_radps}, timing/<stage>_ms   Scalars
     decisions                   TextLog
+    map/{occupancy,value}       PNG images of the explore policy's maps at each decision (north up),
+                                with frontiers / chosen Points2D below; map/grid their world geometry
+    world/frontiers, world/frontier_goal, world/frontier_path   the same in the world
     vln/{theta_cmd_rad,d_cmd_m,best_region,stop}   Scalars of each decision
     config, instruction, scene, summary   static TextDocument (summary written at the end)
 
@@ -66,6 +69,8 @@ def default_blueprint(embodiment: Embodiment):
             rrb.Horizontal(*cams) if cams else rrb.TextLogView(origin="decisions"),
             rrb.Horizontal(
                 rrb.Spatial3DView(name="world", origin="world"),
+                rrb.Vertical(rrb.Spatial2DView(name="occupancy", origin="map/occupancy"),
+                             rrb.Spatial2DView(name="value map", origin="map/value")),
                 rrb.Vertical(
                     rrb.TimeSeriesView(name="region scores", origin="vln/score"),
                     rrb.TimeSeriesView(name="commands", origin="cmd"),
@@ -175,10 +180,32 @@ class EpisodeRecorder:
             swept = [np.c_[o, np.full(len(o), 0.03)] for o in s.swept_footprint(self._body)]
             colour = [[46, 204, 113]] if s.action == "none" else [[231, 76, 60]]
             rec.log("world/robot/safety/swept_footprint", rr.LineStrips3D(swept, colors=colour * len(swept)))
+        if r.map_view is not None:
+            self._log_map(r.map_view)
         for stage, ms in r.timings_ms.items():
             rec.log(f"timing/{stage}_ms", rr.Scalars(float(ms)))
         if r.tick % self.flush_every == 0:
             rec.flush()
+
+    def _log_map(self, m) -> None:
+        """The episode maps at a decision: PNG images seen from above (a few kB each), the
+        frontiers and the chosen one over them and in the world, and the path to it."""
+        rr, rec = self._rr, self.rec
+        for name, img in (("occupancy", m.occupancy), ("value", cv2.applyColorMap(m.value, cv2.COLORMAP_VIRIDIS))):
+            ok, buf = cv2.imencode(".png", img)
+            if ok:
+                rec.log(f"map/{name}", rr.EncodedImage(contents=buf.tobytes(), media_type="image/png"))
+            rec.log(f"map/{name}/frontiers", rr.Points2D(m.to_pixels(m.frontiers_xy), colors=[[52, 152, 219]], radii=2.0))
+            goal = [] if m.goal_xy is None else [m.to_pixels(m.goal_xy)]
+            rec.log(f"map/{name}/chosen", rr.Points2D(goal, colors=[[241, 196, 15]], radii=4.0))
+        rec.log("map/grid", rr.TextDocument(json.dumps({"origin_xy": m.origin_xy.tolist(), "cell_m": m.cell_m,
+                                                         "pixel": "(u, v) -> origin + ((u + 0.5), (h - v - 0.5)) cell_m"})))
+        z = lambda p: np.c_[p, np.full(len(p), 0.03)]  # noqa: E731
+        rec.log("world/frontiers", rr.Points3D(z(m.frontiers_xy), colors=[[52, 152, 219]], radii=0.06))
+        rec.log("world/frontier_goal", rr.Points3D(z(m.goal_xy[None]) if m.goal_xy is not None else np.zeros((0, 3)),
+                                                   colors=[[241, 196, 15]], radii=0.12))
+        rec.log("world/frontier_path", rr.LineStrips3D([z(m.path_world)] if m.path_world is not None else [],
+                                                       colors=[[241, 196, 15]]))
 
     def log_document(self, entity: str, obj: Any) -> None:
         """A static JSON document (the scene's object table, say)."""

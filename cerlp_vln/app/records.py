@@ -31,6 +31,7 @@ class TickRecord:
     segmentation: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> object ids (simulation)
     timings_ms: dict[str, float] = field(default_factory=dict)    # stage -> milliseconds
     safety: Any = None                        # SafetyStatus of the tick (None: no safety layer)
+    map_view: Any = None                      # mapping.view.MapView at decisions of the explore policy
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "for a bag: auto | clip | none (default: the params file's, else auto)")
     p.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint (clip scorers)")
     p.add_argument("--prompts", help="prompt set name or YAML path (default: the run's)")
-    p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
+    p.add_argument("--vln-config", default=None,
+                   help="configs/vln/NAME.yaml or a path (default: the config the log was recorded with, "
+                        "else default)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a VLN config key, e.g. --set rules.s_turn=0.7 (repeatable)")
     bag = p.add_argument_group("rosbag2 replay (LOG is a folder)")
@@ -70,8 +72,17 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.vln.scorer import make_scorer
 
     overrides = list(args.set) + ([f"prompts={args.prompts}"] if args.prompts else [])
+    logged = log.config.get("vln")
     with overrides_blamed(overrides):
-        cfg = load_vln_config(args.vln_config, overrides)
+        if args.vln_config is None and isinstance(logged, dict):
+            # The decisions are reproduced with the config they were made with (the log's own).
+            from cerlp_vln.config import apply_overrides, from_dict
+            from cerlp_vln.vln.config import VlnConfig
+
+            cfg = from_dict(VlnConfig, apply_overrides(logged, overrides) if overrides else logged,
+                            f"{args.log} (config.vln)")
+        else:
+            cfg = load_vln_config(args.vln_config or "default", overrides)
     robot = log.config.get("robot")
     if not robot or not isinstance(robot, str):
         raise InputError(f"{args.log}: the log names no robot (config document missing or damaged)")

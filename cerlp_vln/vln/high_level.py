@@ -89,6 +89,16 @@ class HighLevelPlanner:
         if self.memory is not None:
             self.memory.reset()
 
+    def map_view(self, step: HighLevelStep):
+        """The episode maps after ``step`` as a ``mapping.view.MapView`` (None without a map)."""
+        if self.memory is None or self.memory.grid is None:
+            return None
+        from cerlp_vln.mapping.view import map_view
+
+        fr = np.array([f.goal_xy for f in step.frontiers]).reshape(-1, 2)
+        goal = step.goal_world if step.command.rule == "frontier" else None
+        return map_view(self.memory.grid, self.memory.values.value, fr, goal, step.path_world)
+
     def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
         """Every tick: the fused scan into the episode map (a no-op without one)."""
         if self.memory is not None:

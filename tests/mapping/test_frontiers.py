@@ -1,0 +1,50 @@
+"""Frontier filtering by the body's width: an opening narrower than the body is no frontier."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cerlp_vln.mapping.frontiers import find_frontiers, lookahead_point, plan_path
+from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
+
+CFG = OccupancyConfig(resolution_m=0.05, size_m=6.0)
+
+
+def room_with_gap(gap_m: float) -> OccupancyGrid:
+    """Free room x in [-2, 2), y in [-1, 1] with walls around it; the wall at x = 2 has a gap of
+    ``gap_m`` around y = 0 through which nothing was seen (unknown)."""
+    g = OccupancyGrid(CFG, np.zeros(2))
+    xy = g.center_world(np.stack(np.meshgrid(np.arange(g.shape[1]), np.arange(g.shape[0])), axis=-1))
+    x, y = xy[..., 0], xy[..., 1]
+    inside = (np.abs(x) < 2.0) & (np.abs(y) < 1.0)
+    wall = (np.abs(x) < 2.1) & (np.abs(y) < 1.1) & ~inside
+    gap = (x >= 2.0) & (np.abs(y) < gap_m / 2)
+    g.logodds[inside] = CFG.l_min
+    g.logodds[wall & ~gap] = CFG.l_max
+    g.touched[:] = (inside | wall) & ~gap
+    return g
+
+
+def test_an_opening_narrower_than_the_body_is_no_frontier():
+    robot = np.array([0.0, 0.0])
+    narrow, wide = room_with_gap(0.3), room_with_gap(0.8)
+    # The 0.3 m gap: a frontier for a 0.2 m wide body, none for a 0.4 m one; the 0.8 m gap for both.
+    assert len(find_frontiers(narrow, robot, 0.2)[0]) == 1
+    assert find_frontiers(narrow, robot, 0.4)[0] == []
+    (f,), cost = find_frontiers(wide, robot, 0.4)
+    assert 1.85 < f.goal_xy[0] < 2.0 and abs(f.goal_xy[1]) < 0.4 and f.extent_m >= 0.4
+    # The A* path leads there through free, uninflated cells, and the lookahead point is on it.
+    path = plan_path(wide, cost, robot, f.goal_xy)
+    assert path is not None and np.allclose(path[-1], f.goal_xy)
+    assert np.all(np.isfinite(cost[tuple(wide.cell(path).T[::-1])]))
+    p = lookahead_point(path, np.array([0.0, 0.0]), 1.0)
+    assert 0.9 < np.hypot(*p) < 1.1
+
+
+def test_a_frontier_cut_off_by_walls_is_unreachable():
+    g = room_with_gap(0.8)
+    # A wall across the room at x = 1 (floor to ceiling): the gap's frontier is behind it.
+    i = g.cell([1.0, 0.0])[0]
+    g.logodds[:, i] = CFG.l_max
+    g.touched[:, i] = True
+    assert find_frontiers(g, np.array([0.0, 0.0]), 0.4)[0] == []

@@ -1,0 +1,120 @@
+"""Policy ``explore``: the paper's decisions whenever the paper's rules see the target, the
+paper's stop rule, and a reachable frontier (or a side camera's sighting) otherwise."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cerlp_vln.app.assembly import build_high_level
+from cerlp_vln.app.episode import scaled_embodiment
+from cerlp_vln.embodiment import load_embodiment
+from cerlp_vln.scan import Scan, ScanGrid
+from cerlp_vln.vln.config import load_vln_config
+from cerlp_vln.vln.oracle import OracleScorer
+
+EMB = scaled_embodiment(load_embodiment("dmr1"), 60)     # three cameras (front, left, right), 60 x 45 px
+H, W = EMB.cameras[0].intrinsics.height, EMB.cameras[0].intrinsics.width
+GRID = ScanGrid(360, 2 * math.pi, 0.05, 10.0)
+
+
+def planner(policy: str, **over):
+    cfg = load_vln_config("paper", [f"policy={policy}", "scorer=oracle"] + [f"{k}={v}" for k, v in over.items()])
+    hl = build_high_level(EMB, cfg, OracleScorer({1: "chair", 2: "sofa"}))
+    hl.set_instruction("find a chair")
+    return hl
+
+
+def room_scan(half_m: float = 2.5) -> Scan:
+    """A square room of side 2 half_m around the robot (at its centre, facing +x)."""
+    a = GRID.angles()
+    r = half_m / np.maximum(np.abs(np.cos(a)), np.abs(np.sin(a)))
+    return Scan(GRID, r.astype(np.float32))
+
+
+def frames(rng: np.random.Generator, front_fill: float, side_fill: float = 0.0) -> dict[str, np.ndarray]:
+    """Segmentations: a chair patch covering about ``front_fill`` of one region of the front camera."""
+    out = {}
+    for cam in EMB.cameras:
+        seg = np.zeros((H, W), dtype=np.int32)
+        fill = front_fill if cam.name == "front" else side_fill
+        if fill > 0:
+            k = int(rng.integers(0, 3))
+            u0, u1 = round(k * W / 3), round((k + 1) * W / 3)
+            rows = max(1, round(fill * H))
+            seg[:rows, u0:u1] = 1
+            seg[rng.integers(0, H, 5), rng.integers(0, W, 5)] = 1   # specks elsewhere
+        out[cam.name] = seg
+    return out
+
+
+def test_explore_and_paper_agree_whenever_the_rules_see_the_target():
+    rng = np.random.default_rng(0)
+    paper, explore = planner("paper"), planner("explore")
+    scan, pose = room_scan(), np.array([0.0, 0.0, 0.0])
+    n_seen = 0
+    for _ in range(60):
+        seg = frames(rng, float(rng.choice([0.0, 0.02, 0.06, 0.1, 0.3, 0.8])), float(rng.choice([0.0, 0.3])))
+        rgb = {n: np.zeros((H, W, 3), np.uint8) for n in seg}
+        explore.observe(scan, pose)
+        a = paper.step(rgb["front"], pose, seg["front"], scan)
+        b = explore.step_views(rgb, pose, seg, scan)
+        assert np.array_equal(a.scores.scores, b.scores.scores)
+        assert a.reached == b.reached                      # the stop rule is the paper's, always
+        if a.command.s_max > paper.cfg.rules.s_turn:
+            n_seen += 1
+            assert b.command == a.command and np.array_equal(a.goal_world, b.goal_world)
+            assert b.path_world is None
+        else:
+            assert b.command.rule in ("side", "frontier", "explore")
+    assert 10 < n_seen < 60
+
+
+def test_explore_scores_every_camera_and_heads_for_a_side_sighting():
+    hl = planner("explore")
+    assert [c.name for c in hl.cameras] == ["front", "left", "right"]
+    scan, pose = room_scan(), np.array([0.0, 0.0, 0.0])
+    hl.observe(scan, pose)
+    seg = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    seg["left"][:, :] = 1                                   # the chair fills the left camera (yaw +120 deg)
+    rgb = {n: np.zeros((H, W, 3), np.uint8) for n in seg}
+    step = hl.step_views(rgb, pose, seg, scan)
+    assert set(step.views) == {"front", "left", "right"} and step.views["left"].scores.min() > 0.99
+    assert step.command.rule == "side" and step.command.theta_cmd_rad > math.radians(60)
+    # The value map holds the sighting to the left of the robot, not in front.
+    vm, g = hl.memory.values, hl.memory.grid
+    left, front = g.cell([-0.5, 1.5]), g.cell([1.5, 0.0])
+    assert vm.value[left[1], left[0]] > 0.99 and vm.value[front[1], front[0]] == 0.0
+
+
+def test_explore_goes_to_a_reachable_frontier_when_nothing_is_seen():
+    hl = planner("explore")
+    # A corridor-like room: walls 1 m left and right, open 3 m ahead (no return), wall behind.
+    a = GRID.angles()
+    r = np.minimum(np.where(np.abs(np.sin(a)) > 1e-6, 1.0 / np.abs(np.sin(a)), 10.0),
+                   np.where(np.cos(a) < -1e-6, -1.0 / np.cos(a), 10.0))
+    r = np.where((r * np.cos(a) > 4.0), 10.0, r)
+    scan, pose = Scan(GRID, r.astype(np.float32)), np.array([0.0, 0.0, 0.0])
+    hl.observe(scan, pose)
+    seg = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    step = hl.step_views({n: np.zeros((H, W, 3), np.uint8) for n in seg}, pose, seg, scan)
+    assert step.command.rule == "frontier" and len(step.frontiers) >= 1
+    assert step.goal_world[0] > 2.0 and abs(step.goal_world[1]) < 1.0        # ahead, inside the corridor
+    assert step.path_world is not None and np.allclose(step.path_world[-1], step.goal_world)
+    view = hl.map_view(step)
+    assert view.occupancy.dtype == np.uint8 and (view.occupancy == 128).any() and (view.occupancy == 0).any()
+
+
+def test_stop_max_depth_needs_the_target_near():
+    far = planner("paper", **{"stop.max_depth_m": 1.0})
+    paper = planner("paper")
+    seg = np.zeros((H, W), np.int32)
+    seg[:, :] = 1
+    rgb, pose = np.zeros((H, W, 3), np.uint8), np.zeros(3)
+    # The chair fills the view (center best, S ~ 1) but the scan says it is 2.5 m away: the paper stops
+    # after k decisions, the option does not; at 0.8 m it stops as the paper does.
+    a = [paper.step(rgb, pose, seg, room_scan(2.5)).reached for _ in range(4)]
+    b = [far.step(rgb, pose, seg, room_scan(2.5)).reached for _ in range(4)]
+    c = [far.step(rgb, pose, seg, room_scan(0.8)).reached for _ in range(4)]
+    assert a == c == [False, False, True, True] and b == [False] * 4
