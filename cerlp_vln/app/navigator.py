@@ -140,7 +140,8 @@ class Navigator:
         clearance = self.high_level.cfg.goal_clearance_m
         if clearance <= 0:
             return goal_world
-        return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance))
+        return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance,
+                                                        min_m=self.high_level.cfg.goal_min_m))
 
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
@@ -219,9 +220,10 @@ class Navigator:
         return cmd, safety
 
 
-def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17) -> np.ndarray:
+def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17,
+                    min_m: float = 0.1) -> np.ndarray:
     """The goal moved back along its bearing to ``clearance_m`` before the nearest return within
-    +-``half_cone_rad`` of it (never behind the robot: at least 0.1 m out)."""
+    +-``half_cone_rad`` of it (never behind the robot: at least ``min_m`` out)."""
     dist = float(np.hypot(*goal_base))
     if dist <= 1e-6:
         return goal_base
@@ -231,4 +233,4 @@ def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_
     free = float(near.min()) - clearance_m if near.size else dist
     if free >= dist:
         return goal_base
-    return goal_base * (max(free, 0.1) / dist)
+    return goal_base * (max(free, min(min_m, dist)) / dist)

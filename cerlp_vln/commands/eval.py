@@ -48,8 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_safety_args(v, "on")
     v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
     v.add_argument("--vln-config", default="default",
-                   help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
-    v.add_argument("--policy", default=None, choices=["paper", "look_around"],
+                   help="configs/vln/NAME.yaml or a path: default (the best measured), paper (the paper's rules), "
+                        "look_around, explore (ours) (default: %(default)s)")
+    v.add_argument("--policy", default=None, choices=["paper", "look_around", "explore"],
                    help="override the config's high-level policy")
     v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
     v.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default: %(default)s)")
@@ -130,8 +131,11 @@ def _vln(args: argparse.Namespace) -> int:
             if rows_path and rows_path.is_file() and rows_path.stat().st_size == 0:
                 rows_path.unlink()
             raise
+        from cerlp_vln.vln.config import describe_vln_config, load_vln_config
+
+        vln_cfg = load_vln_config(args.vln_config, [f"policy={args.policy}"] if args.policy else [])
         what = (f"{args.episodes} rooms x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
-                f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "")
+                f"{describe_vln_config(args.vln_config, vln_cfg)}"
                 + f", depth {args.depth}, safety {args.safety}")
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)

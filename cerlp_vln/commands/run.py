@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
     from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.vln.config import load_vln_config
+    from cerlp_vln.vln.config import describe_vln_config, load_vln_config
 
     seed = _room_seed(args.scene)
     if not args.no_log:
@@ -86,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         vln_cfg = load_vln_config(args.vln_config, args.set)
     scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
+    say(describe_vln_config(args.vln_config, vln_cfg))
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
     nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
                                      safety=safety_config(args))

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cerlp_vln.config import apply_overrides, from_dict, load_yaml, positive, resolve_config
+from cerlp_vln.config import CONFIG_ROOT, apply_overrides, from_dict, load_yaml, positive, resolve_config
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.vln.explore import ExploreConfig
 from cerlp_vln.vln.rules import LookAroundConfig, RulesConfig, StopConfig
@@ -47,6 +47,10 @@ class VlnConfig:
     # Ours (0 = the paper): pull a decision's goal back to this far in front of the first obstacle
     # the scan shows along its heading, so the local planner is never sent into a wall or an object.
     goal_clearance_m: float = field(default=0.0, metadata={"min": 0.0})
+    # Ours: a goal pulled back is kept at least this far out along its bearing. A goal beside the
+    # robot, within the local planner's arrival radius (DCLP: 0.2 m), makes it stop instead of
+    # turning to face a target seen in a side region (observed: 30 s stuck at 0.1 m).
+    goal_min_m: float = field(default=0.1, metadata=positive())
     rules: RulesConfig = RulesConfig()
     stop: StopConfig = StopConfig()
     look_around: LookAroundConfig = LookAroundConfig()
@@ -78,3 +82,18 @@ def load_vln_config(name_or_path: str | Path = "default", overrides: list[str] |
         # A stop below s_turn would stop on a center region the rules do not even head for.
         raise ConfigError(str(path), "stop.threshold", f"must be >= rules.s_turn ({cfg.rules.s_turn})")
     return cfg
+
+
+def describe_vln_config(name_or_path: str | Path, cfg: VlnConfig) -> str:
+    """One line saying which VLN config a command uses and what it does (``run`` and ``eval vln`` print it)."""
+    path = resolve_config("vln", name_or_path)
+    try:
+        path = path.resolve().relative_to(CONFIG_ROOT.resolve().parent)
+    except ValueError:
+        pass
+    extras = [f"goal clearance {cfg.goal_clearance_m:g} m"] if cfg.goal_clearance_m > 0 else []
+    extras += [f"center margin {cfg.rules.center_margin:g}"] if cfg.rules.center_margin > 0 else []
+    extras += [f"stop within {cfg.stop.max_depth_m:g} m"] if cfg.stop.max_depth_m is not None else []
+    paper = cfg.policy == "paper" and not extras
+    return (f"vln config {name_or_path} ({path}): policy {cfg.policy}"
+            + (f", {', '.join(extras)}" if extras else "") + (" = the paper's rules" if paper else ""))

@@ -85,3 +85,26 @@ def test_seeded_run_reaches_the_chair_and_replays(tmp_path, capsys):
 def test_run_rejects_what_the_rooms_cannot_hold(capsys):
     assert main(["run", "find a giraffe", "--scorer", "oracle", "--planner", "dwa", "--no-log"]) == 2
     assert "giraffe" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_explore_episode_logs_its_maps_and_rescores_to_the_same_decisions(tmp_path, capsys):
+    # Room seed 7, DMR1, the explore policy: 25 s of simulated time hold frontier decisions (the map
+    # is rebuilt from the logged scans) and, in most rooms, the paper's near the target.
+    rc = main(["run", "find a chair", "--scene", "7", "--robot", "dmr1", "--scorer", "oracle", "--planner", "dwa",
+               "--vln-config", "explore", "--max-time", "25", "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    log = out["log"]
+    import rerun.chunk as rc_
+
+    cols = rc_.RrdReader(log).stream().collect().reader(index="tick").to_arrow_table().column_names
+    assert "/map/occupancy:EncodedImage:blob" in cols and "/map/value:EncodedImage:blob" in cols
+    assert "/world/frontiers:Points3D:positions" in cols
+    # The log's own config (explore) re-decides every logged decision exactly; the paper's rules
+    # (3 m straight ahead where explore chose a frontier) would not.
+    assert main(["replay", log, "--rescore", "--json"]) == 0
+    same = json.loads(capsys.readouterr().out)
+    assert same["decisions"] >= 10 and same["changed"] == 0
+    assert main(["replay", log, "--rescore", "--json", "--vln-config", "paper"]) == 0
+    assert json.loads(capsys.readouterr().out)["changed"] >= 1

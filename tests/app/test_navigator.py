@@ -70,3 +70,8 @@ def test_goal_is_pulled_back_in_front_of_the_first_obstacle():
     # A goal short of the obstacle, or off to the side (90 deg), is left alone.
     np.testing.assert_allclose(clear_goal_base(np.array([1.0, 0.0]), scan, 0.6), [1.0, 0.0])
     np.testing.assert_allclose(clear_goal_base(np.array([0.0, 3.0]), scan, 0.6), [0.0, 3.0])
+    # An obstacle 0.65 m out along the goal's bearing: 0.05 m would be left, 0.1 m by default, and
+    # at least min_m with it (so the local planner turns to the bearing rather than "arriving").
+    near = scan_from_points(np.array([[0.0, -0.65]]), ScanGrid(360, 2 * math.pi, 0.0, 10.0))
+    np.testing.assert_allclose(clear_goal_base(np.array([0.0, -1.3]), near, 0.6), [0.0, -0.1], atol=1e-6)
+    np.testing.assert_allclose(clear_goal_base(np.array([0.0, -1.3]), near, 0.6, min_m=0.4), [0.0, -0.4], atol=1e-6)
