@@ -109,7 +109,7 @@ def _finite_fields(obj, where="") -> None:
 
 ROBOT = yaml.safe_load((CONFIG_ROOT / "robots" / "dmr6.yaml").read_text())
 CAMERA = yaml.safe_load((CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml").read_text())
-VLN = yaml.safe_load((CONFIG_ROOT / "vln" / "default.yaml").read_text())
+VLN = yaml.safe_load((CONFIG_ROOT / "vln" / "paper.yaml").read_text())
 
 
 @FAST

@@ -46,7 +46,7 @@ def test_collision_world_lets_a_short_robot_under_a_table_and_not_a_tall_one():
 def test_seeded_run_reaches_the_chair_and_replays(tmp_path, capsys):
     # Room seed 3 with DMR1: the chair is found and reached in ~5 s of simulated time (paper rules, DWA).
     rc = main(["run", "find a chair", "--scene", "3", "--robot", "dmr1", "--scorer", "oracle", "--planner", "dwa",
-               "--out", str(tmp_path), "--json"])
+               "--vln-config", "paper", "--out", str(tmp_path), "--json"])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["outcome"] == "reached"

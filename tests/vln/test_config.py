@@ -1,4 +1,4 @@
-"""configs/vln/*.yaml -> VlnConfig: the paper's values by default, strict errors."""
+"""configs/vln/*.yaml -> VlnConfig: paper.yaml is the paper's, default.yaml the best measured, strict errors."""
 
 from __future__ import annotations
 
@@ -27,8 +27,8 @@ def paper_d(s_max: float) -> float:
     return 3.0
 
 
-def test_default_yaml_is_the_papers_high_level_planner():
-    cfg = load_vln_config("default")
+def test_paper_yaml_is_the_papers_high_level_planner():
+    cfg = load_vln_config("paper")
     # The paper's rule constants, and every option beyond the paper off.
     assert cfg.rules == RulesConfig(s_turn=0.65, s_near=0.80, d_near_m=1.0, d_near_gain_m=0.3, d_mid_m=2.0,
                                     d_mid_gain_m=0.5, d_explore_m=3.0, center_margin=0.0)
@@ -50,10 +50,11 @@ def test_default_yaml_is_the_papers_high_level_planner():
     assert [policy.decide(np.array([0.2, 0.1, 0.3]), heads).theta_cmd_rad for _ in range(6)] == [0.0] * 6
 
 
-def test_default_yaml_stop_rule_is_the_papers():
+def test_paper_yaml_stop_rule_is_the_papers():
     # "center for several consecutive frames and exceeds the threshold": the count (k) and the
     # threshold are not given in the paper; here: several (k >= 2), strict, center only.
-    cfg = load_vln_config("default")
+    cfg = load_vln_config("paper")
+    assert cfg.stop.max_depth_m is None
     k, thr = cfg.stop.k, cfg.stop.threshold
     assert k >= 2 and cfg.rules.s_turn <= thr < 1.0
     rule = StopRule(cfg.stop)
