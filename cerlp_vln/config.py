@@ -135,6 +135,10 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "-
         node = out
         parts = key.strip().split(".")
         for i, part in enumerate(parts[:-1]):
+            if isinstance(node, dict) and part not in node:
+                # A section the file leaves at its defaults (explore.yaml writes no ``stop:``):
+                # start it empty; validation still rejects a key the dataclass does not have.
+                node[part] = {}
             nxt = node.get(part) if isinstance(node, dict) else None
             if not isinstance(nxt, dict):
                 raise ConfigError(source, ".".join(parts[: i + 1]), "is not a mapping that can be overridden")
@@ -155,7 +159,7 @@ def overrides_blamed(overrides: list[str] | tuple[str, ...], option: str = "--se
     except ConfigError as exc:
         for item in overrides:
             key = item.split("=", 1)[0].strip()
-            if exc.key and (exc.key == key or exc.key.startswith((f"{key}.", f"{key}["))):
+            if exc.key and (exc.key == key or exc.key.startswith((f"{key}.", f"{key}[")) or key.startswith(f"{exc.key}.")):
                 raise ConfigError(f"{option} {item}", exc.key, f"{exc.message} (in {exc.source})") from None
         raise
 

@@ -182,5 +182,5 @@ def _decision_text(hl) -> str:
     c = hl.command
     s = hl.scores.scores
     return (f"scores L/C/R {s[0]:.2f}/{s[1]:.2f}/{s[2]:.2f} ({hl.scores.label}) -> {c.best_region}, "
-            f"theta {math.degrees(c.theta_cmd_rad):+.0f} deg, d {c.d_cmd_m:.2f} m"
+            f"theta {math.degrees(c.theta_cmd_rad):+.0f} deg, d {c.d_cmd_m:.2f} m ({c.rule})"
             + (" -> STOP (reached)" if hl.reached else ""))

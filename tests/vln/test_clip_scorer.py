@@ -53,6 +53,19 @@ def test_scores_match_a_direct_computation(clip):
     np.testing.assert_allclose(r.scores, ref, atol=1e-5)
 
 
+def test_a_batch_of_cameras_scores_as_each_alone_in_one_forward_pass(clip, monkeypatch):
+    # Three cameras (DMR1): nine crops through the image encoder once, the same scores as one by one.
+    rgbs = [image(10), image(11), image(12)]
+    alone = [clip.score(rgb, CHAIR).scores for rgb in rgbs]
+    calls = []
+    encode = clip.model.encode_image
+    monkeypatch.setattr(clip.model, "encode_image", lambda x: (calls.append(x.shape[0]), encode(x))[1])
+    batch = clip.score_batch(rgbs, CHAIR)
+    assert calls == [9]
+    for a, b in zip(alone, batch):
+        np.testing.assert_allclose(b.scores, a, atol=1e-5)
+
+
 def test_a_region_depends_on_its_own_pixels_only(clip):
     rgb = image(2)
     other = rgb.copy()

@@ -72,6 +72,12 @@ def test_paper_yaml_stop_rule_is_the_papers():
     assert decide([0.0, above, 0.0])                                           # k in a row: reached
 
 
+def test_default_yaml_is_the_best_measured_config_explore():
+    # default.yaml is explore.yaml (measured best on rooms 500-509, README); the paper stays at hand.
+    assert load_vln_config("default") == load_vln_config("explore")
+    assert load_vln_config("default").policy == "explore" and load_vln_config("paper").policy == "paper"
+
+
 def test_overrides_and_errors():
     assert load_vln_config(overrides=["stop.k=5", "policy=look_around"]).stop.k == 5
     src = str(CONFIG_ROOT / "vln" / "default.yaml")
