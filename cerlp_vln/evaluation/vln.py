@@ -104,8 +104,8 @@ def run_one(spec: EpisodeSpec) -> dict:
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
         nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety)
-        _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
-    emb, nav, scorer_label, depth_label = _NAV_CACHE[key]
+        _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label, vln_cfg)
+    emb, nav, scorer_label, depth_label, vln_cfg = _NAV_CACHE[key]
     nav.reset()
     recorder = None
     if spec.log_dir:
@@ -113,7 +113,7 @@ def run_one(spec: EpisodeSpec) -> dict:
 
         recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, spec.room_seed), emb,
                                    {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
-                                    "episode": cfg}, spec.instruction)
+                                    "episode": cfg, "vln": vln_cfg}, spec.instruction)
     res = run_vln_episode(spec.instruction, spec.room_seed, emb, nav, cfg, recorder, scorer_label)
     room = generate_room(spec.room_seed, target_class=spec.target)
     shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)

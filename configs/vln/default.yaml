@@ -11,7 +11,6 @@ scorer: clip:ViT-B-32
 policy: explore
 rules: {center_margin: 0.05}   # ours (as look_around): the center wins near-ties (a target filling the view)
 goal_clearance_m: 0.6          # ours: the rules' goals stop 0.6 m short of the first obstacle on their heading
-goal_min_m: 0.4                # ours: ... but stay at least 0.4 m out (beyond DCLP's 0.2 m arrival: it turns to face the target)
 explore:
   value_weight: 4.0            # frontier utility = value_weight * value - distance_weight * path_m
   distance_weight: 0.25
