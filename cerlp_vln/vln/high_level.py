@@ -144,8 +144,9 @@ class HighLevelPlanner:
                  scan: Scan | None, reached: bool) -> HighLevelStep:
         mem = self.memory
         if mem.grid is None:
-            if scan is None:
-                raise RuntimeError("the explore policy needs the scan: observe() it or pass it to step()")
+            if scan is None:   # no map without a scan (a bare image stream): the paper's step
+                return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, views[self.camera.name],
+                                     self.cfg.policy, views)
             mem.observe(scan, pose_world)
         for name, sc in views.items():
             if scan is not None:

@@ -27,7 +27,7 @@ def frame(region: int | None, fraction: float) -> np.ndarray:
 
 @pytest.fixture
 def planner():
-    cfg = load_vln_config(overrides=["scorer=oracle", "stop.k=2"])
+    cfg = load_vln_config("paper", overrides=["scorer=oracle", "stop.k=2"])
     cam = load_embodiment("jackal").camera("front")
     p = HighLevelPlanner.from_config(cfg, cam, segment_classes={5: "chair"})
     p.set_instruction("find a chair")
