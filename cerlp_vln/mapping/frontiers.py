@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 from cerlp_vln.grid_search import cost_to_go, path_cells
 from cerlp_vln.mapping.occupancy import OccupancyGrid
@@ -45,6 +44,7 @@ def traversal_cost(grid: OccupancyGrid, half_width_m: float, cfg: FrontierConfig
 
     Cells within ``half_width_m + clearance_m`` of an occupied cell are walls; the footprint of
     the robot's own position is cleared (it stands there: a scan cannot see under itself)."""
+    from scipy import ndimage   # imported where used: the CLI starts without it
     res = grid.resolution_m
     dist_m = ndimage.distance_transform_edt(~grid.occupied()) * res
     inflate_m = half_width_m + cfg.clearance_m
@@ -68,6 +68,7 @@ def traversal_cost(grid: OccupancyGrid, half_width_m: float, cfg: FrontierConfig
 
 def frontier_cells(grid: OccupancyGrid) -> np.ndarray:
     """(ny, nx) mask of free cells with an unknown 4-neighbour."""
+    from scipy import ndimage
     unknown = grid.unknown()
     near_unknown = ndimage.binary_dilation(unknown, structure=ndimage.generate_binary_structure(2, 1))
     return grid.free() & near_unknown & ~unknown
@@ -77,6 +78,7 @@ def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: floa
                    cfg: FrontierConfig = FrontierConfig()) -> tuple[list[Frontier], np.ndarray]:
     """Reachable frontier clusters no narrower than the body, nearest (by path) first, and the
     traversal cost grid they were judged on."""
+    from scipy import ndimage
     cost = traversal_cost(grid, 0.5 * body_width_m, cfg, robot_xy)
     start = grid.cell(robot_xy)
     if not grid.inside(start):
