@@ -172,7 +172,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                         images=inp.rgb if log_imgs else {},
                         depths=out.depth_m if log_imgs else {},
                     segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms,
-                        safety=out.safety))
+                        safety=out.safety, map_view=None if hl is None else nav.high_level.map_view(hl)))
                 _add_stages(stage_ms, {"render": (t1 - t0) * 1e3, **out.timings_ms,
                                        "logging": (time.perf_counter() - t2) * 1e3})
                 if out.reached:
@@ -255,5 +255,5 @@ def _decision_text(hl) -> str:
     c = hl.command
     s = hl.scores.scores
     return (f"scores L/C/R {s[0]:.2f}/{s[1]:.2f}/{s[2]:.2f} ({hl.scores.label}) -> {c.best_region}, "
-            f"theta {math.degrees(c.theta_cmd_rad):+.0f} deg, d {c.d_cmd_m:.2f} m"
+            f"theta {math.degrees(c.theta_cmd_rad):+.0f} deg, d {c.d_cmd_m:.2f} m ({c.rule})"
             + (" -> STOP (reached)" if hl.reached else ""))

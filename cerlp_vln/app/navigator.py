@@ -24,6 +24,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
 from cerlp_vln.geometry import se2_to_base, se2_to_world, wrap_angle
+from cerlp_vln.mapping.frontiers import lookahead_point
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
@@ -105,10 +106,12 @@ class Navigator:
         self.reached = False
         self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
+        self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
 
     def reset(self) -> None:
         self.planner.reset()
         self.goal_world = None
+        self.path_world = None
         self.reached = False
         self._vln = False
         self._next_decision_s = -math.inf
@@ -120,6 +123,7 @@ class Navigator:
     def set_goal_world(self, goal_xy: np.ndarray) -> None:
         """Point-to-point mode: drive to this world-frame goal (ends VLN mode: the high level stops deciding)."""
         self.goal_world = np.asarray(goal_xy, dtype=float).reshape(2)
+        self.path_world = None
         self.reached = False
         self._vln = False
 
@@ -129,6 +133,7 @@ class Navigator:
             raise ValueError("this navigator has no high-level planner (VLN mode)")
         self.reached = False
         self.goal_world = None
+        self.path_world = None
         self._vln = True
         self._next_decision_s = -math.inf
         return self.high_level.set_instruction(instruction)
@@ -144,7 +149,8 @@ class Navigator:
         clearance = self.high_level.cfg.goal_clearance_m
         if clearance <= 0:
             return goal_world
-        return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance))
+        return se2_to_world(pose_world, clear_goal_base(se2_to_base(pose_world, goal_world), scan, clearance,
+                                                        min_m=self.high_level.cfg.goal_min_m))
 
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
@@ -158,12 +164,13 @@ class Navigator:
 
     def frame_needs(self, time_s: float) -> dict[str, FrameNeeds]:
         """Per camera, what a tick at ``time_s`` reads: depth for the scan on every tick, RGB where
-        the depth model reads it and for the high level's camera when a decision is due, the
-        segmentation (the oracle's input, logged with the decision) of that camera then too."""
+        the depth model reads it and for the high level's cameras when a decision is due, the
+        segmentation (the oracle's input, logged with the decision) of those cameras then too."""
         decide = self.decision_due(time_s)
-        hl_cam = self.high_level.camera.name if decide else None
+        # The cameras the high level scores (the policy explore: every one) when a decision is due.
+        hl_cams = {c.name for c in self.high_level.cameras} if decide else set()
         rgb_all = self.depth_reads_rgb
-        return {c.name: FrameNeeds(rgb=rgb_all or c.name == hl_cam, depth=True, segmentation=c.name == hl_cam)
+        return {c.name: FrameNeeds(rgb=rgb_all or c.name in hl_cams, depth=True, segmentation=c.name in hl_cams)
                 for c in self.embodiment.cameras}
 
     def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
@@ -191,14 +198,22 @@ class Navigator:
         t2 = time.perf_counter()
         timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         hl_step = None
+        if self.high_level is not None and self._vln and not self.reached:
+            self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
         if self.decision_due(inp.time_s):
             cam = self.high_level.camera.name
             if cam in inp.rgb:
-                hl_step = self.high_level.step(inp.rgb[cam], inp.pose_world, inp.segmentation.get(cam))
+                hl_step = self.high_level.step_views(inp.rgb, inp.pose_world, inp.segmentation, scan)
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
-                self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
+                self.path_world = hl_step.path_world
+                if self.path_world is None:
+                    self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
                 self.reached = hl_step.reached
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
+        if self.path_world is not None and self._vln:
+            # Follow the A* path to the frontier: the local planner gets a reachable point on it.
+            self.goal_world = lookahead_point(self.path_world, inp.pose_world,
+                                              self.high_level.cfg.explore.lookahead_m)
         t3 = time.perf_counter()
         cmd, status, safety = (0.0, 0.0), "ok", None
         if self.goal_world is None:
@@ -233,9 +248,10 @@ class Navigator:
         return cmd, safety
 
 
-def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17) -> np.ndarray:
+def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17,
+                    min_m: float = 0.1) -> np.ndarray:
     """The goal moved back along its bearing to ``clearance_m`` before the nearest return within
-    +-``half_cone_rad`` of it (never behind the robot: at least 0.1 m out)."""
+    +-``half_cone_rad`` of it (never behind the robot: at least ``min_m`` out)."""
     dist = float(np.hypot(*goal_base))
     if dist <= 1e-6:
         return goal_base
@@ -245,4 +261,4 @@ def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_
     free = float(near.min()) - clearance_m if near.size else dist
     if free >= dist:
         return goal_base
-    return goal_base * (max(free, 0.1) / dist)
+    return goal_base * (max(free, min(min_m, dist)) / dist)

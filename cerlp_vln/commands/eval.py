@@ -51,8 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_safety_args(v, "on")
     v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
     v.add_argument("--vln-config", default="default",
-                   help="configs/vln/NAME.yaml or a path: default (the paper's rules), look_around (ours) (default: %(default)s)")
-    v.add_argument("--policy", default=None, choices=["paper", "look_around"],
+                   help="configs/vln/NAME.yaml or a path: default (the best measured), paper (the paper's rules), "
+                        "look_around, explore (ours) (default: %(default)s)")
+    v.add_argument("--policy", default=None, choices=["paper", "look_around", "explore"],
                    help="override the config's high-level policy")
     v.add_argument("--scene-kind", default="room", choices=["room", "apartment"],
                    help="the kind of every episode's scene: one room, or an apartment of 2-4 rooms joined by "
@@ -179,8 +180,11 @@ def _vln(args: argparse.Namespace) -> int:
             if rows_path and not args.resume and rows_path.is_file() and count_rows(rows_path) == 0:
                 rows_path.unlink()
             raise
+        from cerlp_vln.vln.config import describe_vln_config, load_vln_config
+
+        vln_cfg = load_vln_config(args.vln_config, [f"policy={args.policy}"] if args.policy else [])
         what = (f"{args.episodes} {args.scene_kind}s x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
-                f"vln config {args.vln_config}" + (f", policy {args.policy}" if args.policy else "")
+                f"{describe_vln_config(args.vln_config, vln_cfg)}"
                 + f", depth {args.depth}, safety {args.safety}")
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)

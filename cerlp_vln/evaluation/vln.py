@@ -110,8 +110,8 @@ def run_one(spec: EpisodeSpec) -> dict:
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
         nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety)
-        _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label)
-    emb, nav, scorer_label, depth_label = _NAV_CACHE[key]
+        _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label, vln_cfg)
+    emb, nav, scorer_label, depth_label, vln_cfg = _NAV_CACHE[key]
     nav.reset()
     recorder = None
     if spec.log_dir:
@@ -120,7 +120,7 @@ def run_one(spec: EpisodeSpec) -> dict:
         name = spec.room_seed if spec.scene_kind == "room" else f"{spec.scene_kind}-{spec.room_seed}"
         recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, name), emb,
                                    {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
-                                    "episode": cfg}, spec.instruction)
+                                    "episode": cfg, "vln": vln_cfg}, spec.instruction)
     res = run_vln_episode(spec.instruction, SceneConfig(kind=spec.scene_kind, seed=spec.room_seed), emb, nav, cfg,
                           recorder, scorer_label)
     room = res.room

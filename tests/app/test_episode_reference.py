@@ -23,7 +23,7 @@ def _run(case: dict, max_time_s: float, log_dir: Path | None = None):
 
     cfg = EpisodeConfig(max_time_s=max_time_s)
     emb = scaled_embodiment(load_embodiment(case["robot"]), cfg.render_width)
-    vln_cfg = load_vln_config("default")
+    vln_cfg = load_vln_config("paper")   # the reference is the paper's high level
     scorer, _ = sim_scorer(case["scorer"], vln_cfg, None)
     nav, _ = sim_navigator(emb, case["planner"], case["depth"], scorer, vln_cfg, safety=case["safety"])
     recorder = None

@@ -29,7 +29,7 @@ def main() -> None:
     episodes = []
     for robot, seed, target, planner in CASES:
         emb = scaled_embodiment(load_embodiment(robot), cfg.render_width)
-        vln_cfg = load_vln_config("default")
+        vln_cfg = load_vln_config("paper")   # the reference is the paper's high level
         scorer, _ = sim_scorer("oracle", vln_cfg, None)
         nav, _ = sim_navigator(emb, planner, "simulated", scorer, vln_cfg, safety="default")
         res = run_vln_episode(f"find a {target}", seed, emb, nav, cfg, None, scorer.label)
