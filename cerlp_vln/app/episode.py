@@ -32,7 +32,6 @@ class EpisodeConfig:
     reach_m: float = 1.0            # stop within this of the target object's surface
     facing_deg: float = 45.0        # ... with the object within this of the heading
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
-    log_images_every: int = 5       # camera frames into the recording every N ticks
 
 
 @dataclass
@@ -89,11 +88,12 @@ def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: Episo
 
 def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, nav: Navigator,
                     cfg: EpisodeConfig = EpisodeConfig(), recorder=None, scorer_label: str = "",
-                    progress: Callable[[float], None] | None = None) -> EpisodeResult:
+                    progress: Callable[[float, np.ndarray, object], None] | None = None) -> EpisodeResult:
     """Run one VLN episode with ``nav`` (from ``app.assembly``) in the seeded room.
 
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
-    reproducible from (instruction, room seed, config, planner weights).
+    reproducible from (instruction, room seed, config, planner weights). ``progress(t_s, pose_world,
+    tick_output)`` is called after every tick (the CLI's status line).
     """
     from cerlp_vln.sim.rooms import collision_world, generate_room
     from cerlp_vln.sim.scene3d import Scene3D
@@ -137,7 +137,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                 out = nav.tick(inp)
                 if recorder is not None:
                     hl = out.high_level
-                    log_imgs = tick % cfg.log_images_every == 0 or hl is not None
+                    log_imgs = recorder.wants_frames(tick, hl is not None)   # lean or full: the recorder's choice
                     recorder.log_tick(TickRecord(
                         tick, t, pose.copy(), out.cmd, (float(vel[0]), float(vel[1])), out.scan, out.goal_world,
                         None if hl is None else hl.scores.scores,
@@ -156,7 +156,7 @@ def run_vln_episode(instruction: str, room_seed: int, embodiment: Embodiment, na
                 pose, vel = res.pose[0].copy(), res.velocity[0].copy()
                 poses.append(pose.copy())
                 if progress:
-                    progress(t)
+                    progress(t, pose, out)
                 if res.collided[0]:
                     outcome = "collision"
                     break

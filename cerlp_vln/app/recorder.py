@@ -7,7 +7,7 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/robot                 Transform3D world_from_base, per tick
     world/robot/footprint       static LineStrips3D of the body rectangle
     world/robot/<cam>           static camera mount (base_from_optical), RDF
-    world/robot/<cam>/image     static Pinhole; rgb (JPEG), depth and segmentation (id + 1) below it
+    world/robot/<cam>/image     static Pinhole; rgb (JPEG), depth (PNG, cm) and segmentation (PNG, id + 1) below it
     world/robot/scan            Points3D of the virtual scan
     world/trajectory            LineStrips3D of the path so far
     world/goal                  Points3D of the local planner's goal
@@ -17,6 +17,13 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     config, instruction, scene, summary   static TextDocument (summary written at the end)
 
 The file sink flushes every ``flush_every`` ticks, so a crash or Ctrl-C leaves a readable log.
+
+Detail (``run --log``): ``lean`` (the default) keeps what replay, ``replay --rescore`` and the
+episode picture need at a fraction of the size: camera frames (JPEG), depth (PNG, uint16 cm) and
+the segmentation (PNG) only on decision ticks (or every ``LEAN_FRAME_EVERY`` ticks where nothing
+decides: a point-to-point replay), every pose, command, scan and decision. ``full`` logs every
+frame given, every tick, with float depth (a 5 s episode: 11 MB full).
+
 """
 
 from __future__ import annotations
@@ -24,16 +31,18 @@ from __future__ import annotations
 import json
 import uuid
 from dataclasses import asdict, is_dataclass
-from datetime import datetime
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, EpisodeTrace, TickRecord
 from cerlp_vln.embodiment import Embodiment
 
+DETAILS = ("lean", "full")
+LEAN_FRAME_EVERY = 10   # lean logs: frames at least this often (ticks) where no decision comes
 
 
 def log_path(out_dir: str | Path, command: str, robot: str, seed: int | str) -> Path:
@@ -84,14 +93,21 @@ class EpisodeRecorder:
 
     def __init__(self, path: str | Path, embodiment: Embodiment, config: dict, instruction: str = "",
                  serve_web: bool = False, web_port: int = 9090, grpc_port: int = 9876, flush_every: int = 10,
-                 jpeg_quality: int = 85):
+                 jpeg_quality: int = 85, detail: str = "lean", picture: bool = True):
         import rerun as rr
+
+        if detail not in DETAILS:
+            raise ValueError(f"recorder detail must be one of {DETAILS}, got {detail!r}")
 
         self._rr = rr
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.recording_id = str(uuid.uuid4())
-        self.rec = rr.RecordingStream("cerlp-vln", recording_id=self.recording_id)
+        # Rows are batched into chunks until the explicit flush every ``flush_every`` ticks: each
+        # chunk carries its own schema (~2 KB), so one chunk per entity per tick (the default 8 ms
+        # tick at our 10 Hz) was most of a lean log.
+        batching = rr.ChunkBatcherConfig(flush_tick=timedelta(seconds=5), flush_num_bytes=4 << 20)
+        self.rec = rr.RecordingStream("cerlp-vln", recording_id=self.recording_id, batcher_config=batching)
         blueprint = default_blueprint(embodiment)
         sinks = [rr.FileSink(str(self.path))]
         if serve_web:
@@ -102,7 +118,18 @@ class EpisodeRecorder:
             rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=server.uri)
         self.flush_every = flush_every
         self.jpeg_quality = jpeg_quality
+        self.detail = detail
+        self.picture = picture
+        self.picture_path: Path | None = None    # set by finish() once the episode picture is written
+        self.web_port = web_port
+        self._last_frame_tick: int | None = None
         self._trajectory: list[list[float]] = []
+        self._times: list[float] = []
+        self._poses: list[list[float]] = []
+        self._decisions: list[list[float]] = []
+        self._documents: dict[str, Any] = {}
+        self._robot = embodiment.name
+        self._instruction = instruction
         self._body = embodiment.body
         self._log_static(embodiment, config, instruction)
 
@@ -124,8 +151,20 @@ class EpisodeRecorder:
                     rr.Pinhole(image_from_camera=intr.K, resolution=[intr.width, intr.height],
                                camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.3), static=True)
 
+    def wants_frames(self, tick: int, decision: bool) -> bool:
+        """Whether a tick's camera frames go into the log (lean: decision ticks; full: every tick)."""
+        if self.detail == "full" or decision:
+            return True
+        return self._last_frame_tick is None or tick - self._last_frame_tick >= LEAN_FRAME_EVERY
+
     def log_tick(self, r: TickRecord) -> None:
         rr, rec = self._rr, self.rec
+        self._times.append(float(r.sim_time_s))
+        self._poses.append([float(v) for v in r.pose_world])
+        if r.decision_values is not None:
+            theta, d, _, stop = r.decision_values
+            s_max = float(np.max(r.region_scores)) if r.region_scores is not None else float("nan")
+            self._decisions.append(EpisodeTrace.decision_row(r.pose_world, theta, d, s_max, stop))
         rec.set_time("tick", sequence=r.tick)
         rec.set_time("sim_time", duration=r.sim_time_s)
         x, y, yaw = (float(v) for v in r.pose_world)
@@ -142,7 +181,7 @@ class EpisodeRecorder:
             pts = r.scan.points_base()
             rec.log("world/robot/scan", rr.Points3D(np.c_[pts, np.full(len(pts), 0.1)], colors=[[231, 76, 60]],
                                                     radii=0.02))
-            rec.log("scan/ranges", rr.Tensor(r.scan.ranges))
+            rec.log("scan/ranges", rr.Tensor(r.scan.ranges.astype(np.float32)))
         if r.goal_world is not None:
             rec.log("world/goal", rr.Points3D([[float(r.goal_world[0]), float(r.goal_world[1]), 0.05]],
                                               colors=[[241, 196, 15]], radii=0.08))
@@ -157,15 +196,32 @@ class EpisodeRecorder:
             rec.log("vln/d_cmd_m", rr.Scalars(float(d)))
             rec.log("vln/best_region", rr.Scalars(float(best)))
             rec.log("vln/stop", rr.Scalars(float(stop)))
-        for cam, rgb in r.images.items():
+        frames = (r.images or r.depths) and self.wants_frames(r.tick, r.region_scores is not None)
+        if frames:
+            self._last_frame_tick = r.tick
+        for cam, rgb in (r.images if frames else {}).items():
             ok, buf = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
                                    [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
             if ok:
                 rec.log(f"world/robot/{cam}/image/rgb", rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg"))
-        for cam, depth in r.depths.items():
-            rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(np.nan_to_num(depth, nan=0.0, posinf=0.0), meter=1.0))
+        for cam, depth in (r.depths if frames else {}).items():
+            depth = np.nan_to_num(depth, nan=0.0, posinf=0.0)
+            if self.detail == "full":
+                rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(depth, meter=1.0))
+            else:   # PNG of centimetres (0: no return): a camera's depth noise is coarser than 1 cm
+                # beyond ~1 m, and a mm PNG of it is ~80 KB a frame (noise does not compress), cm ~45 KB
+                cm = np.clip(np.round(depth * 100.0), 0, np.iinfo(np.uint16).max).astype(np.uint16)
+                ok, buf = cv2.imencode(".png", cm, [cv2.IMWRITE_PNG_COMPRESSION, 6])
+                if ok:
+                    rec.log(f"world/robot/{cam}/image/depth",
+                            rr.EncodedDepthImage(blob=buf.tobytes(), media_type="image/png", meter=100.0))
+        # The oracle's input on decision ticks (replay --rescore needs it): ids + 1 as a lossless PNG.
         for cam, seg in r.segmentation.items():
-            rec.log(f"world/robot/{cam}/image/segmentation", rr.SegmentationImage(seg.astype(np.int32) + 1))
+            ids = np.clip(seg.astype(np.int64) + 1, 0, np.iinfo(np.uint16).max).astype(np.uint16)
+            ok, buf = cv2.imencode(".png", ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
+            if ok:
+                rec.log(f"world/robot/{cam}/image/segmentation", rr.EncodedImage(contents=buf.tobytes(),
+                                                                                 media_type="image/png"))
         if r.safety is not None:
             s = r.safety
             rec.log("safety/scale", rr.Scalars(float(s.scale)))
@@ -182,7 +238,15 @@ class EpisodeRecorder:
 
     def log_document(self, entity: str, obj: Any) -> None:
         """A static JSON document (the scene's object table, say)."""
+        self._documents[entity] = _jsonable(obj)
         self.rec.log(entity, self._rr.TextDocument(json.dumps(_jsonable(obj))), static=True)
+
+    def trace(self, outcome: str = "") -> EpisodeTrace:
+        """What the episode picture draws, from what was logged so far."""
+        scene = self._documents.get("scene")
+        return EpisodeTrace(np.asarray(self._poses, dtype=float).reshape(-1, 3), np.asarray(self._times, dtype=float),
+                            np.asarray(self._decisions, dtype=float).reshape(-1, 7), outcome, self._instruction,
+                            scene if isinstance(scene, dict) else {}, self._robot)
 
     def finish(self, summary: EpisodeSummary) -> None:
         """Write the summary (static) and flush; the file is complete after this."""
@@ -190,3 +254,7 @@ class EpisodeRecorder:
         self.rec.log("summary", self._rr.TextDocument(json.dumps(summary.to_dict())), static=True)
         self.rec.flush()
         self.rec.disconnect()
+        if self.picture and self._poses:
+            from cerlp_vln.app.episode_picture import draw_episode
+
+            self.picture_path = draw_episode(self.trace(summary.outcome), self.path.with_suffix(".png")).path

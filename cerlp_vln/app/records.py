@@ -49,6 +49,24 @@ class EpisodeSummary:
                 "path_length_m": round(self.path_length_m, 3), "scorer": self.scorer, "log": self.log}
 
 
+@dataclass
+class EpisodeTrace:
+    """What the episode picture draws, from a live recorder or from a log read back (world frame)."""
+
+    poses_world: np.ndarray                   # (n, 3) x, y, yaw of every tick
+    sim_time_s: np.ndarray                    # (n,)
+    decisions: np.ndarray                     # (m, 7) x, y, yaw, theta_cmd_rad, d_cmd_m, s_max, stop per decision
+    outcome: str = ""                         # EpisodeSummary.outcome ("" while running)
+    instruction: str = ""
+    scene: dict = field(default_factory=dict)   # the log's "scene" document (room seed, target, ...)
+    robot: str = ""
+
+    @staticmethod
+    def decision_row(pose_world, theta_cmd_rad: float, d_cmd_m: float, s_max: float, stop: bool) -> list[float]:
+        return [float(pose_world[0]), float(pose_world[1]), float(pose_world[2]), float(theta_cmd_rad),
+                float(d_cmd_m), float(s_max), float(stop)]
+
+
 def path_length_m(poses_world: np.ndarray) -> float:
     """Length of the (n, 2+) polyline of base positions."""
     if len(poses_world) < 2:

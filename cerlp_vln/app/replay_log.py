@@ -9,9 +9,10 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
-from cerlp_vln.app.records import REGIONS, EpisodeSummary, path_length_m
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, EpisodeTrace, path_length_m
 from cerlp_vln.errors import InputError
 
 
@@ -266,6 +267,12 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
                     f = fmt[i][0]
                     segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = (
                         np.asarray(v[0], dtype=np.uint8).view(np.int32).reshape(f["height"], f["width"]) - 1)
+        if col.endswith("/image/segmentation:EncodedImage:blob"):   # lean logs: ids + 1 as a PNG
+            cam = col.split("/")[3]
+            for i, v in enumerate(vals):
+                if v:
+                    ids = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
+                    segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = ids.astype(np.int32) - 1
     decisions = [(int(ticked["tick"][i]), v[0]) for i, v in enumerate(ticked.get("/decisions:TextLog:text", []))
                  if v]
     config_text = _first_text(static, "config")
@@ -299,3 +306,16 @@ def summarize(log: EpisodeLog) -> EpisodeSummary:
     sim = log.sim_time_s[np.isfinite(log.sim_time_s)]
     return EpisodeSummary("truncated", int(len(log.ticks)), float(sim.max()) if sim.size else 0.0,
                           path_length_m(poses), str(log.config.get("scorer", "?")), str(log.path))
+
+
+def trace_of(log: EpisodeLog) -> EpisodeTrace:
+    """The episode picture's input from the log alone (the same as the recorder's own trace)."""
+    ok = np.all(np.isfinite(log.poses_world), axis=1)
+    rows = []
+    for i in np.flatnonzero(np.all(np.isfinite(log.decision_values), axis=1) & ok):
+        theta, d, _, stop = log.decision_values[i]
+        scores = log.region_scores[i]
+        s_max = float(np.max(scores)) if np.isfinite(scores).all() else float("nan")
+        rows.append(EpisodeTrace.decision_row(log.poses_world[i], theta, d, s_max, bool(stop)))
+    return EpisodeTrace(log.poses_world[ok], log.sim_time_s[ok], np.asarray(rows, dtype=float).reshape(-1, 7),
+                        summarize(log).outcome, log.instruction, log.scene, str(log.config.get("robot", "")))

@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("log", type=Path, help="an .rrd written by `cerlp-vln run`, or a rosbag2 folder")
     p.add_argument("--json", action="store_true", help="print JSON (the keys of `run --json`)")
     p.add_argument("--rescore", action="store_true", help="re-decide every logged decision")
+    p.add_argument("--plot", nargs="?", const="", default=None, metavar="PNG",
+                   help="draw the episode's top-down picture from the log alone (default: next to the log, .png)")
     p.add_argument("--scorer", help="re-scoring scorer: oracle | clip:<model> (default: oracle); "
                                     "for a bag: auto | clip | none (default: the params file's, else auto)")
     p.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint (clip scorers)")
@@ -48,8 +50,20 @@ def run(args: argparse.Namespace) -> int:
 
     if args.log.is_dir():
         return replay_bag_dir(args)
+    picture = None
+    if args.plot is not None:
+        from cerlp_vln.fileio import check_picture_file
+
+        picture = check_picture_file(args.plot or args.log.with_suffix(".png"), "--plot")
     log = read_episode(args.log)
     summary = summarize(log)
+    if picture is not None:
+        from cerlp_vln.app.episode_picture import draw_episode
+        from cerlp_vln.app.replay_log import trace_of
+
+        draw_episode(trace_of(log), picture)
+        if not args.json:
+            print(f"picture: {picture}")
     if not args.rescore:
         if args.json:
             print(json.dumps(summary.to_dict()))

@@ -37,6 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="simulated seconds before timeout, > 0 (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
     p.add_argument("--no-log", action="store_true", help="do not record")
+    p.add_argument("--log", choices=["lean", "full"], default="lean", dest="log_detail",
+                   help="lean: camera frames, depth and segmentation on decision ticks (what replay and "
+                        "--rescore need, ~0.1 MB per simulated second); full: every frame of every tick "
+                        "(default: %(default)s)")
     p.add_argument("--serve-web", action="store_true", help="serve the live rerun web viewer on localhost:9090")
     p.add_argument("--json", action="store_true", help="print one JSON object (outcome, steps, sim_time_s, ...)")
     p.set_defaults(func=run)
@@ -105,15 +109,13 @@ def run(args: argparse.Namespace) -> int:
                   "safety": safety_config(args),
                   "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
         recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, seed), emb, config, args.instruction,
-                                   serve_web=args.serve_web)
+                                   serve_web=args.serve_web, detail=args.log_detail)
         if args.serve_web:
             say("live viewer: http://localhost:9090 (Ctrl-C ends the episode; the log stays readable)")
-    bar = None
-    if sys.stderr.isatty() and not args.json:
-        from tqdm import tqdm
+    from cerlp_vln.commands.status_line import StatusLine
 
-        bar = tqdm(total=args.max_time, unit="sim s", desc="episode", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} sim s")
-    progress = (lambda t: bar.update(t + cfg.control_period_s - bar.n)) if bar else None
+    bar = StatusLine(sys.stdout, args.max_time)
+    progress = bar.update if bar.enabled and not args.json else None
     try:
         res = run_vln_episode(args.instruction, seed, emb, nav, cfg, recorder, scorer.label, progress)
     except CerlpError:
@@ -122,10 +124,10 @@ def run(args: argparse.Namespace) -> int:
             recorder.path.unlink(missing_ok=True)
         raise
     finally:
-        if bar:
-            bar.close()
+        bar.close()
     s = res.summary
-    out = {**s.to_dict(), "scorer": scorer.label, "target": res.target, "safety": safety_config(args),
+    picture = str(recorder.picture_path) if recorder is not None and recorder.picture_path else None
+    out = {**s.to_dict(), "picture": picture, "scorer": scorer.label, "target": res.target, "safety": safety_config(args),
            "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2)}
     if args.json:
         print(json.dumps(out))
@@ -136,5 +138,8 @@ def run(args: argparse.Namespace) -> int:
           f"path {s.path_length_m:.2f} m")
     print(f"  scorer: {scorer.label}")
     if recorder is not None:
-        print(f"  log: {recorder.path}   (view: rerun {recorder.path}; summary: cerlp-vln replay {recorder.path})")
+        size = recorder.path.stat().st_size / 1e6 if recorder.path.is_file() else 0.0
+        print(f"  log: {recorder.path}  ({size:.1f} MB, {args.log_detail}; view: rerun {recorder.path})")
+        if picture:
+            print(f"  picture: {picture}")
     return 0
