@@ -7,7 +7,8 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/robot                 Transform3D world_from_base, per tick
     world/robot/footprint       static LineStrips3D of the body rectangle
     world/robot/<cam>           static camera mount (base_from_optical), RDF
-    world/robot/<cam>/image     static Pinhole; rgb (JPEG), depth (PNG, cm) and segmentation (PNG, id + 1) below it
+    world/robot/<cam>/image     static Pinhole; rgb (JPEG) and depth (PNG, cm; float with --log full) below it
+    oracle/<cam>/segmentation   object ids + 1 (PNG) on decision ticks: the oracle scorer's input
     world/robot/scan            Points3D of the virtual scan
     world/trajectory            LineStrips3D of the path so far
     world/goal                  Points3D of the local planner's goal
@@ -215,13 +216,13 @@ class EpisodeRecorder:
                 if ok:
                     rec.log(f"world/robot/{cam}/image/depth",
                             rr.EncodedDepthImage(blob=buf.tobytes(), media_type="image/png", meter=100.0))
-        # The oracle's input on decision ticks (replay --rescore needs it): ids + 1 as a lossless PNG.
+        # The oracle's input on decision ticks (replay --rescore needs it): ids + 1 as a lossless PNG,
+        # outside world/ (rerun draws an encoded image as a picture: it would hide the camera's rgb).
         for cam, seg in r.segmentation.items():
             ids = np.clip(seg.astype(np.int64) + 1, 0, np.iinfo(np.uint16).max).astype(np.uint16)
             ok, buf = cv2.imencode(".png", ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
             if ok:
-                rec.log(f"world/robot/{cam}/image/segmentation", rr.EncodedImage(contents=buf.tobytes(),
-                                                                                 media_type="image/png"))
+                rec.log(f"oracle/{cam}/segmentation", rr.EncodedImage(contents=buf.tobytes(), media_type="image/png"))
         if r.safety is not None:
             s = r.safety
             rec.log("safety/scale", rr.Scalars(float(s.scale)))

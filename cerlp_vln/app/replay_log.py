@@ -267,8 +267,8 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
                     f = fmt[i][0]
                     segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = (
                         np.asarray(v[0], dtype=np.uint8).view(np.int32).reshape(f["height"], f["width"]) - 1)
-        if col.endswith("/image/segmentation:EncodedImage:blob"):   # lean logs: ids + 1 as a PNG
-            cam = col.split("/")[3]
+        if col.startswith("/oracle/") and col.endswith("/segmentation:EncodedImage:blob"):   # ids + 1, PNG
+            cam = col.split("/")[2]
             for i, v in enumerate(vals):
                 if v:
                     ids = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)

@@ -37,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("--seed", type=seed, default=0, help="seed of the lidar noise, >= 0 (default: %(default)s)")
     b.add_argument("--json", default=None, metavar="OUT.json", help="per-trial rows and the summary")
     b.add_argument("--plot", default=None, metavar="DIR", help="one PNG per trial")
+    b.add_argument("--report", default=None, metavar="DIR",
+                   help="a static HTML report in DIR (index.html: summary, plot, a thumbnail per trial; "
+                        "results.json; trial pictures in DIR/trials unless --plot)")
     b.set_defaults(func=_barn)
     v = sub.add_parser("vln", help="goal-reach of the VLN application over seeded rooms (or logged episodes)")
     v.add_argument("--episodes", type=positive_int, default=12, help="episodes per robot (default: %(default)s)")
@@ -57,6 +60,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v.add_argument("--logs", default=None, metavar="DIR", help="evaluate logged episodes in DIR instead of running")
     v.add_argument("--json", default=None, metavar="OUT.json", help="per-episode rows and the summary")
     v.add_argument("--plot", default=None, metavar="OUT.png", help="outcomes per robot as a bar chart")
+    v.add_argument("--report", default=None, metavar="DIR",
+                   help="a static HTML report in DIR (index.html: summary per robot and class, the chart, a "
+                        "thumbnail per episode linking its .rrd and picture; results.json; episodes are "
+                        "recorded in DIR/episodes unless --log-dir or --logs)")
     v.set_defaults(func=_vln)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -71,6 +78,9 @@ def _barn(args: argparse.Namespace) -> int:
         check_output_file(args.json, "--json")
     if args.plot:
         check_output_dir(args.plot, "--plot")
+    if args.report:
+        check_output_dir(args.report, "--report")
+        args.plot = args.plot or str(Path(args.report) / "trials")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
                        args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth,
                        safety_config(args))
@@ -87,6 +97,16 @@ def _barn(args: argparse.Namespace) -> int:
                "summary": summary, "wall_s": wall_s, "config": ev.config_of(specs), "trials": rows}
         atomic_write_json(Path(args.json), out)
         print(f"wrote {args.json}")
+    if args.report:
+        from cerlp_vln.evaluation import report
+        from cerlp_vln.evaluation.barn_plot import plot_worlds
+
+        out_dir = Path(args.report)
+        atomic_write_json(out_dir / "results.json", {"summary": summary, "wall_s": wall_s,
+                                                     "config": ev.config_of(specs), "trials": rows})
+        plot = plot_worlds(rows, out_dir / "worlds.png", title)
+        page = report.write(report.barn_report(summary, rows, title, args.robot, Path(args.plot), [plot]), out_dir)
+        print(f"report: {page}")
     return 0
 
 
@@ -106,6 +126,10 @@ def _vln(args: argparse.Namespace) -> int:
         check_output_file(rows_path, "--json (its rows file)")
     if args.plot:
         check_picture_file(args.plot, "--plot")
+    if args.report:
+        check_output_dir(args.report, "--report")
+        if not args.logs and not args.log_dir:
+            args.log_dir = str(Path(args.report) / "episodes")
     if args.log_dir and not args.logs:
         check_output_dir(args.log_dir, "--log-dir")
     t0 = time.perf_counter()
@@ -139,8 +163,19 @@ def _vln(args: argparse.Namespace) -> int:
     print(ev.format_table(summary, title))
     if args.plot:
         print(f"picture: {ev.plot_summary(summary, args.plot, title)}")
+    out = {k: summary.get(k) for k in ("goal_reach", "spl", "cr", "to", "wrong_object")}
+    results = {**out, "summary": summary, "wall_s": wall_s, "episodes": rows}
     if args.json:
-        out = {k: summary.get(k) for k in ("goal_reach", "spl", "cr", "to", "wrong_object")}
-        atomic_write_json(Path(args.json), {**out, "summary": summary, "wall_s": wall_s, "episodes": rows})
+        atomic_write_json(Path(args.json), results)
         print(f"wrote {args.json}")
+    if args.report:
+        from cerlp_vln.evaluation import report
+
+        out_dir = Path(args.report)
+        if args.logs:   # logs of an older run may have no picture beside them yet
+            ev.draw_missing_pictures(rows)
+        atomic_write_json(out_dir / "results.json", results)
+        chart = ev.plot_summary(summary, out_dir / "outcomes.png", title)
+        page = report.write(report.vln_report(summary, rows, title, [chart]), out_dir)
+        print(f"report: {page}")
     return 0

@@ -67,3 +67,31 @@ def plot_trial(path: Path, world: barn.BarnWorld, body: Body, traj: np.ndarray, 
              f"{row['status']} after {row['time_s']:.1f} s, metric_paper {row['metric_paper']:.3f}")
     return plot_episode(path, world.spec, body, traj, np.array(barn.START_POSE), np.array(barn.GOAL_XY),
                         row["status"], title)
+
+
+def plot_worlds(rows: list[dict], out: Path, title: str) -> Path:
+    """metric_paper of every trial against its world, coloured by outcome (the report's plot)."""
+    import textwrap
+
+    from cerlp_vln.plots import _pyplot
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for status, colour in STATUS_COLOUR.items():
+        pts = [(r["world"], r["metric_paper"]) for r in rows if r["status"] == status]
+        if pts:
+            ax.scatter(*zip(*pts), s=14, color=colour, label=f"{status} ({len(pts)})")
+    ax.set_xlabel("BARN world")
+    ax.set_ylabel("metric_paper")
+    ax.set_ylim(-0.02, 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(textwrap.fill(title, 105), fontsize=8)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(out)
+    return out

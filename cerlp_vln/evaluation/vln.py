@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import textwrap
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -178,7 +179,8 @@ def plot_summary(summary: dict, out: str | Path, title: str) -> Path:
 
     plt = _pyplot()
     robots = list(summary["per_robot"])
-    fig, ax = plt.subplots(figsize=(max(5, 1.1 * len(robots) + 2), 3.8))
+    width_in = max(5, 1.1 * len(robots) + 2)
+    fig, ax = plt.subplots(figsize=(width_in, 3.8))
     bottom = np.zeros(len(robots))
     colours = {"reached": "#27ae60", "wrong_object": "#f39c12", "collision": "#c0392b", "timeout": "#7f8c8d"}
     keys = {"reached": "goal_reach", "wrong_object": "wrong_object", "collision": "cr", "timeout": "to"}
@@ -188,7 +190,8 @@ def plot_summary(summary: dict, out: str | Path, title: str) -> Path:
         bottom += vals
     ax.set_ylim(0, 1)
     ax.set_ylabel("fraction of episodes")
-    ax.set_title(title, fontsize=8)
+    # A long title is wrapped to the figure's width (~15 characters per inch at 8 pt), not cut off.
+    ax.set_title(textwrap.fill(title, width=int(15 * width_in)), fontsize=8)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     out = Path(out)
@@ -268,3 +271,14 @@ def rows_from_logs(log_dir: str | Path) -> list[dict]:
                 "planner": log.config.get("planner", "?"), "policy": log.config.get("policy", "paper")}
         rows.append(row_of(spec, s, shortest, 0.0, s["scorer"], str(log.config.get("depth", "?"))))
     return rows
+
+
+def draw_missing_pictures(rows: list[dict]) -> None:
+    """The episode picture beside every logged episode of ``rows`` that has none (older logs)."""
+    from cerlp_vln.app.episode_picture import draw_episode
+    from cerlp_vln.app.replay_log import read_episode, trace_of
+
+    for r in rows:
+        log = Path(r.get("log") or "")
+        if log.suffix == ".rrd" and log.is_file() and not log.with_suffix(".png").is_file():
+            draw_episode(trace_of(read_episode(log)), log.with_suffix(".png"))
