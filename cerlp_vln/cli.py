@@ -16,7 +16,7 @@ from cerlp_vln import __version__
 from cerlp_vln.errors import CerlpError
 
 # Subcommands, in the order `--help` lists them.
-COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "train", "bench", "ros", "sim-ros"]
+COMMANDS = ["run", "replay", "eval", "calibrate", "scan", "train", "bench", "doctor", "ros", "sim-ros"]
 
 
 class OneLineParser(argparse.ArgumentParser):
