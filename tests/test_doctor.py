@@ -20,8 +20,12 @@ def test_doctor_exits_0_here_and_names_the_missing_weights(capsys):
     assert not depth["ok"] and "huggingface-cli download depth-anything/Depth-Anything-V2-Small-hf" in depth["detail"]
     assert not clip["required"] and not depth["required"]
     assert set(checks) == {"renderer", "DCLP weights", "CLIP weights", "Depth Anything weights", "rclpy", "GPU"}
-    # The one-screen form says the same, one line per check.
-    assert main(["doctor"]) == 0
-    text = capsys.readouterr().out.splitlines()
+    # The one-screen form says the same, one line per check (and ok / NO / - marks).
+    from cerlp_vln.app.doctor import Check
+    from cerlp_vln.commands.doctor import screen
+
+    text = screen([Check(**c) for c in out["checks"]])
     assert len(text) == 7 and text[-1].endswith("can run: make run")
     assert any(line.startswith(" -  CLIP weights") and "not found" in line for line in text)
+    broken = [Check(**{**c, "ok": False}) if c["name"] == "renderer" else Check(**c) for c in out["checks"]]
+    assert screen(broken)[0].startswith("NO  renderer") and "CANNOT run" in screen(broken)[-1]

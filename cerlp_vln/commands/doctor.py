@@ -28,10 +28,14 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"offline_defaults_run": can_run, "checks": [c.__dict__ for c in checks]}))
         return 0 if can_run else 1
-    width = max(len(c.name) for c in checks)
-    for c in checks:
-        mark = "ok " if c.ok else ("NO " if c.required else " - ")
-        print(f"{mark} {c.name:<{width}}  {c.detail}")
-    print("offline defaults (simulator, simulated depth, oracle scorer, DCLP): "
-          + ("can run: make run" if can_run else "CANNOT run: fix the NO lines above"))
+    print("\n".join(screen(checks)))
     return 0 if can_run else 1
+
+
+def screen(checks) -> list[str]:
+    """One line per check (ok / NO: required and missing / -: optional and missing), then the verdict."""
+    width = max(len(c.name) for c in checks)
+    lines = [f"{'ok ' if c.ok else ('NO ' if c.required else ' - ')} {c.name:<{width}}  {c.detail}" for c in checks]
+    can_run = all(c.ok for c in checks if c.required)
+    return lines + ["offline defaults (simulator, simulated depth, oracle scorer, DCLP): "
+                    + ("can run: make run" if can_run else "CANNOT run: fix the NO lines above")]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,3 +86,47 @@ def test_seeded_run_reaches_the_chair_and_replays(tmp_path, capsys):
 def test_run_rejects_what_the_rooms_cannot_hold(capsys):
     assert main(["run", "find a giraffe", "--scorer", "oracle", "--planner", "dwa", "--no-log"]) == 2
     assert "giraffe" in capsys.readouterr().err
+
+
+QUICK_START = ["run", "find a chair", "--scene", "17", "--vln-config", "look_around"]   # the Makefile's `make run`
+
+
+@pytest.mark.slow
+def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, capsys):
+    """`make run`: the chair starts out of the front camera's view; DCLP (the default) with
+    look_around finds and reaches it. The default (lean) log stays under 0.3 MB per simulated
+    second and still replays and re-scores every decision; the picture shows the path and the chair."""
+    import matplotlib
+
+    from cerlp_vln.app.episode_picture import TARGET_COLOUR, TRAJECTORY_CMAP, draw_episode
+    from cerlp_vln.app.replay_log import read_episode, trace_of
+    from tests.app.test_episode_picture import near_colour, read_png, rgb_of, same_picture
+
+    assert main(QUICK_START + ["--out", str(tmp_path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["outcome"] == "reached" and out["sim_time_s"] > 10 and out["path_length_m"] > 2.0
+    log = Path(out["log"])
+    mb_per_s = log.stat().st_size / 1e6 / out["sim_time_s"]
+    assert mb_per_s <= 0.3, f"lean log: {mb_per_s:.3f} MB per simulated second"
+    assert main(["replay", str(log), "--rescore", "--vln-config", "look_around", "--json"]) == 0
+    same = json.loads(capsys.readouterr().out)
+    assert same["decisions"] >= 10 and same["changed"] == 0
+
+    # The picture `run` wrote is the one the log alone redraws; on it, the path where the robot was.
+    assert out["picture"] == str(log.with_suffix(".png"))
+    episode = read_episode(log)
+    trace = trace_of(episode)
+    pic = draw_episode(trace, tmp_path / "redrawn.png")
+    img = read_png(pic.path)
+    assert same_picture(img, read_png(out["picture"]))
+    cmap = matplotlib.colormaps[TRAJECTORY_CMAP]
+    t = trace.sim_time_s
+    for i in np.linspace(5, len(t) - 10, 6).astype(int):
+        colour = np.array(cmap((t[i] - t[0]) / (t[-1] - t[0]))[:3]) * 255
+        assert near_colour(img, pic.pixel_of(trace.poses_world[i, :2]), colour, radius=3, tol=45), i
+    # ... and the chair, in the target colour, where the room has it.
+    from cerlp_vln.sim.rooms import generate_room
+    w = generate_room(17, target_class="chair").world
+    nc = len(w.circles)
+    chairs = [w.boxes[j - nc, :2] for j, lab in enumerate(w.labels) if lab == "chair" and j >= nc]
+    assert chairs and all(near_colour(img, pic.pixel_of((x, y - 0.12)), rgb_of(TARGET_COLOUR)) for x, y in chairs)
