@@ -121,9 +121,12 @@ def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, caps
     assert same_picture(img, read_png(out["picture"]))
     cmap = matplotlib.colormaps[TRAJECTORY_CMAP]
     t = trace.sim_time_s
-    for i in np.linspace(5, len(t) - 10, 6).astype(int):
-        colour = np.array(cmap((t[i] - t[0]) / (t[-1] - t[0]))[:3]) * 255
-        assert near_colour(img, pic.pixel_of(trace.poses_world[i, :2]), colour, radius=3, tol=45), i
+    # (points along the first 85 %: at its end the outcome marker and the chair's label cover the path;
+    # a decision's S_max label may cover one point)
+    found = [near_colour(img, pic.pixel_of(trace.poses_world[i, :2]),
+                         np.array(cmap((t[i] - t[0]) / (t[-1] - t[0]))[:3]) * 255, radius=3, tol=45)
+             for i in np.linspace(5, 0.85 * len(t), 10).astype(int)]
+    assert sum(found) >= 8, found
     # ... and the chair, in the target colour, where the room has it.
     from cerlp_vln.sim.rooms import generate_room
     w = generate_room(17, target_class="chair").world
