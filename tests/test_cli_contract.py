@@ -39,6 +39,8 @@ CASES = [
     (["replay", "{d}/garbage.rrd"], ["garbage.rrd"]),
     (["replay", "{d}/text.rrd"], ["text.rrd", "RRF2"]),
     (["replay", "{d}/missing.rrd"], ["missing.rrd"]),
+    (["replay", "{d}/garbage.rrd", "--plot", "{out}/x.txt"], ["--plot", "x.txt"]),
+    (["run", "find a chair", "--log", "huge"], ["--log"]),
     # eval barn
     (["eval", "barn", "--barn-dir", "{barn}", "--seed", "-1"], ["--seed"]),
     (["eval", "barn", "--barn-dir", "{barn}", "--v-max", "inf"], ["--v-max"]),
@@ -56,6 +58,9 @@ CASES = [
     (["eval", "vln", "--plot", "{out}/x.txt"], ["--plot", "x.txt"]),
     (["eval", "vln", "--planner", "nosuch", "--json", "{out}/x.json"], ["--planner", "nosuch"]),
     (["eval", "vln", "--logs", "{d}/nologs"], ["--logs", "nologs"]),
+    (["eval", "vln", "--report", "{d}/afile"], ["--report", "afile"]),
+    (["eval", "vln", "--report", "{ro}/rep"], ["--report"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--report", "{d}/afile"], ["--report", "afile"]),
     # calibrate
     (["calibrate", "--min-spread", "-5"], ["--min-spread"]),
     (["calibrate", "--ridge", "nan"], ["--ridge"]),
