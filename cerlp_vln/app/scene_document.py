@@ -7,14 +7,17 @@ from cerlp_vln.sim.world_spec import WorldSpec
 
 def world_of_scene_document(doc: dict) -> WorldSpec | None:
     """The labelled world (walls, furniture, clutter) of a logged episode's scene document, or
-    None where the document names no generated scene (a rosbag replay, a damaged log).
+    None where the document names no generated scene (a rosbag replay) or cannot be rebuilt
+    (a damaged log: the picture then shows the path alone).
 
-    The one place a log's scene is rebuilt (the picture, ``eval vln --logs``); the seed and the
-    target class fix a room (``sim.rooms.generate_room``).
+    The picture's one way to a log's scene: ``sim.scenes.scene_from_document`` (rooms and apartments).
     """
-    from cerlp_vln.sim.rooms import FURNITURE, generate_room
+    from cerlp_vln.errors import InputError
+    from cerlp_vln.sim.scenes import scene_from_document
 
-    seed, target = doc.get("room_seed"), doc.get("target")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0 or target not in FURNITURE:
+    if not doc.get("target") or doc.get("room_seed") is None:
         return None
-    return generate_room(seed, target_class=target).world
+    try:
+        return scene_from_document(doc).world
+    except InputError:
+        return None

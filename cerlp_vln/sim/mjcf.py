@@ -88,6 +88,25 @@ class Part:
 
 
 @dataclass(frozen=True)
+class Light:
+    """A MuJoCo light: ``directional`` (a sun along ``dir``) or a ``point`` lamp at ``pos`` whose
+    intensity falls off as 1 / (a0 + a1 d + a2 d^2) (``attenuation``); world frame, metres."""
+
+    kind: str = "directional"
+    pos: tuple[float, float, float] = (0.0, 0.0, 10.0)
+    dir: tuple[float, float, float] = (-0.3, -0.2, -1.0)
+    diffuse: tuple[float, float, float] = (0.55, 0.55, 0.55)
+    attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("directional", "point"):
+            raise ValueError(f"light kind {self.kind!r} is not 'directional' or 'point'")
+
+
+SUN = Light()  # the one light every scene had before lighting was varied per seed
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     """Everything the renderer draws. ``floor_material`` None: plain grey floor; ``floor`` False: none."""
 
@@ -98,8 +117,15 @@ class SceneSpec:
     floor: bool = True
     floor_material: str | None = "floor"
     floor_half_size_m: float = 50.0
+    # MuJoCo draws a plane as a grid of quads this far apart (it only refines per-vertex lighting):
+    # 0.1 m on a 100 m floor is 10^6 quads, ~4x the render time of a whole room frame (measured,
+    # llvmpipe); at 10 m RGB moves by <= 4 of 255 on floor pixels and depth by < 0.4 mm.
+    floor_grid_m: float = 10.0
     name: str = "scene"
     n_objects: int = 0  # object ids run 0 .. n_objects - 1 (those of the WorldSpec)
+    lights: tuple[Light, ...] = (SUN,)
+    headlight_ambient: float = 0.35   # the viewer's headlight, grey levels 0-1
+    headlight_diffuse: float = 0.35
 
 
 @dataclass(frozen=True)
@@ -191,13 +217,20 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
     if spec.floor:
         mat = f" material={quoteattr(spec.floor_material)}" if spec.floor_material else ' rgba="0.5 0.5 0.5 1"'
         s = spec.floor_half_size_m
-        geoms.append(f'<geom name="floor" type="plane" size="{s:g} {s:g} 0.1"{mat}/>')
+        geoms.append(f'<geom name="floor" type="plane" size="{s:g} {s:g} {spec.floor_grid_m:g}"{mat}/>')
         ids.append(-1)
     for p in spec.parts:
         look = f" material={quoteattr(p.material)}" if p.material else f' rgba="{_f(p.rgba)}"'
         geoms.append(f'<geom type="{p.shape}" size="{_f(p.size)}" pos="{_f(p.pos)}" quat="{_f(p.quat)}"{look}/>')
         ids.append(p.object_id)
     cast = "true" if shadows else "false"
+    light_xml = []
+    for k, lt in enumerate(spec.lights):
+        name = "sun" if k == 0 and lt.kind == "directional" else f"light{k}"
+        where = (f'directional="true" pos="{_f(lt.pos)}" dir="{_f(lt.dir)}"' if lt.kind == "directional"
+                 else f'type="point" pos="{_f(lt.pos)}" attenuation="{_f(lt.attenuation)}"')
+        light_xml.append(f'<light name="{name}" {where} diffuse="{_f(lt.diffuse)}" castshadow="{cast}"/>')
+    amb, dif = spec.headlight_ambient, spec.headlight_diffuse
     # A static scene: no contacts or dynamics are ever computed, only kinematics for rendering.
     xml = f"""<mujoco model={quoteattr(spec.name)}>
   <compiler autolimits="true"/>
@@ -208,14 +241,14 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
     <!-- No multisampling: the resolved depth of an MSAA buffer is one sub-sample, 0.375 px off the
          pixel centre (measured), and averaged id colours would corrupt segmentation at edges. -->
     <quality shadowsize="2048" offsamples="0"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
+    <headlight ambient="{amb:g} {amb:g} {amb:g}" diffuse="{dif:g} {dif:g} {dif:g}" specular="0 0 0"/>
   </visual>
   <asset>
     {chr(10).join('    ' + x for x in tex_xml).strip()}
     {chr(10).join('    ' + x for x in mat_xml).strip()}
   </asset>
   <worldbody>
-    <light name="sun" directional="true" pos="0 0 10" dir="-0.3 -0.2 -1" diffuse="0.55 0.55 0.55" castshadow="{cast}"/>
+    {chr(10).join('    ' + x for x in light_xml).strip()}
     {chr(10).join('    ' + g for g in geoms).strip()}
     <camera name="cam" mode="fixed" pos="0 0 1" resolution="{max_width} {max_height}" sensorsize="{max_width * 1e-3:g} {max_height * 1e-3:g}" focalpixel="{max_width} {max_width}"/>
   </worldbody>
