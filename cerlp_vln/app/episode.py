@@ -33,7 +33,6 @@ class EpisodeConfig:
     reach_m: float = 1.0            # stop within this of the target object's surface
     facing_deg: float = 45.0        # ... with the object within this of the heading
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
-    log_images_every: int = 5       # camera frames into the recording every N ticks
     scan_width: int | None = None   # depth for the scan rendered at this width (px) when the depth source
                                     # reads no RGB; None: at render_width (the scan of every earlier run)
 
@@ -97,12 +96,13 @@ def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: Episo
 
 def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Navigator,
                     cfg: EpisodeConfig = EpisodeConfig(), recorder=None, scorer_label: str = "",
-                    progress: Callable[[float], None] | None = None) -> EpisodeResult:
+                    progress: Callable[[float, np.ndarray, object], None] | None = None) -> EpisodeResult:
     """Run one VLN episode with ``nav`` (from ``app.assembly``) in the seeded scene.
 
     ``scene``: a room seed (int) or a ``sim.scenes.SceneConfig`` (a room or an apartment).
     ``embodiment`` is used as given (scale it with ``scaled_embodiment`` first). The episode is
-    reproducible from (instruction, scene, config, planner weights).
+    reproducible from (instruction, scene, config, planner weights). ``progress(t_s, pose_world,
+    tick_output)`` is called after every tick (the CLI's status line).
     """
     import numba
 
@@ -152,8 +152,9 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
             for tick in range(n_ticks):
                 t = tick * cfg.control_period_s
                 t0 = time.perf_counter()
-                # The recorder's image ticks; otherwise only what the navigator reads this tick.
-                log_imgs = recorder is not None and (tick % cfg.log_images_every == 0 or nav.decision_due(t))
+                # The recorder's image ticks (lean: decision ticks; full: every tick); otherwise only
+                # what the navigator reads this tick.
+                log_imgs = recorder is not None and recorder.wants_frames(tick, nav.decision_due(t))
                 inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])))
                 render_frames(scene, tuple(pose), embodiment.cameras, nav.frame_needs(t), inp, log_imgs, scan_shape)
                 t1 = time.perf_counter()
@@ -185,7 +186,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                 poses.append(pose.copy())
                 _add_stages(stage_ms, {"world_step": (time.perf_counter() - t3) * 1e3})
                 if progress:
-                    progress(t)
+                    progress(t, pose, out)
                 if res.collided[0]:
                     outcome = "collision"
                     break
