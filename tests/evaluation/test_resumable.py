@@ -32,7 +32,10 @@ def _rows(path: Path) -> list[str]:
 
 def _start_and_stop_after(cmd: list[str], rows_path: Path, n_rows: int, sig: int) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a test run started in the background (`nohup make test &`)
+    # ignores it, the child would inherit that, and Python installs no KeyboardInterrupt handler then.
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:
         if rows_path.is_file() and len(_rows(rows_path)) >= n_rows:
