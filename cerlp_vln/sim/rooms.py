@@ -225,7 +225,7 @@ def place_objects(rng: np.random.Generator, classes: list[str], outline: Outline
                 break
         else:
             if label == required:
-                raise InputError(f"{where}: no free place for the target {required!r}")
+                raise _NoPlace(f"{where}: no free place for the target {required!r}")
     return placed
 
 
@@ -288,7 +288,27 @@ def generate_room(seed: int, target_class: str | None = None, n_furniture: tuple
     """
     if target_class is not None and target_class not in FURNITURE:
         raise InputError(f"unknown target class {target_class!r} (known: {', '.join(FURNITURE)})")
-    rng = np.random.default_rng(seed)
+    # A draw whose target finds no free place (a large sofa in a small room) is replaced by the next
+    # draw of the same seed: every (seed, target) gives a room, and the draws that worked are unchanged.
+    for attempt in range(_ROOM_DRAWS):
+        rng = np.random.default_rng(seed if attempt == 0 else [seed, _REDRAW_STREAM, attempt])
+        try:
+            return _draw_room(rng, seed, target_class, n_furniture, n_clutter, clearance_m, appearance)
+        except _NoPlace:
+            continue
+    raise InputError(f"room seed {seed}: no free place for the target {target_class!r} in {_ROOM_DRAWS} draws")
+
+
+_ROOM_DRAWS = 20
+_REDRAW_STREAM = 7  # the redraws' random stream (the look has stream 1)
+
+
+class _NoPlace(InputError):
+    """The target found no free place in this draw (``place_objects`` with ``required``)."""
+
+
+def _draw_room(rng: np.random.Generator, seed: int, target_class: str | None, n_furniture: tuple[int, int],
+               n_clutter: tuple[int, int], clearance_m: float, appearance: str) -> Room:
     lx, ly = (float(v) for v in rng.uniform(5.0, 9.0, 2))
     start_xy = np.array([rng.uniform(0.8, lx / 3), rng.uniform(0.8, ly - 0.8)])
     classes = [target_class] if target_class else []

@@ -207,3 +207,15 @@ def test_spl_shortest_path_goes_through_doorways(apartments):
     w = apt.world
     closed = WorldSpec(circles=w.circles, boxes=np.vstack([w.boxes, plugs]), labels=w.labels + ("wall",) * len(plugs))
     assert shortest_to_target(replace(apt, world=closed), target, width, 1.0) == math.inf
+
+
+def test_every_room_seed_holds_every_target_class():
+    # Room 519 with a sofa found no place for it in its first draw (eval vln then stopped at that
+    # episode): such a draw is replaced by the next draw of the same seed, the others stay as they were.
+    from cerlp_vln.sim.rooms import FURNITURE, generate_room
+
+    for seed in range(0, 600):
+        for target in FURNITURE:
+            room = generate_room(seed, target_class=target, appearance="fixed")
+            assert target in room.world.labels
+    assert generate_room(3, "chair").size_m == generate_room(3, "chair", appearance="fixed").size_m
