@@ -226,9 +226,13 @@ class Navigator:
                 self.reached, status = True, "reached"
             else:
                 lim = self.embodiment.limits
-                pin = PlannerInput(scan, goal_base, float(inp.velocity[0]), float(inp.velocity[1]),
-                                   self.embodiment.body, lim, self.control_period_s, np.asarray(inp.pose_world))
-                cmd = safe_command(self.planner.command(pin), lim.v_max, lim.w_max)
+                turn = self._turn_to_goal(goal_base)
+                if turn is not None:
+                    cmd = turn
+                else:
+                    pin = PlannerInput(scan, goal_base, float(inp.velocity[0]), float(inp.velocity[1]),
+                                       self.embodiment.body, lim, self.control_period_s, np.asarray(inp.pose_world))
+                    cmd = safe_command(self.planner.command(pin), lim.v_max, lim.w_max)
                 timings["planner"] = (time.perf_counter() - t3) * 1e3
                 if self.safety is not None:
                     t4 = time.perf_counter()
@@ -239,6 +243,17 @@ class Navigator:
             self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety)
+
+    def _turn_to_goal(self, goal_base: np.ndarray) -> tuple[float, float] | None:
+        """(0, w) towards a VLN goal more than ``rotate_to_goal_deg`` off the heading, else None (the
+        local planner drives). The safety layer still checks the turn."""
+        if not self._vln or self.high_level is None or self.high_level.cfg.rotate_to_goal_deg <= 0:
+            return None
+        bearing = math.atan2(goal_base[1], goal_base[0])
+        if abs(bearing) <= math.radians(self.high_level.cfg.rotate_to_goal_deg):
+            return None
+        w_max = self.embodiment.limits.w_max
+        return 0.0, math.copysign(min(w_max, max(0.3, 1.5 * abs(bearing))), bearing)
 
     def _safe(self, cmd: tuple[float, float], scan: Scan, inp: TickInput):
         """The safety layer on the planner's command; a finished recovery asks the high level again."""

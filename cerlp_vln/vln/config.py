@@ -51,6 +51,11 @@ class VlnConfig:
     # robot, within the local planner's arrival radius (DCLP: 0.2 m), makes it stop instead of
     # turning to face a target seen in a side region (observed: 30 s stuck at 0.1 m).
     goal_min_m: float = field(default=0.1, metadata=positive())
+    # Ours (0 = off, the paper): while a decision's goal lies more than this off the heading, turn on the
+    # spot towards it instead of asking the local planner (as Nav2's rotation shim controller does). A
+    # target seen in a side region from close by gives a goal pulled back to beside the robot, which
+    # DCLP does not turn to (observed: the rest of the episode spent 0.6 m from the chair, right region 1.0).
+    rotate_to_goal_deg: float = field(default=0.0, metadata={"min": 0.0, "max": 180.0})
     rules: RulesConfig = RulesConfig()
     stop: StopConfig = StopConfig()
     look_around: LookAroundConfig = LookAroundConfig()
@@ -93,6 +98,7 @@ def describe_vln_config(name_or_path: str | Path, cfg: VlnConfig) -> str:
         pass
     extras = [f"goal clearance {cfg.goal_clearance_m:g} m"] if cfg.goal_clearance_m > 0 else []
     extras += [f"center margin {cfg.rules.center_margin:g}"] if cfg.rules.center_margin > 0 else []
+    extras += [f"turn on the spot to goals beyond {cfg.rotate_to_goal_deg:g} deg"] if cfg.rotate_to_goal_deg > 0 else []
     extras += [f"stop within {cfg.stop.max_depth_m:g} m"] if cfg.stop.max_depth_m is not None else []
     paper = cfg.policy == "paper" and not extras
     return (f"vln config {name_or_path} ({path}): policy {cfg.policy}"

@@ -41,3 +41,27 @@ def test_camera_intrinsics_from_camera_info_reach_the_scan():
     # A wall 2 m ahead of the camera (0.12 m ahead of the drive centre) seen at the new size: 2.12 m.
     scan = nav.v2s({"front": np.full((120, 160), 2.0, np.float32)})
     assert abs(float(scan.ranges[scan.grid.bin_index(np.array([0.0]))[0]]) - 2.12) < 0.02
+
+
+def test_a_vln_goal_far_off_the_heading_is_turned_to_on_the_spot():
+    import math
+
+    emb = load_embodiment("dmr1")
+    cfg = load_vln_config("explore", ["rotate_to_goal_deg=45"])
+    hl = HighLevelPlanner(cfg, emb.cameras[0], make_scorer("oracle"), cameras=emb.cameras,
+                          body_width_m=emb.body.width)
+    nav = Navigator(emb, make_planner("dwa"), None, None, hl, 1.0, 0.1)
+    nav.set_instruction("find a chair")
+    nav._next_decision_s = math.inf            # hold the goal set below: no decision in this test
+    depth = {c.name: np.full((c.intrinsics.height, c.intrinsics.width), 5.0, np.float32) for c in emb.cameras}
+
+    def cmd_to(goal_xy):
+        nav.goal_world, nav.path_world = np.asarray(goal_xy, dtype=float), None
+        return nav.tick(TickInput(0.0, np.zeros(3), (0.0, 0.0), depth_m=depth)).cmd
+
+    v, w = cmd_to([0.1, 0.5])                  # 79 deg to the left: turn left on the spot
+    assert v == 0.0 and 0.0 < w <= emb.limits.w_max
+    v, w = cmd_to([0.2, -0.6])                 # 72 deg to the right: turn right
+    assert v == 0.0 and -emb.limits.w_max <= w < 0.0
+    v, w = cmd_to([1.5, 0.2])                  # 8 deg: the local planner drives
+    assert v > 0.0
