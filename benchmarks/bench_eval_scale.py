@@ -41,8 +41,11 @@ def cli(tree: Path, args: list[str]) -> tuple[float, str]:
 
 def vln_speed(tree: Path, episodes: int, seed: int, tmp: Path, tag: str, extra: list[str]) -> dict:
     out = tmp / f"vln_{tag}.json"
+    # The paper's rules in both trees (the same episodes): `paper` since the default became `explore`.
+    paper = "paper" if (tree / "configs" / "vln" / "paper.yaml").is_file() else "default"
     wall, _ = cli(tree, ["eval", "vln", "--episodes", str(episodes), "--seed", str(seed), "--planner", "dwa",
-                         "--scorer", "oracle", "--depth", "simulated", "--json", str(out), *extra])
+                         "--scorer", "oracle", "--depth", "simulated", "--vln-config", paper, "--json", str(out),
+                         *extra])
     rows = json.loads(out.read_text())["episodes"]
     sim_s = sum(r["sim_time_s"] for r in rows)
     ep_wall = sum(r["wall_s"] for r in rows)
