@@ -11,6 +11,7 @@ scorer: clip:ViT-B-32
 policy: explore
 rules: {center_margin: 0.05}   # ours (as look_around): the center wins near-ties (a target filling the view)
 goal_clearance_m: 0.6          # ours: the rules' goals stop 0.6 m short of the first obstacle on their heading
+rotate_to_goal_deg: 45.0       # ours: turn on the spot to a goal more than 45 deg off the heading (Nav2's rotation shim default)
 explore:
   value_weight: 4.0            # frontier utility = value_weight * value - distance_weight * path_m
   distance_weight: 0.25
