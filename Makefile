@@ -15,9 +15,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[all,dev]'
 	touch $@
 
-## run: the main job: "find a chair" in a seeded room where the chair starts out of view (DCLP, look_around), logged to logs/ with a picture
+## run: the main job: "find a chair" in a seeded room where the chair starts far out of view (DCLP, the default explore high level), logged to logs/ with a picture
 run: $(STAMP)
-	$(VENV)/bin/cerlp-vln run "find a chair" --scene 17 --vln-config look_around
+	$(VENV)/bin/cerlp-vln run "find a chair" --scene 72
 
 ## demo: the first step alone on a shipped example (virtual scan of a DMR6 depth frame, PNG in logs/)
 demo: $(STAMP)

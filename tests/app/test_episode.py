@@ -111,13 +111,13 @@ def test_explore_episode_logs_its_maps_and_rescores_to_the_same_decisions(tmp_pa
     assert json.loads(capsys.readouterr().out)["changed"] >= 1
 
 
-QUICK_START = ["run", "find a chair", "--scene", "17", "--vln-config", "look_around"]   # the Makefile's `make run`
+QUICK_START = ["run", "find a chair", "--scene", "72"]   # the Makefile's `make run`
 
 
 @pytest.mark.slow
 def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, capsys):
-    """`make run`: the chair starts out of the front camera's view; DCLP (the default) with
-    look_around finds and reaches it. The default (lean) log stays under 0.3 MB per simulated
+    """`make run`: the chair starts 6 m away, out of every camera's view; DCLP and the default high
+    level (explore) find it past a table and a cone and reach it. The default (lean) log stays under 0.3 MB per simulated
     second and still replays and re-scores every decision; the picture shows the path and the chair."""
     import matplotlib
 
@@ -131,7 +131,7 @@ def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, caps
     log = Path(out["log"])
     mb_per_s = log.stat().st_size / 1e6 / out["sim_time_s"]
     assert mb_per_s <= 0.3, f"lean log: {mb_per_s:.3f} MB per simulated second"
-    assert main(["replay", str(log), "--rescore", "--vln-config", "look_around", "--json"]) == 0
+    assert main(["replay", str(log), "--rescore", "--json"]) == 0
     same = json.loads(capsys.readouterr().out)
     assert same["decisions"] >= 10 and same["changed"] == 0
 
@@ -152,7 +152,7 @@ def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, caps
     assert sum(found) >= 8, found
     # ... and the chair, in the target colour, where the room has it.
     from cerlp_vln.sim.rooms import generate_room
-    w = generate_room(17, target_class="chair").world
+    w = generate_room(72, target_class="chair").world
     nc = len(w.circles)
     chairs = [w.boxes[j - nc, :2] for j, lab in enumerate(w.labels) if lab == "chair" and j >= nc]
     assert chairs and all(near_colour(img, pic.pixel_of((x, y - 0.12)), rgb_of(TARGET_COLOUR)) for x, y in chairs)
