@@ -62,20 +62,21 @@ def _launch_chromium(args: list[str]):
     return pw, pw.chromium.launch(executable_path=str(CHROMIUM), args=args)
 
 
-@pytest.fixture
-def browser():
-    pw, b = _launch_chromium(CHROMIUM_ARGS)
+def _chromium(args):
+    pw, b = _launch_chromium(args)
     yield b
     b.close()
     pw.stop()
+
+
+@pytest.fixture
+def browser():
+    yield from _chromium(CHROMIUM_ARGS)
 
 
 @pytest.fixture
 def webgl_browser():
-    pw, b = _launch_chromium(CHROMIUM_WEBGL_ARGS)
-    yield b
-    b.close()
-    pw.stop()
+    yield from _chromium(CHROMIUM_WEBGL_ARGS)
 
 
 def offline(page) -> list[str]:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cerlp_vln.app.episode import EpisodeConfig, judge_stop
+from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.sim.world_spec import WorldSpec
 
 CAUSES = ("reached", "never_saw_target", "saw_and_lost", "stop_never_fired", "wrong_object", "collided", "stuck")
@@ -46,7 +47,7 @@ def is_stuck(poses: np.ndarray, control_period_s: float, rule: StuckRule = Stuck
     if len(tail) < n:
         return False
     moved = float(np.sum(np.linalg.norm(np.diff(tail[:, :2], axis=0), axis=1)))
-    turned = float(np.sum(np.abs(np.angle(np.exp(1j * np.diff(tail[:, 2]))))))
+    turned = float(np.sum(np.abs(wrap_angle(np.diff(tail[:, 2])))))
     return moved < rule.stuck_m and turned < rule.stuck_turn_rad
 
 
