@@ -48,6 +48,7 @@ def _train(args: argparse.Namespace) -> int:
     from cerlp_vln.planning.dclp.network import Actor
     from cerlp_vln.planning.dclp.policy import DclpConfig
     from cerlp_vln.train.curriculum import Curriculum
+    from cerlp_vln.train.precision import use_bf16
     from cerlp_vln.train.trainer import load_train_config
 
     overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
@@ -76,6 +77,12 @@ def _train(args: argparse.Namespace) -> int:
     atomic_write_json(out / f"config_{args.phase}.json", dataclasses.asdict(cfg))
     t0 = time.perf_counter()
     progress = sys.stderr.isatty()
+    bf16 = cfg.imitation.bf16 if args.phase == "dagger" else cfg.sac.bf16
+    device = "cpu" if args.phase == "dagger" else args.device
+    if bf16:
+        native = use_bf16(True, device)
+        print(f"train: bf16 autocast {'on' if native else 'off: this ' + device + ' has no native bf16 (float32 is faster)'}",
+              file=sys.stderr)
     if args.phase == "dagger":
         from cerlp_vln.train.imitation import dagger
 

@@ -17,6 +17,7 @@ half a grid step so the mixture fits a density rather than collapsing onto grid 
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +34,7 @@ from cerlp_vln.train.camera_scan import SensorMix
 from cerlp_vln.train.curriculum import Curriculum, Stage
 from cerlp_vln.train.env import Obs
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
+from cerlp_vln.train.precision import use_bf16
 from cerlp_vln.train.sim_env import SimVecEnv, V_FRACS, W_FRACS
 
 LABEL_CLIP = 0.97     # atanh(0.97) = 2.09: the likelihood stays finite at the action bounds
@@ -76,7 +78,7 @@ class ImitationConfig:
     eval_seed: int = 7_000_000        # held-out procedural worlds: never a training seed
     eval_max_steps: int | None = None  # cap on held-out episodes (tests); None: the env's time limits
     margin_m: float = 0.03            # the expert's clearance margin (m)
-    bf16: bool = True                 # bfloat16 autocast of the forward pass (CPU AMX): 75 vs 100 ms/step
+    bf16: bool = True                 # bf16 autocast of the forward pass where native (train.precision)
     # The expert (train.expert): "xy" point field + full-horizon arcs is the shipped policy's teacher;
     # "pose" field + shorter holds is the one that fixes its timeouts (benchmarks/eval_expert.py).
     expert_field: str = "xy"
@@ -240,7 +242,7 @@ def fit_iteration(actor: Actor, opt: torch.optim.Optimizer, data: Dataset, cfg: 
     losses = []
     for _ in range(cfg.updates_per_iter):
         p, s, a = data.sample(cfg.batch_size)
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16(cfg.bf16, "cpu")):
             loss = -actor.log_prob(torch.from_numpy(p), torch.from_numpy(s), torch.from_numpy(a)).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -357,6 +359,10 @@ def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: Imit
             for s in sinks:
                 s.log(n.env_steps, row)
             bar.update(1)
+            if not progress:   # a log file rather than a terminal: one line per iteration
+                print(f"dagger iter {n.it}/{cfg.max_iters}: stage {curriculum.index}, {n.env_steps} env steps, "
+                      f"{n.updates} updates, {row['wall_s']:.0f} s, loss {row['bc_loss']:.2f}, student "
+                      f"{row['student_success']:.2f}, held-out {row['heldout_success']:.2f}", file=sys.stderr, flush=True)
             bar.set_postfix(p_exp=f"{expert_prob:.2f}", st=curriculum.index, loss=f"{row['bc_loss']:.2f}",
                             stu=f"{row['student_success']:.2f}", ho=f"{row['heldout_success']:.2f}")
     except KeyboardInterrupt:

@@ -5,7 +5,8 @@ the actor's ``alpha log pi - min Q``, and the temperature (fixed, or tuned to a 
 Differences from DRL-DCLP (DCLP-FACTS sec. 3-4), on purpose: a' and log pi(a'|s') come from the
 current actor (standard SAC, Haarnoja et al. 2018; the repo keeps a target actor), only the
 critic has a target copy, and the actor is not recomputed inside the critic step.
-``bf16=True`` runs the forward passes under CPU/GPU bfloat16 autocast; losses stay float32.
+``bf16=True`` runs the forward passes under CPU/GPU bfloat16 autocast where the device computes
+bf16 natively (``train.precision``; float32 elsewhere); losses stay float32.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import torch.nn.functional as F
 
 from cerlp_vln.config import positive
 from cerlp_vln.planning.dclp.network import Actor, Critic, NetworkConfig
+from cerlp_vln.train.precision import use_bf16
 from cerlp_vln.train.replay import ReplaySamples
 
 
@@ -36,7 +38,7 @@ class SacConfig:
     autotune_alpha: bool = True
     target_entropy: float = -2.0                                            # -dim(A)
     actor_l2: float = field(default=0.0, metadata={"min": 0.0})              # DRL-DCLP: 0.001 * sum theta^2
-    bf16: bool = False                                                      # bfloat16 autocast of forward passes
+    bf16: bool = False                                                      # bf16 autocast of forward passes, where native
 
 
 def to_torch(b: ReplaySamples, device: torch.device) -> ReplaySamples:
@@ -59,9 +61,10 @@ class Sac:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.critic_lr) if cfg.autotune_alpha else None
         self.gen = torch.Generator(device=self.device).manual_seed(seed + 1)   # exploration noise
         self.n_updates = 0
+        self.bf16 = use_bf16(cfg.bf16, str(self.device))   # emulated bf16 is 5x slower (train.precision)
 
     def _autocast(self):
-        if not self.cfg.bf16:
+        if not self.bf16:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
 

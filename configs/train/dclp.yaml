@@ -21,7 +21,7 @@ sac:
   autotune_alpha: true         # DRL-DCLP: fixed 0.01
   target_entropy: -2.0
   actor_l2: 0.0                # DRL-DCLP 0.001
-  bf16: true                   # bfloat16 autocast of the forward passes (CPU AMX)
+  bf16: true                   # bfloat16 autocast of the forward passes where native (AMX; train/precision.py)
 loop:
   total_env_steps: 2000000
   warmup_env_steps: 20000
@@ -82,8 +82,9 @@ curriculum:
       world_difficulty: 1.0
       promote_success: 1.0           # last stage: never left
 # DAgger warm start of the actor (cerlp_vln/train/imitation.py): the shipped policy's recipe.
-# Measured on this 2-core machine with other jobs running: one BC step at batch 256 costs
-# ~75 ms on 1 torch thread with bf16 autocast (~100 ms fp32; 2 threads: 130-740 ms, contention).
+# One BC step at batch 256, measured: a 2-core Xeon with AMX (other jobs running) ~75 ms on 1 torch
+# thread with bf16 autocast (~100 ms fp32); a 2-core AMD EPYC (no native bf16) 73 ms fp32 on 1 thread,
+# 39 ms on 2, 404 ms with emulated bf16, so bf16 applies only where native (train/precision.py).
 imitation:
   n_envs: 32
   n_worlds: 48
@@ -103,4 +104,4 @@ imitation:
   eval_episodes: 64
   eval_seed: 7000000
   margin_m: 0.03
-  bf16: true
+  bf16: true                   # where native

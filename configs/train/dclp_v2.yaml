@@ -23,7 +23,7 @@ sac:
   autotune_alpha: true         # DRL-DCLP: fixed 0.01
   target_entropy: -2.0
   actor_l2: 0.0                # DRL-DCLP 0.001
-  bf16: true                   # bfloat16 autocast of the forward passes (CPU AMX)
+  bf16: true                   # bfloat16 autocast of the forward passes where native (AMX; train/precision.py)
 loop:
   total_env_steps: 2000000
   warmup_env_steps: 20000
@@ -84,8 +84,9 @@ curriculum:
       world_difficulty: 1.0
       promote_success: 1.0           # last stage: never left
 # DAgger warm start of the actor (cerlp_vln/train/imitation.py): the shipped policy's recipe.
-# Measured on this 2-core machine with other jobs running: one BC step at batch 256 costs
-# ~75 ms on 1 torch thread with bf16 autocast (~100 ms fp32; 2 threads: 130-740 ms, contention).
+# One BC step at batch 256, measured: a 2-core Xeon with AMX (other jobs running) ~75 ms on 1 torch
+# thread with bf16 autocast (~100 ms fp32); a 2-core AMD EPYC (no native bf16) 73 ms fp32 on 1 thread,
+# 39 ms on 2, 404 ms with emulated bf16, so bf16 applies only where native (train/precision.py).
 imitation:
   n_envs: 32
   n_worlds: 48
@@ -104,7 +105,7 @@ imitation:
   eval_every: 4
   eval_episodes: 64
   eval_seed: 7000000
-  bf16: true
+  bf16: true                   # where native
   # The teacher that reaches >= 98% (benchmarks/eval_expert.py; README "Training"): a cost-to-go over
   # poses of the footprint grown by the margin, and short holds admitted when braking after them is clear.
   margin_m: 0.08                # the expert keeps 8 cm from everything: the student learns to keep distance
