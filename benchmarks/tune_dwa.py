@@ -27,7 +27,7 @@ def evaluate(overrides: list[str], n: int, v_max: float, kinds: list[str], plot_
         kind = kinds[k % len(kinds)]
         ep = procedural.episode(kind, seed=1000 + k, difficulty=0.4 + 0.5 * (k / max(n - 1, 1)), body=emb.body)
         planner = make_planner("dwa", overrides=overrides) if overrides else make_planner("dwa")
-        status, t, traj = run_barn_episode(ep.world, ep.start, ep.goal, emb, planner, np.random.default_rng(k), 0.01,
+        status, t, traj, _hit = run_barn_episode(ep.world, ep.start, ep.goal, emb, planner, np.random.default_rng(k), 0.01,
                                    success_m=0.5 if kind != "barn_like" else 1.0, timeout_s=60.0)
         counts[status] += 1
         per_kind[kind].append(status[0])

@@ -111,6 +111,8 @@ def test_an_os_error_anywhere_is_one_line_naming_the_path(capsys, monkeypatch):
     (["eval", "barn", "--barn-dir", ".", "--v-max", "inf"], "--v-max"),
     (["eval", "barn", "--barn-dir", ".", "--range-noise", "-0.1"], "--range-noise"),
     (["eval", "barn", "--barn-dir", ".", "--runs", "0"], "--runs"),
+    (["eval", "barn", "--barn-dir", ".", "--pedestrians", "-1"], "--pedestrians"),
+    (["eval", "barn", "--barn-dir", ".", "--pedestrians", "40"], "--pedestrians"),
     (["eval", "vln", "--seed", "-1"], "--seed"),
     (["eval", "vln", "--episodes", "0"], "--episodes"),
     (["eval", "vln", "--workers", "0"], "--workers"),

@@ -4,6 +4,9 @@ simulated time, everything recorded.
 
 Outcomes: ``reached`` (the stop rule fired within ``reach_m`` of an object of the named
 class, facing it), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
+With ``pedestrians``, people of the paper's "pedestrians who suddenly appear" scenarios walk the
+room (``sim/pedestrians.py``): the 2D world collides with them and the cameras see them, at the
+same place every tick; a collision says whether it was with a person (``extra["hit"]``).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ class EpisodeConfig:
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
     scan_width: int | None = None   # depth for the scan rendered at this width (px) when the depth source
                                     # reads no RGB; None: at render_width (the scan of every earlier run)
+    pedestrians: int = 0            # people stepping into the robot's way (sim.pedestrians scenarios), seeded
 
 
 @dataclass
@@ -106,6 +110,8 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     """
     import numba
 
+    from cerlp_vln.sim.mjcf import with_people
+    from cerlp_vln.sim.pedestrians import scenario_crowd
     from cerlp_vln.sim.rooms import collision_world
     from cerlp_vln.sim.scene3d import Scene3D
     from cerlp_vln.sim.scenes import SceneConfig, generate, scene_document
@@ -134,12 +140,16 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     h_max = max(c.intrinsics.height for c in embodiment.cameras)
     world = BatchedWorld([collision_world(room, embodiment.body.height, embodiment.scan.h_min)], 1, Lidar(beams=4),
                          dt_s=cfg.control_period_s)
+    crowd = None
+    if cfg.pedestrians:
+        crowd = scenario_crowd(room.world, room.start_pose, cfg.pedestrians, [room_seed, 29],
+                               robot_speed_mps=embodiment.limits.v_max)
     res = world.reset([0], 0, np.array([room.start_pose]), np.array([room.start_pose[:2]]),
-                      embodiment.body, embodiment.limits)
+                      embodiment.body, embodiment.limits, crowd)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses = [pose.copy()]
     decisions: list[tuple[float, float]] = []
-    outcome, stop_pose, tick = "timeout", None, 0
+    outcome, stop_pose, tick, hit = "timeout", None, 0, ""
     scan_shape = _scan_shape(embodiment, cfg, nav)
     stage_ms: dict[str, float] = {}
     # One robot in the 2D world: numba's thread pool costs more than the step (measured 7 ms a
@@ -147,7 +157,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        with Scene3D(room.scene, w_max, h_max) as scene:
+        with Scene3D(with_people(room.scene, crowd), w_max, h_max) as scene:
             n_ticks = int(round(cfg.max_time_s / cfg.control_period_s))
             for tick in range(n_ticks):
                 t = tick * cfg.control_period_s
@@ -156,6 +166,9 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                 # what the navigator reads this tick.
                 log_imgs = recorder is not None and recorder.wants_frames(tick, nav.decision_due(t))
                 inp = TickInput(t, pose.copy(), (float(vel[0]), float(vel[1])))
+                people = world.people(0)
+                if len(people):       # the cameras see the people where the 2D world has them now
+                    scene.set_people(people[:, :2])
                 render_frames(scene, tuple(pose), embodiment.cameras, nav.frame_needs(t), inp, log_imgs, scan_shape)
                 t1 = time.perf_counter()
                 out = nav.tick(inp)
@@ -173,7 +186,8 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                         images=inp.rgb if log_imgs else {},
                         depths=out.depth_m if log_imgs else {},
                     segmentation=inp.segmentation if hl is not None else {}, timings_ms=out.timings_ms,
-                        safety=out.safety, map_view=None if hl is None else nav.high_level.map_view(hl)))
+                        safety=out.safety, map_view=None if hl is None else nav.high_level.map_view(hl),
+                        people_world=people if len(people) else None))
                 _add_stages(stage_ms, {"render": (t1 - t0) * 1e3, **out.timings_ms,
                                        "logging": (time.perf_counter() - t2) * 1e3})
                 if out.reached:
@@ -189,6 +203,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                     progress(t, pose, out)
                 if res.collided[0]:
                     outcome = "collision"
+                    hit = "person" if res.collided_person[0] else "scene"
                     break
     except KeyboardInterrupt:
         outcome = "interrupted"
@@ -205,6 +220,8 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
         if recorder is not None:
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
+    if crowd is not None:
+        extra.update(pedestrians=len(crowd), hit=hit)
     return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
                          time.perf_counter() - t_wall, extra, np.asarray(decisions, dtype=float).reshape(-1, 2),
                          room=room, scene_kind=room.kind, stage_ms=stage_ms)

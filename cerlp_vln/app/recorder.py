@@ -12,6 +12,7 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/robot/scan            Points3D of the virtual scan
     world/trajectory            LineStrips3D of the path so far
     world/goal                  Points3D of the local planner's goal
+    world/people                Points3D of the walking people (radius as drawn), per tick, when any walk
     vln/score/{left,center,right}, cmd/{v_mps,w_radps}, timing/<stage>_ms   Scalars
     decisions                   TextLog
     map/{occupancy,value}       PNG images of the explore policy's maps at each decision (north up),
@@ -188,6 +189,10 @@ class EpisodeRecorder:
             rec.log("world/robot/scan", rr.Points3D(np.c_[pts, np.full(len(pts), 0.1)], colors=[[231, 76, 60]],
                                                     radii=0.02))
             rec.log("scan/ranges", rr.Tensor(r.scan.ranges.astype(np.float32)))
+        if r.people_world is not None:
+            p = np.asarray(r.people_world, dtype=np.float64).reshape(-1, 3)
+            rec.log("world/people", rr.Points3D(np.c_[p[:, :2], np.full(len(p), 0.9)], radii=p[:, 2],
+                                                colors=[[52, 73, 140]]))
         if r.goal_world is not None:
             rec.log("world/goal", rr.Points3D([[float(r.goal_world[0]), float(r.goal_world[1]), 0.05]],
                                               colors=[[241, 196, 15]], radii=0.08))

@@ -32,6 +32,7 @@ class TickRecord:
     timings_ms: dict[str, float] = field(default_factory=dict)    # stage -> milliseconds
     safety: Any = None                        # SafetyStatus of the tick (None: no safety layer)
     map_view: Any = None                      # mapping.view.MapView at decisions of the explore policy
+    people_world: np.ndarray | None = None    # (P, 3) x, y, radius of the walking people (None: nobody walks)
 
 
 @dataclass(frozen=True)

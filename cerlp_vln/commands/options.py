@@ -56,6 +56,7 @@ def integer(*, minimum: int | None = None, maximum: int | None = None) -> Callab
 # Seeds feed numpy's generators, which take only non-negative integers.
 seed = integer(minimum=0)
 positive_int = integer(minimum=1)
+people_count = integer(minimum=0, maximum=32)   # --pedestrians: a few per world, as the kernels search them all
 positive = number(above=0.0)
 non_negative = number(minimum=0.0)
 

@@ -8,7 +8,7 @@ import re
 import sys
 from pathlib import Path
 
-from cerlp_vln.commands.options import add_safety_args, positive, safety_config
+from cerlp_vln.commands.options import add_safety_args, people_count, positive, safety_config
 from cerlp_vln.errors import CerlpError, InputError
 
 
@@ -37,6 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override a VLN config key, e.g. --set stop.k=4 (repeatable)")
     p.add_argument("--max-time", type=positive, default=90.0,
                    help="simulated seconds before timeout, > 0 (default: %(default)s)")
+    p.add_argument("--pedestrians", type=people_count, default=0, metavar="N",
+                   help="N people stepping into the robot's way (crossing in front, walking towards it, emerging "
+                        "from behind furniture), seeded by the scene (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
     p.add_argument("--no-log", action="store_true", help="do not record")
     p.add_argument("--log", choices=["lean", "full"], default="lean", dest="log_detail",
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         from cerlp_vln.fileio import check_output_dir
 
         check_output_dir(args.out, "--out")
-    cfg = EpisodeConfig(max_time_s=args.max_time)
+    cfg = EpisodeConfig(max_time_s=args.max_time, pedestrians=args.pedestrians)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
     if not emb.cameras:
         raise InputError(f"--robot {args.robot}: robot {emb.name} has no cameras; a VLN episode needs one")
@@ -95,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
                                      safety=safety_config(args))
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, {scene.kind} seed {seed}, "
-        f"cameras at {cfg.render_width} px wide")
+        f"cameras at {cfg.render_width} px wide" + (f", {args.pedestrians} pedestrians" if args.pedestrians else ""))
     target = nav.high_level.set_instruction(args.instruction)   # refuse before a recording is opened
     if not target.known:
         raise InputError(f"instruction {args.instruction!r}: the simulator's rooms hold no {target.text!r} "
@@ -131,12 +134,14 @@ def run(args: argparse.Namespace) -> int:
     picture = str(recorder.picture_path) if recorder is not None and recorder.picture_path else None
     out = {**s.to_dict(), "picture": picture, "scorer": scorer.label, "target": res.target,
            "scene_kind": res.scene_kind, "safety": safety_config(args),
-           "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2)}
+           "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2),
+           **({"pedestrians": res.extra["pedestrians"], "hit": res.extra["hit"]} if "hit" in res.extra else {})}
     if args.json:
         print(json.dumps(out))
         return 0
     rt = s.sim_time_s / res.wall_time_s if res.wall_time_s > 0 else float("nan")
-    print(f'"{args.instruction}" -> target {res.target!r}: {s.outcome.upper()}')
+    hit = f" (with a {res.extra['hit'] if res.extra['hit'] == 'person' else 'scene object'})" if res.extra.get("hit") else ""
+    print(f'"{args.instruction}" -> target {res.target!r}: {s.outcome.upper()}{hit}')
     print(f"  {s.steps} ticks, {s.sim_time_s:.1f} s simulated in {res.wall_time_s:.1f} s wall ({rt:.1f}x real time), "
           f"path {s.path_length_m:.2f} m")
     print(f"  scorer: {scorer.label}")

@@ -13,6 +13,7 @@ import math
 import sys
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,6 +45,7 @@ class TrialSpec:
     sensor: str = "lidar"           # lidar | camera+lidar | camera (evaluation/camera_sensor.py)
     depth: str = "simulated"        # camera sensors: simulated | ground-truth | a depth model
     safety: str | None = None       # safety config name (None: off, so rows compare with the paper's)
+    pedestrians: int = 0            # people walking through the world (sim.barn.barn_crowd), seeded per trial
 
 
 def robot_for(spec: TrialSpec) -> Embodiment:
@@ -55,27 +57,35 @@ def robot_for(spec: TrialSpec) -> Embodiment:
     return emb
 
 
+class BarnEpisode(NamedTuple):
+    status: str              # success | collision | timeout
+    time_s: float            # on the clock
+    trajectory: np.ndarray   # (T, 3) poses
+    hit: str = ""            # a collision's other party: "scene" or "person"
+
+
 def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb: Embodiment, planner: LocalPlanner,
                 rng: np.random.Generator, range_noise_m: float = 0.0, success_m: float = barn.SUCCESS_RADIUS_M,
-                timeout_s: float = barn.TIMEOUT_S, camera=None, safety=None) -> tuple[str, float, np.ndarray]:
-    """One episode under BARN's rules -> (status, time on the clock (s), (T, 3) trajectory).
+                timeout_s: float = barn.TIMEOUT_S, camera=None, safety=None, crowd=None) -> BarnEpisode:
+    """One episode under BARN's rules.
 
     ``camera``: a ``CameraScanner``; the planner's scan then comes from it (the lidar's only
     through it), else from the lidar. ``safety``: a ``SafetyLayer`` between the planner and the
-    robot, on the scan the planner saw.
+    robot, on the scan the planner saw. ``crowd``: people walking there (``sim.pedestrians.Crowd``),
+    seen by the lidar and the cameras at every tick.
     """
     lidar = emb.lidar
     sim = BatchedWorld([world], 1, lidar, dt_s=DT_S)
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
-    res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits)
+    res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits, crowd)
     planner.reset()
     if safety is not None:
         safety.reset()
     # Time is counted in whole periods (no drift from summing 0.1 s).
     n = 0
     n_clock: int | None = None
-    status = "timeout"
+    status, hit = "timeout", ""
     traj = [res.pose[0].copy()]
     n_timeout = int(round(timeout_s / DT_S))
     max_steps = 2 * n_timeout   # the clock may start late; never loop forever
@@ -87,6 +97,7 @@ def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb:
                               np.clip(noisy, lidar.range_min, lidar.range_max)).astype(np.float32)
         scan = Scan(sim.grid, ranges)
         if camera is not None:
+            camera.set_people(sim.people(0)[:, :2])
             scan = camera.scan(res.pose[0], scan)
         inp = PlannerInput(scan=scan, goal_base=se2_to_base(res.pose[0], goal),
                            v_mps=float(res.velocity[0, 0]), w_radps=float(res.velocity[0, 1]),
@@ -104,13 +115,14 @@ def run_barn_episode(world: WorldSpec, start: np.ndarray, goal: np.ndarray, emb:
         # Collision wins over timeout; success is checked after collision (README).
         if res.collided[0]:
             status = "collision"
+            hit = "person" if res.collided_person[0] else "scene"
             break
         if res.dist_to_goal[0] <= success_m:
             status = "success"
             break
         if (n - (n_clock or 0)) >= n_timeout:
             break
-    return status, round((n - (n_clock or 0)) * DT_S, 6), np.array(traj)
+    return BarnEpisode(status, round((n - (n_clock or 0)) * DT_S, 6), np.array(traj), hit)
 
 
 def run_trial(spec: TrialSpec) -> dict:
@@ -120,6 +132,7 @@ def run_trial(spec: TrialSpec) -> dict:
     kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
     planner = make_planner(spec.planner, **kwargs)
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
+    crowd = barn.barn_crowd(world.spec, spec.pedestrians, [spec.seed, spec.world, spec.run, 17]) if spec.pedestrians else None
     from cerlp_vln.app.assembly import build_safety
 
     safety = build_safety(emb, spec.safety)
@@ -128,10 +141,11 @@ def run_trial(spec: TrialSpec) -> dict:
         from cerlp_vln.evaluation.camera_sensor import CameraScanner
 
         camera = CameraScanner(emb, world.spec, spec.sensor, spec.depth, seed=spec.seed,
-                               noise_seed=[spec.seed, spec.world, spec.run])
+                               noise_seed=[spec.seed, spec.world, spec.run], crowd=crowd)
     try:
-        status, t_act, traj = run_barn_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb,
-                                          planner, rng, spec.range_noise_m, camera=camera, safety=safety)
+        status, t_act, traj, hit = run_barn_episode(world.spec, np.array(barn.START_POSE), np.array(barn.GOAL_XY),
+                                                    emb, planner, rng, spec.range_noise_m, camera=camera,
+                                                    safety=safety, crowd=crowd)
     finally:
         if camera is not None:
             camera.close()
@@ -141,6 +155,9 @@ def run_trial(spec: TrialSpec) -> dict:
            "metric_paper": barn.metric_paper(ok, t_act, world.path_length_m, spec.v_max),
            "metric_barn": barn.metric_barn(ok, t_act, world.path_length_m),
            "final_pose": [round(float(x), 4) for x in traj[-1]]}
+    if spec.pedestrians:
+        row["pedestrians"] = len(crowd)
+        row["hit"] = hit
     if safety is not None:
         row["recoveries"] = safety.recovery.count
     if spec.plot_dir:
@@ -163,6 +180,9 @@ def summarize(rows: list[dict]) -> dict:
     return {"sr": per_world(lambda r: r["status"] == "success"),
             "cr": per_world(lambda r: r["status"] == "collision"),
             "to": per_world(lambda r: r["status"] == "timeout"),
+            **({"cr_person": per_world(lambda r: r.get("hit") == "person"),
+                "cr_scene": per_world(lambda r: r["status"] == "collision" and r.get("hit") != "person")}
+               if any("hit" in r for r in rows) else {}),
             "metric_paper": per_world(lambda r: r["metric_paper"]),
             "metric_barn": per_world(lambda r: r["metric_barn"]),
             "mean_time_success_s": float(np.mean(succ_t)) if succ_t else None,
@@ -202,7 +222,7 @@ def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None =
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
             seed: int, range_noise_m: float = 0.01, plot_dir: str | None = None,
             planner_overrides: tuple[str, ...] = (), sensor: str = "lidar", depth: str = "simulated",
-            safety: str | None = None) -> list[TrialSpec]:
+            safety: str | None = None, pedestrians: int = 0) -> list[TrialSpec]:
     """Validate everything a run needs up front (folder, worlds, files, robot, planner), then
     list the trials, so a bad input fails before the first trial rather than half-way."""
     if not Path(barn_dir).is_dir():
@@ -215,6 +235,8 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
         raise InputError(f"--seed must be an integer >= 0, got {seed!r}")
     if not (isinstance(range_noise_m, (int, float)) and math.isfinite(range_noise_m) and range_noise_m >= 0):
         raise InputError(f"--range-noise must be a finite number >= 0, got {range_noise_m!r}")
+    if isinstance(pedestrians, bool) or not isinstance(pedestrians, int) or not 0 <= pedestrians <= 32:
+        raise InputError(f"--pedestrians must be an integer in 0..32, got {pedestrians!r}")
     if worlds is not None and not worlds.strip():
         raise InputError("--worlds '': selects no world (leave the option out for every world of the folder)")
     available = barn.world_ids_in(barn_dir)
@@ -225,7 +247,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     for i in ids:
         barn.load_world(barn_dir, i)
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
-                     tuple(planner_overrides), plot_dir, sensor, depth, safety)
+                     tuple(planner_overrides), plot_dir, sensor, depth, safety, pedestrians)
     emb = robot_for(base)
     if safety is not None:
         from cerlp_vln.app.assembly import build_safety
@@ -244,6 +266,8 @@ def format_table(summary: dict, title: str) -> str:
              f"{summary['metric_paper']:>13.4f} {summary['metric_barn']:>12.4f} "
              f"{(f'{mt:.1f} s' if mt is not None else '-'):>12}",
              "metric_paper: T_opt = L / v_max (CeRLP Table II); metric_barn: T_opt = L / 2 m/s (BARN Challenge)"]
+    if "cr_person" in summary:
+        lines.insert(3, f"{'':>8} collisions: {summary['cr_person']:.1%} with people, {summary['cr_scene']:.1%} with the scene")
     return "\n".join(lines)
 
 

@@ -32,7 +32,7 @@ class CameraScanner:
     """Per tick: pose -> the planner's scan from cameras (+ lidar outside their view)."""
 
     def __init__(self, emb: Embodiment, world_spec, sensor: str, depth: str = "simulated", seed: int = 0,
-                 noise_seed=None):
+                 noise_seed=None, crowd=None):
         from cerlp_vln.app.assembly import build_depth
         from cerlp_vln.perception.visual_to_scan import VisualToScan
         from cerlp_vln.sim.mjcf import barn_scene
@@ -52,7 +52,11 @@ class CameraScanner:
         self.lidar_mask = ~camera_bins(emb, self.grid)   # bins left to the lidar
         w = max(c.intrinsics.width for c in emb.cameras)
         h = max(c.intrinsics.height for c in emb.cameras)
-        self.scene = Scene3D(barn_scene(world_spec), w, h)
+        self.scene = Scene3D(barn_scene(world_spec, crowd), w, h)
+
+    def set_people(self, xy: np.ndarray) -> None:
+        """Where the crowd's people stand this tick (the 2D world's ``people``)."""
+        self.scene.set_people(xy)
 
     def close(self) -> None:
         self.scene.close()

@@ -67,8 +67,8 @@ def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: floa
     rows = []
     for i, (world, start, goal) in enumerate(episodes_for(emb, n, seed, difficulty)):
         rng = np.random.default_rng([seed, i])
-        status, t_s, _ = run_barn_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01,
-                                     success_m=SUCCESS_M)
+        status, t_s, _, _ = run_barn_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01,
+                                             success_m=SUCCESS_M)
         rows.append({"episode": i, "world": world.name, "status": status, "time_s": t_s,
                      "straight_m": round(math.hypot(*(goal - start[:2])), 3)})
     st = [r["status"] for r in rows]

@@ -34,6 +34,7 @@ class EpisodeSpec:
     safety: str | None = "default"   # safety config name (None: off)
     scene_kind: str = "room"         # room | apartment (sim/scenes.py)
     scan_width: int | None = None    # EpisodeConfig.scan_width (None: depth at the render width)
+    pedestrians: int = 0             # EpisodeConfig.pedestrians: people stepping into the robot's way
 
     @property
     def instruction(self) -> str:
@@ -71,6 +72,9 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
                          "or a checkpoint folder")
     from cerlp_vln.sim.scenes import SCENE_KINDS
 
+    people = kw.get("pedestrians", 0)
+    if isinstance(people, bool) or not isinstance(people, int) or not 0 <= people <= 32:
+        raise InputError(f"--pedestrians must be an integer in 0..32, got {people!r}")
     if kw.get("scene_kind", "room") not in SCENE_KINDS:
         raise InputError(f"--scene-kind {kw['scene_kind']!r}: not one of {', '.join(SCENE_KINDS)}")
     policy = kw.get("policy")
@@ -104,7 +108,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.sim.scenes import SceneConfig
     from cerlp_vln.vln.config import load_vln_config
 
-    cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width)
+    cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width, pedestrians=spec.pedestrians)
     key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config, spec.safety)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
@@ -133,6 +137,8 @@ def run_one(spec: EpisodeSpec) -> dict:
            "cause": failure_cause(res.summary.outcome, features), **features}
     if spec.scan_width is not None:
         row["scan_width"] = spec.scan_width
+    if spec.pedestrians:
+        row.update(pedestrians=res.extra["pedestrians"], hit=res.extra["hit"])
     return row
 
 
@@ -165,6 +171,9 @@ def summarize(rows: list[dict]) -> dict:
         out["to"] = sum(r["outcome"] == "timeout" for r in rs) / n
         out["wrong_object"] = sum(r["outcome"] == "wrong_object" for r in rs) / n
         out["with_recovery"] = sum(r.get("recoveries", 0) > 0 for r in rs)   # episodes (count)
+        if any("hit" in r for r in rs):     # with pedestrians: whom the robot ran into
+            out["cr_person"] = sum(r.get("hit") == "person" for r in rs) / n
+            out["cr_scene"] = sum(r["outcome"] == "collision" and r.get("hit") != "person" for r in rs) / n
         return out
 
     s = rates(rows)
@@ -199,6 +208,8 @@ def format_table(summary: dict, title: str) -> str:
         lines.append(line(k, v))
     for k, v in summary.get("per_start", {}).items():
         lines.append(line(k, v))
+    if "cr_person" in summary:
+        lines.append(f"  collisions: {summary['cr_person']:.1%} with people, {summary['cr_scene']:.1%} with the scene")
     if "causes" in summary:
         lines.append("  causes: " + ", ".join(f"{k} {v}" for k, v in summary["causes"].items() if v))
     lines.append("  scorer: " + "; ".join(summary["scorer"]))

@@ -11,12 +11,16 @@ import csv
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cerlp_vln.errors import InputError
 from cerlp_vln.fileio import load_npy
 from cerlp_vln.sim.world_spec import WorldSpec
+
+if TYPE_CHECKING:
+    from cerlp_vln.sim.pedestrians import Crowd
 
 START_POSE = (-2.25, 3.0, 1.57)
 GOAL_XY = (-2.25, 13.0)
@@ -125,6 +129,20 @@ def load_world(barn_dir: str | Path, index: int) -> BarnWorld:
         raise InputError(f"{ppath}: its cells give a path length of {length} m")
     spec = WorldSpec(circles=circles, circle_heights=np.ones(len(circles)), name=f"barn_{index}")
     return BarnWorld(index, spec, length)
+
+
+# Where BARN's people walk (eval barn --pedestrians): the map's width, from behind the start to past
+# the goal, so they cross the obstacle field's open parts and the open stretch before the goal.
+PEOPLE_AREA = (-4.5, 1.5, 0.0, 14.0)     # x0, y0, x1, y1 (m)
+
+
+def barn_crowd(world: WorldSpec, n: int, seed) -> "Crowd":
+    """``n`` people walking back and forth through a BARN world (as DynaBARN adds moving obstacles),
+    seeded; none starts within 1.5 m of the start or 1 m of the goal."""
+    from cerlp_vln.sim.pedestrians import random_walkers
+
+    return random_walkers(world, n, np.random.default_rng(seed), bounds=PEOPLE_AREA,
+                          keep_clear=[(START_POSE[0], START_POSE[1], 1.5), (GOAL_XY[0], GOAL_XY[1], 1.0)])
 
 
 def trial_score(success: bool, time_s: float, path_length: float, v_ref_mps: float) -> float:

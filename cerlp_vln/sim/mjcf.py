@@ -10,6 +10,7 @@ cylinders, boxes -> boxes) or dresses each labelled object through an ``appearan
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 from xml.sax.saxutils import quoteattr
@@ -107,6 +108,18 @@ SUN = Light()  # the one light every scene had before lighting was varied per se
 
 
 @dataclass(frozen=True)
+class PersonShape:
+    """A walking person as the cameras see it: an upright cylinder of the 2D world's circle (so a
+    depth scan at any height meets it where the collision world has it) and a head on top.
+    Posed every tick by ``Scene3D.set_people`` (a MuJoCo mocap body)."""
+
+    radius_m: float = 0.27
+    height_m: float = 1.7
+    rgba: tuple[float, float, float, float] = (0.20, 0.30, 0.55, 1.0)      # clothes
+    head_rgba: tuple[float, float, float, float] = (0.85, 0.66, 0.52, 1.0)
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     """Everything the renderer draws. ``floor_material`` None: plain grey floor; ``floor`` False: none."""
 
@@ -126,6 +139,7 @@ class SceneSpec:
     lights: tuple[Light, ...] = (SUN,)
     headlight_ambient: float = 0.35   # the viewer's headlight, grey levels 0-1
     headlight_diffuse: float = 0.35
+    people: tuple[PersonShape, ...] = ()   # mocap bodies, in the order of the episode's Crowd
 
 
 @dataclass(frozen=True)
@@ -223,6 +237,16 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
         look = f" material={quoteattr(p.material)}" if p.material else f' rgba="{_f(p.rgba)}"'
         geoms.append(f'<geom type="{p.shape}" size="{_f(p.size)}" pos="{_f(p.pos)}" quat="{_f(p.quat)}"{look}/>')
         ids.append(p.object_id)
+    people_xml = []
+    for k, person in enumerate(spec.people):
+        r, h = person.radius_m, person.height_m
+        head = min(0.12, 0.3 * h)
+        body_h = h - 2 * head
+        # Parked below the floor until set_people places it (object id -1: not a WorldSpec object).
+        people_xml.append(f'<body name="person{k}" mocap="true" pos="0 0 -50">'
+                          f'<geom type="cylinder" size="{r:g} {body_h / 2:g}" pos="0 0 {body_h / 2:g}" rgba="{_f(person.rgba)}"/>'
+                          f'<geom type="sphere" size="{head:g}" pos="0 0 {h - head:g}" rgba="{_f(person.head_rgba)}"/></body>')
+        ids.extend([-1, -1])
     cast = "true" if shadows else "false"
     light_xml = []
     for k, lt in enumerate(spec.lights):
@@ -250,7 +274,7 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
   <worldbody>
     {chr(10).join('    ' + x for x in light_xml).strip()}
     {chr(10).join('    ' + g for g in geoms).strip()}
-    <camera name="cam" mode="fixed" pos="0 0 1" resolution="{max_width} {max_height}" sensorsize="{max_width * 1e-3:g} {max_height * 1e-3:g}" focalpixel="{max_width} {max_width}"/>
+    <camera name="cam" mode="fixed" pos="0 0 1" resolution="{max_width} {max_height}" sensorsize="{max_width * 1e-3:g} {max_height * 1e-3:g}" focalpixel="{max_width} {max_width}"/>{''.join(chr(10) + '    ' + b for b in people_xml)}
   </worldbody>
 </mujoco>
 """
@@ -260,8 +284,17 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
 BARN_CYLINDER_HEIGHT_M = 0.5  # barn/README.md: length 1.0 centred at z = 0, so 0.5 m stand above the floor
 
 
-def barn_scene(world: WorldSpec) -> SceneSpec:
-    """A BARN world in 3D: its cylinders 0.5 m tall on the checker floor (heights in the spec ignored)."""
+def barn_scene(world: WorldSpec, crowd=None) -> SceneSpec:
+    """A BARN world in 3D: its cylinders 0.5 m tall on the checker floor (heights in the spec ignored),
+    and the people of ``crowd`` (a ``sim.pedestrians.Crowd``), posed per tick by ``Scene3D.set_people``."""
     def cylinder(fp: Footprint) -> list[Part]:
         return extrude(fp, rgba=(0.75, 0.7, 0.6, 1.0))
-    return scene_from_world(world, {"cylinder": cylinder}, height_override_m=BARN_CYLINDER_HEIGHT_M)
+    scene = scene_from_world(world, {"cylinder": cylinder}, height_override_m=BARN_CYLINDER_HEIGHT_M)
+    return with_people(scene, crowd)
+
+
+def with_people(scene: SceneSpec, crowd) -> SceneSpec:
+    """``scene`` with a ``PersonShape`` for every person of ``crowd`` (None: unchanged)."""
+    if crowd is None or not len(crowd):
+        return scene
+    return dataclasses.replace(scene, people=tuple(PersonShape(p.radius_m, p.height_m) for p in crowd.people))

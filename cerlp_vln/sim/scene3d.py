@@ -146,6 +146,17 @@ class Scene3D:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    def set_people(self, xy: np.ndarray) -> None:
+        """Stand the scene's people (``SceneSpec.people``, in order) at (P, 2) world positions (m):
+        the 2D world's ``people(e)`` at the same tick, so the cameras see what the collision world holds."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if len(xy) != len(self.spec.people):
+            raise CerlpError(f"set_people: {len(xy)} positions for the scene's {len(self.spec.people)} people")
+        if len(xy):
+            self.data.mocap_pos[:, :2] = xy
+            self.data.mocap_pos[:, 2] = 0.0
+            self._mj.mj_kinematics(self.model, self.data)
+
     def _pose_camera(self, pose_world, camera: Camera, intr: Intrinsics) -> None:
         m, d = self.model, self.data
         w, h = intr.width, intr.height

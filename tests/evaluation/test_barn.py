@@ -42,11 +42,11 @@ def test_episode_rules_collision_and_success():
     emb = load_embodiment("jackal")
     rng = np.random.default_rng(0)
     # A cylinder straddling the start footprint: collision on the first check.
-    status, _, _ = ev.run_barn_episode(WorldSpec(circles=[[0.2, 0.0, 0.1]]), np.zeros(3), np.array([5.0, 0.0]), emb,
+    status, _, _, _ = ev.run_barn_episode(WorldSpec(circles=[[0.2, 0.0, 0.1]]), np.zeros(3), np.array([5.0, 0.0]), emb,
                                   make_planner("dwa"), rng)
     assert status == "collision"
     # Empty world, goal 3 m ahead: success, the clock starting once 0.1 m from the start.
-    status, t, traj = ev.run_barn_episode(WorldSpec(circles=[[20.0, 20.0, 0.1]]), np.zeros(3), np.array([3.0, 0.0]),
+    status, t, traj, _hit = ev.run_barn_episode(WorldSpec(circles=[[20.0, 20.0, 0.1]]), np.zeros(3), np.array([3.0, 0.0]),
                                      emb, make_planner("dwa"), rng)
     assert status == "success" and np.hypot(*traj[-1, :2] - [3.0, 0.0]) <= 1.0
     # 2 m at <= 0.5 m/s needs >= 4 s; less than 2 periods of clock are lost before the 0.1 m mark.
@@ -70,3 +70,36 @@ def test_bad_barn_dir_and_malformed_world(barn_dir, tmp_path, capsys):
     assert "cylinders_2.csv" in err and "header" in err
     assert main(["eval", "barn", "--barn-dir", str(barn_dir), "--worlds", "0"]) == 2
     assert "not in the BARN folder" in capsys.readouterr().err
+
+
+def test_people_in_barn_are_seeded_per_trial_and_their_collisions_counted_apart(barn_dir):
+    from cerlp_vln.sim import barn
+
+    world = barn.load_world(barn_dir, 1).spec
+    a = barn.barn_crowd(world, 3, [0, 1, 0, 17])
+    assert len(a) == 3
+    np.testing.assert_array_equal(a.positions(7.0), barn.barn_crowd(world, 3, [0, 1, 0, 17]).positions(7.0))
+    assert not np.allclose(a.positions(7.0), barn.barn_crowd(world, 3, [0, 1, 1, 17]).positions(7.0))
+    start = np.array(barn.START_POSE[:2])
+    assert np.all(np.hypot(*(a.positions(0.0) - start).T) >= 1.5)
+    # A robot that never moves is walked into by someone who walks through its start: a collision
+    # with a person, not with the scene.
+    from cerlp_vln.planning.base import LocalPlanner
+    from cerlp_vln.sim.pedestrians import Crowd, Pedestrian
+
+    class Still(LocalPlanner):
+        name = "still"
+
+        def command(self, inp):
+            return 0.0, 0.0
+
+    emb = load_embodiment("jackal")
+    walker = Crowd((Pedestrian([start + [1.5, 0.0], start - [1.5, 0.0]], speed_mps=1.0),))
+    ep = ev.run_barn_episode(world, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb, Still(),
+                             np.random.default_rng(0), crowd=walker)
+    assert (ep.status, ep.hit) == ("collision", "person")
+    rows = [ev.run_trial(s) for s in ev.prepare(str(barn_dir), "1", 2, "dwa", "jackal", 0.5, 0, pedestrians=2)]
+    assert all(r["pedestrians"] == 2 and r["hit"] in ("", "scene", "person") for r in rows)
+    assert (rows[0]["hit"] == "") == (rows[0]["status"] != "collision")
+    summary = ev.summarize(rows)
+    assert summary["cr_person"] + summary["cr_scene"] == pytest.approx(summary["cr"])

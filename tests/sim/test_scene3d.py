@@ -171,3 +171,46 @@ def test_objects_are_drawn_where_the_collision_world_has_them(kind):
            (w.circle_heights[i] if i < nc else w.box_heights[i - nc]) > h_min + 0.05]
     assert all(seen.get(i, 0) >= 5 for i in low), [(w.labels[i], seen.get(i, 0)) for i in low]
     assert any(w.labels[i] == "wall" for i in seen)
+
+
+def test_people_are_drawn_where_the_2d_world_has_them_at_every_tick():
+    """A person walking across the camera's view: at every tick the 2D world's circle and the
+    MuJoCo body stand at the same place, and the depth scan meets the body's front where the
+    2D lidar meets the circle."""
+    import dataclasses as dc
+
+    from cerlp_vln.embodiment import Body, Lidar, Limits
+    from cerlp_vln.sim.mjcf import PersonShape
+    from cerlp_vln.sim.pedestrians import Crowd, Pedestrian
+    from cerlp_vln.sim.world2d.world import BatchedWorld
+
+    person = Pedestrian([[2.5, -1.0], [2.5, 1.0]], speed_mps=1.0, radius_m=0.25)
+    crowd = Crowd((person,))
+    world = BatchedWorld([WorldSpec(circles=[[30.0, 30.0, 0.1]])], 1, Lidar(beams=720, fov_deg=360.0))
+    world.reset([0], 0, np.zeros((1, 3)), np.array([[5.0, 0.0]]), Body(0.2, 0.2, 0.4, 0.3), Limits(1, 1, 1, 1), crowd)
+    spec = dc.replace(SceneSpec((Part("sphere", (0.1,), (30.0, 30.0, 0.4), 0),)),
+                      people=(PersonShape(person.radius_m, person.height_m),))
+    cam = Camera("c", Intrinsics(320, 240, 200.0, 200.0, 159.5, 119.5), Mount(0.0, 0.0, 0.4))
+    with Scene3D(spec, 320, 240) as s:
+        for tick in range(0, 21, 4):
+            if tick:
+                for _ in range(4):
+                    world.step(np.zeros(1), np.zeros(1))
+            people = world.people(0)
+            np.testing.assert_allclose(people[:, :2], crowd.positions(tick * 0.1), atol=1e-12)
+            s.set_people(people[:, :2])
+            np.testing.assert_allclose(s.data.xpos[1, :2], people[0, :2], atol=1e-9)   # body 1: the person
+            _, depth, seg = s.render((0.0, 0.0, 0.0), cam)
+            y = people[0, 1]
+            # The optical ray through the person's centre at camera height: it meets the
+            # cylinder at (distance to the centre) - r, the same as the 2D lidar's beam.
+            u = int(round(159.5 - 200.0 * y / 2.5))
+            if 0 <= u < 320:
+                z = depth[120, u]
+                x_hit = z
+                y_hit = -(u - 159.5) / 200.0 * z
+                assert np.hypot(x_hit - 2.5, y_hit - y) == pytest.approx(0.25, abs=0.01), tick
+                assert seg[120, u] == -1     # not a WorldSpec object
+    with pytest.raises(Exception, match="set_people"):
+        with Scene3D(spec, 64, 48) as s2:
+            s2.set_people(np.zeros((2, 2)))

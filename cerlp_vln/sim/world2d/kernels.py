@@ -266,16 +266,27 @@ def integrate(pose, vel, e, v_cmd, w_cmd, limits, dt):
 
 @numba.njit(cache=True)
 def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
-                circ, box, world_i, world_f, cell_start, cell_items, ranges, collided, dist):
-    """Collision flag, lidar ranges and goal distance of env ``e`` at its current pose."""
+                circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist):
+    """Collision flags, lidar ranges and goal distance of env ``e`` at its current pose.
+
+    ``ped`` (n_envs, P, 3): the env's moving circles (people) now, x, y, r; r <= 0 is an empty
+    slot. They are searched by brute force (a few per env), the static world through its grid.
+    """
     w = env_world[e]
     x = pose[e, 0]
     y = pose[e, 1]
     th = pose[e, 2]
-    collided[e] = footprint_collides(w, x, y, th, body[e, 0], body[e, 1], 0.5 * body[e, 2],
-                                     circ, box, world_i, world_f, cell_start, cell_items)
     c = math.cos(th)
     s = math.sin(th)
+    lf = body[e, 0]
+    lr = body[e, 1]
+    hw = 0.5 * body[e, 2]
+    hit_ped[e] = False
+    for p in range(ped.shape[1]):
+        if ped[e, p, 2] > 0.0 and rect_circle(x, y, c, s, lf, lr, hw, ped[e, p, 0], ped[e, p, 1], ped[e, p, 2]):
+            hit_ped[e] = True
+    collided[e] = hit_ped[e] or footprint_collides(w, x, y, th, lf, lr, hw, circ, box, world_i, world_f,
+                                                   cell_start, cell_items)
     ox = x + c * mount[0] - s * mount[1]
     oy = y + s * mount[0] + c * mount[1]
     cm = math.cos(th + mount[2])
@@ -284,6 +295,9 @@ def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min
         dx = cm * beam_c[k] - sm * beam_s[k]
         dy = sm * beam_c[k] + cm * beam_s[k]
         t = cast_ray(w, ox, oy, dx, dy, range_max, circ, box, world_i, world_f, cell_start, cell_items)
+        for p in range(ped.shape[1]):
+            if ped[e, p, 2] > 0.0:
+                t = min(t, ray_circle(ox, oy, dx, dy, ped[e, p, 0], ped[e, p, 1], ped[e, p, 2]))
         if t >= range_max:
             t = range_max
         elif t < range_min:
@@ -296,21 +310,23 @@ def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min
 
 @numba.njit(cache=True, parallel=True)
 def step_batch(pose, vel, v_cmd, w_cmd, body, limits, dt, env_world, goal, beam_c, beam_s, mount,
-               range_min, range_max, circ, box, world_i, world_f, cell_start, cell_items,
-               ranges, collided, dist, active):
-    """One control period for every active env: motion, then collision, scan and goal distance."""
+               range_min, range_max, circ, box, world_i, world_f, cell_start, cell_items, ped,
+               ranges, collided, hit_ped, dist, active):
+    """One control period for every active env: motion, then collision, scan and goal distance
+    (``ped``: where the people are at the end of the period)."""
     for e in numba.prange(pose.shape[0]):
         if not active[e]:
             continue
         integrate(pose, vel, e, v_cmd[e], w_cmd[e], limits, dt)
         observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
-                    circ, box, world_i, world_f, cell_start, cell_items, ranges, collided, dist)
+                    circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist)
 
 
 @numba.njit(cache=True, parallel=True)
 def observe_batch(env_ids, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
-                  circ, box, world_i, world_f, cell_start, cell_items, ranges, collided, dist):
+                  circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist):
     """Observation of the listed envs without moving them (after a reset)."""
     for i in numba.prange(env_ids.shape[0]):
         observe_env(env_ids[i], pose, body, env_world, goal, beam_c, beam_s, mount, range_min,
-                    range_max, circ, box, world_i, world_f, cell_start, cell_items, ranges, collided, dist)
+                    range_max, circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided,
+                    hit_ped, dist)

@@ -96,14 +96,22 @@ def footprint_collides_reference(spec: WorldSpec, pose: np.ndarray, body: np.nda
 def step_reference(worlds: list[WorldSpec], env_world: np.ndarray, pose: np.ndarray, vel: np.ndarray,
                    v_cmd: np.ndarray, w_cmd: np.ndarray, body: np.ndarray, limits: np.ndarray, dt: float,
                    goal: np.ndarray, beam_angles: np.ndarray, mount: np.ndarray, range_min: float,
-                   range_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One period for all envs: (ranges float32, pose, vel, collided, dist), as ``BatchedWorld.step``."""
+                   range_max: float, ped: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One period for all envs: (ranges float32, pose, vel, collided, dist, collided_person), as
+    ``BatchedWorld.step``. ``ped`` (n, P, 3): each env's people at the end of the period (x, y, r;
+    r <= 0 an empty slot), treated as circles of the env's world."""
     pose, vel = integrate_reference(pose, vel, v_cmd, w_cmd, limits, dt)
     n = len(pose)
     ranges = np.empty((n, len(beam_angles)), dtype=np.float32)
     collided = np.zeros(n, dtype=bool)
+    collided_person = np.zeros(n, dtype=bool)
     for e in range(n):
         spec = worlds[env_world[e]]
+        people = np.zeros((0, 3)) if ped is None else ped[e][ped[e][:, 2] > 0]
+        if len(people):
+            spec = WorldSpec(circles=np.concatenate([spec.circles, people]), boxes=spec.boxes)
+            collided_person[e] = footprint_collides_reference(WorldSpec(circles=people), pose[e], body[e])
         x, y, th = pose[e]
         c, s = np.cos(th), np.sin(th)
         origin = np.array([x + c * mount[0] - s * mount[1], y + s * mount[0] + c * mount[1]])
@@ -112,4 +120,4 @@ def step_reference(worlds: list[WorldSpec], env_world: np.ndarray, pose: np.ndar
         ranges[e] = np.where(t >= range_max, range_max, np.maximum(t, range_min))
         collided[e] = footprint_collides_reference(spec, pose[e], body[e])
     dist = np.hypot(goal[:, 0] - pose[:, 0], goal[:, 1] - pose[:, 1])
-    return ranges, pose, vel, collided, dist
+    return ranges, pose, vel, collided, dist, collided_person

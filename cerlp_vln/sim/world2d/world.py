@@ -13,6 +13,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
 from cerlp_vln.scan import Scan, ScanGrid
+from cerlp_vln.sim.pedestrians import Crowd, CrowdBatch
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -96,8 +97,9 @@ class StepResult(NamedTuple):
     ranges: np.ndarray     # (n_envs, beams) float32, lidar frame, range_max where nothing is hit
     pose: np.ndarray       # (n_envs, 3) x, y, yaw in the world frame (m, rad)
     velocity: np.ndarray   # (n_envs, 2) v (m/s), w (rad/s) actually executed this period
-    collided: np.ndarray   # (n_envs,) bool: footprint touches or overlaps an obstacle
+    collided: np.ndarray   # (n_envs,) bool: footprint touches or overlaps an obstacle or a person
     dist_to_goal: np.ndarray  # (n_envs,) distance from the drive centre to the goal (m)
+    collided_person: np.ndarray  # (n_envs,) bool: of those, the ones touching a person (a moving circle)
 
 
 class BatchedWorld:
@@ -105,15 +107,19 @@ class BatchedWorld:
 
     API (what the RL trainer and the evaluator use):
       ``BatchedWorld(worlds, n_envs, lidar, dt_s)``: ``worlds`` a list of ``WorldSpec``.
-      ``reset(env_ids, world_ids, starts, goals, bodies, limits) -> StepResult``: per-env world
-      index, start pose (k, 3), goal (k, 2), ``Body`` / ``Limits`` (one or k of each); velocity 0.
+      ``reset(env_ids, world_ids, starts, goals, bodies, limits, crowds=None) -> StepResult``:
+      per-env world index, start pose (k, 3), goal (k, 2), ``Body`` / ``Limits`` (one or k of
+      each), the people who walk there (``sim.pedestrians.Crowd``, one or k, None: nobody);
+      velocity 0 and the env's clock at 0.
       ``step(v_cmd, w_cmd) -> StepResult``: commands (n_envs,) are clipped to each env's
       acceleration window and velocity limits, the pose follows the exact arc for ``dt_s``, then
       collision (exact rectangle vs circles and boxes), lidar and goal distance are computed.
       ``scan(e) -> Scan``: env ``e``'s ranges as a ``Scan`` (the lidar frame; the base frame
       when the lidar is mounted at the drive centre facing forward).
       ``active`` (n_envs,) bool: envs with ``False`` are not stepped (finished episodes).
-    Collision is checked at the end of each period (10 Hz in BARN, as the challenge does).
+      ``people(e) -> (P, 3)``: where env ``e``'s people are now (x, y, radius).
+    Collision is checked at the end of each period (10 Hz in BARN, as the challenge does), with
+    the people where they are at that time; the scan sees them there too.
     """
 
     def __init__(self, worlds: Sequence[WorldSpec], n_envs: int, lidar: Lidar, dt_s: float = 0.1,
@@ -138,16 +144,29 @@ class BatchedWorld:
         self.env_world = np.zeros(n, dtype=np.int64)
         self.ranges = np.full((n, lidar.beams), lidar.range_max, dtype=np.float32)
         self.collided = np.zeros(n, dtype=np.bool_)
+        self.collided_person = np.zeros(n, dtype=np.bool_)
         self.dist = np.zeros(n)
         self.active = np.ones(n, dtype=np.bool_)
+        self.ticks = np.zeros(n, dtype=np.int64)   # each env's clock, in periods: where its people are
+        self.crowds = CrowdBatch(n)
+        self.ped = np.zeros((n, 0, 3))
 
     def _result(self) -> StepResult:
-        return StepResult(self.ranges, self.pose, self.vel, self.collided, self.dist)
+        return StepResult(self.ranges, self.pose, self.vel, self.collided, self.dist, self.collided_person)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(n_envs,) each env's time since its reset (s): whole periods, no summed drift."""
+        return self.ticks * self.dt_s
+
+    def people(self, e: int) -> np.ndarray:
+        """(P, 3) x, y, radius of env ``e``'s people now (a copy; P = 0 when nobody walks there)."""
+        return self.ped[e, : self.crowds.count[e]].copy()
 
     def reset(self, env_ids: Sequence[int] | np.ndarray, world_ids: Sequence[int] | np.ndarray | int,
               starts: np.ndarray, goals: np.ndarray, bodies: Body | Sequence[Body],
-              limits: Limits | Sequence[Limits]) -> StepResult:
-        """Place the listed envs at their starts, at rest, and observe them."""
+              limits: Limits | Sequence[Limits], crowds: Crowd | Sequence[Crowd | None] | None = None) -> StepResult:
+        """Place the listed envs at their starts, at rest, with their people at time 0, and observe them."""
         ids = np.asarray(env_ids, dtype=np.int64).ravel()
         k = len(ids)
         wids = np.broadcast_to(np.asarray(world_ids, dtype=np.int64), (k,))
@@ -162,9 +181,16 @@ class BatchedWorld:
         self.body[ids] = [(b.l_front, b.l_rear, b.width) for b in bodies]
         self.limits[ids] = [(m.v_max, m.w_max, m.a_v_max, m.a_w_max) for m in limits]
         self.active[ids] = True
+        self.ticks[ids] = 0
+        crowds = [crowds] * k if crowds is None or isinstance(crowds, Crowd) else list(crowds)
+        if len(crowds) != k:
+            raise ValueError(f"reset: {len(crowds)} crowds for {k} envs")
+        if self.crowds.max_people or any(c is not None and len(c) for c in crowds):
+            self.crowds.set(ids, crowds)
+        self.ped = self.crowds.circles(self.time_s)
         kernels.observe_batch(ids, self.pose, self.body, self.env_world, self.goal, self.beam_c, self.beam_s,
                               self.mount, self.lidar.range_min, self.lidar.range_max, *self.packed.args(),
-                              self.ranges, self.collided, self.dist)
+                              self.ped, self.ranges, self.collided, self.collided_person, self.dist)
         return self._result()
 
     def step(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> StepResult:
@@ -173,10 +199,13 @@ class BatchedWorld:
         w = np.ascontiguousarray(np.broadcast_to(np.asarray(w_cmd, dtype=np.float64), (self.n_envs,)))
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
             raise ValueError("velocity commands must be finite")
+        self.ticks[self.active] += 1
+        if self.crowds.max_people:       # the people where they are at the end of the period
+            self.ped = self.crowds.circles(self.time_s)
         kernels.step_batch(self.pose, self.vel, v, w, self.body, self.limits, self.dt_s, self.env_world,
                            self.goal, self.beam_c, self.beam_s, self.mount, self.lidar.range_min,
-                           self.lidar.range_max, *self.packed.args(), self.ranges, self.collided, self.dist,
-                           self.active)
+                           self.lidar.range_max, *self.packed.args(), self.ped, self.ranges, self.collided,
+                           self.collided_person, self.dist, self.active)
         return self._result()
 
     def scan(self, e: int) -> Scan:

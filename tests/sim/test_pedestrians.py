@@ -1,0 +1,169 @@
+"""Moving people (sim.pedestrians) in the batched 2D world: trajectories, scans, collisions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cerlp_vln.embodiment import Body, Lidar, Limits
+from cerlp_vln.sim.pedestrians import (Crowd, Pedestrian, SCENARIOS, random_walkers, scenario_crowd,
+                                       scenario_pedestrian)
+from cerlp_vln.sim.shortest_path import clearance_m
+from cerlp_vln.sim.world2d.reference import ray_cast_reference, step_reference
+from cerlp_vln.sim.world2d.world import BatchedWorld, beam_angles
+from cerlp_vln.sim.world_spec import WorldSpec
+
+BODY = Body(0.2, 0.2, 0.4, 0.3)
+LIMITS = Limits(1.0, 1.5, 2.0, 3.0)
+
+
+def test_a_person_stands_walks_and_stops_or_turns_back():
+    path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]])
+    once = Crowd((Pedestrian(path, speed_mps=1.0, start_s=1.0),))
+    np.testing.assert_allclose(once.positions(0.0), [[0.0, 0.0]])       # waits at the first waypoint
+    np.testing.assert_allclose(once.positions(1.0), [[0.0, 0.0]])
+    np.testing.assert_allclose(once.positions(2.5), [[1.5, 0.0]])
+    np.testing.assert_allclose(once.positions(3.5), [[2.0, 0.5]])       # round the corner
+    np.testing.assert_allclose(once.positions(60.0), [[2.0, 1.0]])      # and stays at the end
+    both = Crowd((Pedestrian(path, speed_mps=1.0, back_and_forth=True),))
+    np.testing.assert_allclose(both.positions(4.0), [[2.0, 0.0]])       # 3 m out, 1 m back
+    np.testing.assert_allclose(both.positions(6.5), [[0.5, 0.0]])
+    np.testing.assert_allclose(both.positions(6.0), both.positions(12.0))   # period 6 s
+    standing = Crowd((Pedestrian([[1.0, 2.0]]),))
+    np.testing.assert_allclose(standing.circles(5.0), [[1.0, 2.0, standing.people[0].radius_m]])
+
+
+def test_bad_people_are_refused():
+    with pytest.raises(ValueError, match="waypoints"):
+        Pedestrian(np.zeros((0, 2)))
+    with pytest.raises(ValueError, match="speed_mps"):
+        Pedestrian([[0.0, 0.0]], speed_mps=-1.0)
+
+
+def _standing_robot(crowd: Crowd, world: WorldSpec | None = None, beams: int = 720):
+    sim = BatchedWorld([world or WorldSpec(circles=[[30.0, 30.0, 0.1]])], 1,
+                       Lidar(beams=beams, fov_deg=360.0, range_min=0.05, range_max=10.0))
+    sim.reset([0], 0, np.zeros((1, 3)), np.array([[5.0, 0.0]]), BODY, LIMITS, crowd)
+    return sim
+
+
+def test_a_person_crossing_in_front_is_seen_where_they_are_at_that_tick():
+    person = Pedestrian([[2.0, -3.0], [2.0, 3.0]], speed_mps=1.0, radius_m=0.25)
+    sim = _standing_robot(Crowd((person,)))
+    ang = beam_angles(sim.lidar)
+    for tick in range(1, 61):
+        res = sim.step(np.zeros(1), np.zeros(1))
+        y = -3.0 + 0.1 * tick                      # where the person is after ``tick`` periods
+        k = int(np.argmin(np.abs(np.angle(np.exp(1j * (ang - math.atan2(y, 2.0)))))))
+        expected = ray_cast_reference(WorldSpec(circles=[[2.0, y, 0.25]]), np.zeros(2),
+                                      np.array([[math.cos(ang[k]), math.sin(ang[k])]]))[0]
+        assert res.ranges[0, k] == pytest.approx(min(expected, 10.0), abs=1e-5), tick
+        np.testing.assert_allclose(sim.people(0), [[2.0, y, 0.25]], atol=1e-12)
+    # Behind the robot (bearing 180 deg) nothing was ever there.
+    assert res.ranges[0, int(np.argmin(np.abs(np.abs(ang) - math.pi)))] == 10.0
+
+
+def test_a_person_walking_into_a_standing_robot_is_a_collision_with_a_person_at_the_first_contact():
+    # The robot's front face is at x = 0.2; a person of radius 0.25 walking from x = 2 at 1 m/s
+    # touches it when its centre reaches x = 0.45, after 1.55 s (tick 16 at 0.1 s).
+    sim = _standing_robot(Crowd((Pedestrian([[2.0, 0.0], [-2.0, 0.0]], speed_mps=1.0, radius_m=0.25),)))
+    hits = []
+    for tick in range(1, 30):
+        res = sim.step(np.zeros(1), np.zeros(1))
+        hits.append((tick, bool(res.collided[0]), bool(res.collided_person[0])))
+    first = next(t for t, c, _ in hits if c)
+    assert first == 16
+    assert all(p == c for _, c, p in hits)          # every contact here is with the person
+    np.testing.assert_array_equal(sim.pose[0], [0.0, 0.0, 0.0])
+
+
+def test_the_scene_is_not_a_person():
+    sim = _standing_robot(Crowd(()), WorldSpec(circles=[[0.3, 0.0, 0.2]]))
+    res = sim.step(np.zeros(1), np.zeros(1))
+    assert res.collided[0] and not res.collided_person[0]
+
+
+def test_batched_world_with_people_matches_the_reference():
+    rng = np.random.default_rng(3)
+    worlds = [WorldSpec(np.c_[rng.uniform(-5, 5, (40, 2)), rng.uniform(0.1, 0.3, 40)]) for _ in range(2)]
+    n = 12
+    lidar = Lidar(beams=120, fov_deg=270.0, range_min=0.1, range_max=8.0)
+    sim = BatchedWorld(worlds, n, lidar)
+    crowds = [random_walkers(worlds[e % 2], e % 4, np.random.default_rng([5, e]), bounds=(-5, -5, 5, 5),
+                             speed_mps=(1.0, 2.0)) for e in range(n)]
+    starts = np.c_[rng.uniform(-4, 4, (n, 2)), rng.uniform(-3, 3, n)]
+    sim.reset(np.arange(n), np.arange(n) % 2, starts, np.zeros((n, 2)), BODY, LIMITS, crowds)
+    person_hits = 0
+    for _ in range(40):
+        pose, vel = sim.pose.copy(), sim.vel.copy()
+        v, w = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        got = sim.step(v, w)
+        ped = np.stack([np.pad(c.circles(sim.time_s[e]), ((0, 3 - len(c)), (0, 0))) for e, c in enumerate(crowds)])
+        ref = step_reference(worlds, sim.env_world, pose, vel, v, w, sim.body, sim.limits, sim.dt_s, sim.goal,
+                             beam_angles(lidar), sim.mount, lidar.range_min, lidar.range_max, ped)
+        on = sim.active.copy()           # an env that collided stops (as in an evaluation)
+        np.testing.assert_allclose(got.ranges[on], ref[0][on], atol=1e-5)
+        np.testing.assert_array_equal(got.collided[on], ref[3][on])
+        np.testing.assert_array_equal(got.collided_person[on], ref[5][on])
+        person_hits += int(got.collided_person[on].sum())
+        sim.active &= ~got.collided
+    assert [len(c) for c in crowds[:4]] == [0, 1, 2, 3]
+    assert person_hits > 0             # the people were in the way at least once
+
+
+def test_a_reset_without_people_clears_them():
+    sim = _standing_robot(Crowd((Pedestrian([[0.3, 0.0]]),)))
+    assert sim.step(np.zeros(1), np.zeros(1)).collided_person[0]
+    sim.reset([0], 0, np.zeros((1, 3)), np.array([[5.0, 0.0]]), BODY, LIMITS)
+    assert len(sim.people(0)) == 0 and not sim.step(np.zeros(1), np.zeros(1)).collided[0]
+
+
+def _furnished() -> WorldSpec:
+    walls = [[0.0, -4.0, 5.0, 0.05, 0.0], [0.0, 4.0, 5.0, 0.05, 0.0], [-5.0, 0.0, 0.05, 4.0, 0.0],
+             [5.0, 0.0, 0.05, 4.0, 0.0], [2.5, 0.8, 0.4, 0.6, 0.3]]
+    return WorldSpec(circles=[[-2.0, 2.0, 0.4], [1.0, -2.0, 0.5]], boxes=walls)
+
+
+def test_random_walkers_are_seeded_and_walk_around_the_furniture():
+    world = _furnished()
+    a = random_walkers(world, 4, np.random.default_rng(11), keep_clear=[(-4.0, 0.0, 1.5)])
+    b = random_walkers(world, 4, np.random.default_rng(11), keep_clear=[(-4.0, 0.0, 1.5)])
+    c = random_walkers(world, 4, np.random.default_rng(12), keep_clear=[(-4.0, 0.0, 1.5)])
+    assert len(a) == 4
+    for t in (0.0, 3.3, 17.0):
+        np.testing.assert_array_equal(a.positions(t), b.positions(t))
+    assert not np.allclose(a.positions(5.0), c.positions(5.0))
+    assert np.all(np.hypot(a.positions(0.0)[:, 0] + 4.0, a.positions(0.0)[:, 1]) >= 1.5)
+    ts = np.arange(0.0, 60.0, 0.1)
+    track = np.concatenate([a.positions(t) for t in ts])
+    # The walks keep a person's radius clear of everything (to within the A* grid's 0.1 m cells).
+    assert clearance_m(world, track).min() >= a.people[0].radius_m - 0.05
+
+
+@pytest.mark.parametrize("kind", SCENARIOS)
+def test_scenarios_put_a_person_in_the_robots_way(kind):
+    world = _furnished()
+    start = (-4.0, 0.0, 0.0)
+    person = scenario_pedestrian(kind, world, start, np.random.default_rng(2))
+    assert person is not None
+    crowd = Crowd((person,))
+    track = np.concatenate([crowd.positions(t) for t in np.arange(0.0, 20.0, 0.1)])
+    ahead = track[:, 0] - start[0]
+    assert np.any((ahead > 0.5) & (np.abs(track[:, 1]) < 1.0)), "never crosses the way ahead"
+    if kind == "emerging":      # unseen from the start until it moves: behind a wall, or out of view
+        p0 = crowd.positions(0.0)[0]
+        rel = p0 - np.array(start[:2])
+        d = np.hypot(*rel)
+        hit = ray_cast_reference(world, np.array(start[:2]), (rel / d)[None])[0]
+        off_axis = abs(math.degrees(math.atan2(rel[1], rel[0])))
+        assert (hit < d - person.radius_m or off_axis > 70) and person.start_s >= 1.0
+
+
+def test_scenario_crowd_is_reproducible():
+    world = _furnished()
+    a = scenario_crowd(world, (-4.0, 0.0, 0.0), 3, seed=[7, 1])
+    b = scenario_crowd(world, (-4.0, 0.0, 0.0), 3, seed=[7, 1])
+    assert len(a) == 3
+    np.testing.assert_array_equal(a.positions(4.2), b.positions(4.2))
