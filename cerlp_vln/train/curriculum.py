@@ -39,6 +39,10 @@ class Stage:
     a_w_max_radps2: Interval
     world_difficulty: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
     promote_success: float = field(default=0.9, metadata={"min": 0.0, "max": 1.0})
+    # Moving obstacles (issue 17): people per episode, drawn uniformly from [lo, hi] (sim.pedestrians
+    # random walkers), at walking speeds from pedestrian_speed_mps; (0, 0): a static world.
+    pedestrians: tuple[int, int] = (0, 0)
+    pedestrian_speed_mps: Interval = (0.3, 1.2)
 
     def intervals(self) -> dict[str, Interval]:
         return {k: getattr(self, k) for k in ("l_front_m", "l_rear_m", "half_width_m", "v_max_mps",
@@ -60,6 +64,12 @@ def check_curriculum(cfg: CurriculumConfig, source: str) -> CurriculumConfig:
                 raise ConfigError(source, f"curriculum.stages[{i}].{key}", f"must be 0 < lo <= hi, got [{lo}, {hi}]")
         if st.half_width_max_ratio is not None and st.half_width_max_ratio <= 0:
             raise ConfigError(source, f"curriculum.stages[{i}].half_width_max_ratio", "must be > 0")
+        lo, hi = st.pedestrians
+        if not 0 <= lo <= hi <= 32:
+            raise ConfigError(source, f"curriculum.stages[{i}].pedestrians", f"must be 0 <= lo <= hi <= 32, got [{lo}, {hi}]")
+        lo, hi = st.pedestrian_speed_mps
+        if not 0.0 < lo <= hi:
+            raise ConfigError(source, f"curriculum.stages[{i}].pedestrian_speed_mps", f"must be 0 < lo <= hi, got [{lo}, {hi}]")
     return cfg
 
 

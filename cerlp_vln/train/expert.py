@@ -201,24 +201,45 @@ def _value(f, geo, x, y, th):
     return pose_field.pose_value(f, geo, x, y, th)
 
 
+@numba.njit(cache=True, inline="always")
+def _hits_people(people, k, x, y, th, lf, lr, hw):
+    """True if the footprint at (x, y, th) touches a person where they will be ``k + 1`` periods from
+    now: ``people`` (H, P, 3) x, y, r per future period (the expert is privileged: it knows their
+    walks); past the last period they are taken to stay put; r <= 0 is an empty slot."""
+    if people.shape[0] == 0:
+        return False
+    kk = min(k, people.shape[0] - 1)
+    c = math.cos(th)
+    s = math.sin(th)
+    for j in range(people.shape[1]):
+        r = people[kk, j, 2]
+        if r > 0.0 and kernels.rect_circle(x, y, c, s, lf, lr, hw, people[kk, j, 0], people[kk, j, 1], r):
+            return True
+    return False
+
+
 @numba.njit(cache=True)
-def _brake_safe(p, q, lim, dt, w_id, lf, lr, hw, circ, box, world_i, world_f, cell_start, cell_items):
-    """True if braking from (p, q) under the acceleration limits stays clear of everything."""
+def _brake_safe(p, q, lim, dt, w_id, lf, lr, hw, circ, box, world_i, world_f, cell_start, cell_items,
+                people, k0):
+    """True if braking from (p, q) (reached ``k0`` periods from now) under the acceleration limits
+    stays clear of everything, the people included."""
     p = p.copy()
     q = q.copy()
-    for _ in range(200):
+    for k in range(200):
         if abs(q[0, 0]) < 1e-6 and abs(q[0, 1]) < 1e-6:
             return True
         kernels.integrate(p, q, 0, 0.0, 0.0, lim, dt)
         if kernels.footprint_collides(w_id, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw,
                                       circ, box, world_i, world_f, cell_start, cell_items):
             return False
+        if _hits_people(people, k0 + k, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw):
+            return False
     return True
 
 
 @numba.njit(cache=True)
 def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, horizon, hold_steps, dt, margin_m,
-              heading_w, circ, box, world_i, world_f, cell_start, cell_items):
+              heading_w, circ, box, world_i, world_f, cell_start, cell_items, people):
     """(found, v, w, fallback_v, fallback_w) for env ``e``.
 
     A candidate (v, w) is held for the horizon, or, when ``hold_steps`` lists shorter holds, for the
@@ -247,6 +268,8 @@ def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, 
                 if kernels.footprint_collides(w_id, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw,
                                               circ, box, world_i, world_f, cell_start, cell_items):
                     break
+                if _hits_people(people, _k, p[0, 0], p[0, 1], p[0, 2], lf, lr, hw):
+                    break
                 safe += 1
                 # The best point along the arc counts (an arc through the goal scores 0); within
                 # 1 m of the goal the exact distance replaces the grid's field (cell snapping).
@@ -259,7 +282,7 @@ def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, 
                 if h < hold_steps.shape[0] and safe == hold_steps[h]:
                     h += 1
                     if _brake_safe(p, q, lim, dt, w_id, lf, lr, hw, circ, box, world_i, world_f, cell_start,
-                                   cell_items):
+                                   cell_items, people, safe):
                         c_ok, ok_x, ok_y, ok_th = c, bx, by, bth
             if safe == 0:
                 c = _value(f, geo, p[0, 0], p[0, 1], p[0, 2])
@@ -284,7 +307,8 @@ def _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs, 
 
 @numba.njit(cache=True, parallel=True)
 def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_geo, v_fracs, w_fracs, horizon,
-                       hold_steps, dt, margin_m, heading_w, circ, box, world_i, world_f, cell_start, cell_items, out):
+                       hold_steps, dt, margin_m, heading_w, circ, box, world_i, world_f, cell_start, cell_items,
+                       people, out):
     """Best target (v, w) per env: ``expert_commands`` with the choices that fix its timeouts.
 
     fields (n, K, ny_max, nx_max): the pose field (``train.pose_field``, K headings; field_geo (n, 6)
@@ -292,7 +316,8 @@ def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_g
     applies to the point field only (the pose field has the yaw in it). ``hold_steps``: shorter holds
     admitted when braking after them is clear (empty: the old full-horizon rule). Arcs keep
     ``margin_m``; when none is admissible with it (the robot already inside the margin), the arcs
-    are judged again with the bare footprint, then the longest safe prefix wins.
+    are judged again with the bare footprint, then the longest safe prefix wins. ``people``
+    (n, H, P, 3): every env's people over the next H periods (``_hits_people``; H = 0: nobody).
     """
     n = pose.shape[0]
     for e in numba.prange(n):
@@ -303,7 +328,7 @@ def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_g
         hw_e = heading_w if fields.shape[1] == 1 else 0.0
         found, v, w, fv, fw, c = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
                                            horizon[e], hold_steps, dt, margin_m, hw_e, circ, box, world_i, world_f,
-                                           cell_start, cell_items)
+                                           cell_start, cell_items, people[e])
         # Standing still is always admissible; when nothing else is, with the margin, and the robot is
         # at rest, the margin blocks the way (a gap barely wider than body + margin): judge again bare.
         at_rest = abs(vel[e, 0]) < 1e-3 and abs(vel[e, 1]) < 1e-3
@@ -311,7 +336,7 @@ def expert_commands_v2(pose, vel, goal, body, limits, env_world, fields, field_g
         if (not found or idle) and margin_m > 0.0:
             found2, v2, w2, fv, fw, c2 = _best_arc(e, pose, vel, goal, body, limits, w_id, f, geo, v_fracs, w_fracs,
                                                    horizon[e], hold_steps, dt, 0.0, hw_e, circ, box, world_i,
-                                                   world_f, cell_start, cell_items)
+                                                   world_f, cell_start, cell_items, people[e])
             if found2 and (not found or c2 < c - 0.01):
                 found, v, w = True, v2, w2
         if found:

@@ -33,6 +33,7 @@ DT_S = 0.1
 SAMPLE_TRIES = 200   # wide bodies in dense clutter are often infeasible: draw again
 JACKAL_LIDAR = Lidar(beams=360, fov_deg=360.0, range_min=0.1, range_max=30.0, mount=Mount())
 KIND_WEIGHTS = {"barn_like": 0.45, "clutter": 0.35, "corridor": 0.1, "gaps": 0.1}
+PEOPLE_AHEAD = 60    # periods (6 s) of the people's walks the expert looks ahead
 V_FRACS = np.array([-0.3, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
 W_FRACS = np.linspace(-1.0, 1.0, 13)
 
@@ -225,9 +226,30 @@ class SimVecEnv:
                 self._sample_path(e, grid, start, goal, hw)
             self.sim.reset([e], w, start[None], goal[None],
                            Body(lf, lr, 2.0 * hw, 0.4),
-                           _limits(lim))
+                           _limits(lim), self._crowd(ep.world, start, goal, radius))
             return
         raise RuntimeError(f"could not sample a feasible episode in {2 * SAMPLE_TRIES} tries (stage too hard for its bodies?)")
+
+    def _crowd(self, world, start: np.ndarray, goal: np.ndarray, radius_m: float):
+        """The stage's moving obstacles for one episode: random walkers that start clear of the
+        robot (its radius + 1 m) and of the goal; None in a static stage."""
+        lo, hi = self.stage.pedestrians
+        if hi == 0:
+            return None
+        from cerlp_vln.sim.pedestrians import random_walkers
+
+        n = int(self.rng.integers(lo, hi + 1))
+        return random_walkers(world, n, self.rng, speed_mps=self.stage.pedestrian_speed_mps, legs=3,
+                              keep_clear=[(start[0], start[1], radius_m + 1.0), (goal[0], goal[1], 0.6)])
+
+    def people_ahead(self, periods: int) -> np.ndarray:
+        """(n, periods, P, 3) where every env's people will be 1..periods control periods from now
+        (the privileged expert's knowledge of their walks); P = 0 when nobody walks."""
+        s = self.sim
+        if s.crowds.max_people == 0:
+            return np.zeros((self.n_envs, 0, 0, 3))
+        t = s.time_s
+        return np.ascontiguousarray(np.stack([s.crowds.circles(t + k * DT_S) for k in range(1, periods + 1)], 1))
 
     def _sample_path(self, e: int, grid, start: np.ndarray, goal: np.ndarray, hw: float) -> None:
         from cerlp_vln.grid_search import path_cells
@@ -317,6 +339,7 @@ class SimVecEnv:
     def step(self, actions: np.ndarray) -> StepResult:
         cmd = self.commands(actions)
         res = self.sim.step(cmd[:, 0], cmd[:, 1])
+        self.hit_person = res.collided_person.copy()     # this step's collisions with people (before resets)
         reward, terminated, reached = dclp_reward(self.d_prev, res.dist_to_goal, res.collided)
         if self.proximity_penalty > 0:
             clear = footprint_clearance(self.sim.ranges, self.sim.beam_c, self.sim.beam_s, self.sim.body)
@@ -360,8 +383,10 @@ class SimVecEnv:
                 fields, geo = fields[:, None], np.pad(geo, ((0, 0), (0, 1)))
             expert.expert_commands_v2(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, fields, geo,
                                       V_FRACS, W_FRACS, horizon, self.expert_holds, DT_S, self.margin_m, 0.3,
-                                      *s.packed.args(), out)
+                                      *s.packed.args(), self.people_ahead(PEOPLE_AHEAD), out)
         else:
+            if s.crowds.max_people:
+                raise ValueError("moving obstacles need the v2 expert (expert_field: pose, or expert_holds)")
             expert.expert_commands(s.pose, s.vel, s.goal, s.body, s.limits, s.env_world, self.fields, self.field_geo,
                                    V_FRACS, W_FRACS, horizon, DT_S, self.margin_m, 0.3, *s.packed.args(), out)
         a = out / s.limits[:, :2]
