@@ -178,11 +178,19 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1, 
     Args:
         global_path: follow the A* path of DWA's ``global_path`` block (``configs/planners/dwa.yaml``:
             the same grid from the same scans) with the lookahead ``DCLP_LOOKAHEAD_M``; overrides
-            ``global_path.KEY=VALUE`` change that block (``global_path.enabled=true`` turns it on).
+            ``global_path.KEY=VALUE`` change that block (``global_path.enabled=true`` turns it on);
+            ``weights=PATH`` loads other weights (a ``policy.pt`` of ``cerlp-vln train``).
         torch_threads: if given, ``torch.set_num_threads`` (process-wide; None leaves it). Default 1:
             the fastest at batch 1, and on this shared 2-core machine two threads per evaluator
             worker made a batch-1 pass ~10x slower (measured during training).
     """
+    # ``weights=PATH`` among the overrides (``--planner-set weights=runs/x/policy.pt``): other weights.
+    overrides = list(overrides or [])
+    for o in [o for o in overrides if o.split("=", 1)[0].strip() == "weights"]:
+        overrides.remove(o)
+        weights = o.split("=", 1)[1].strip() if "=" in o else ""
+        if not Path(weights).is_file():
+            raise ConfigError("--planner-set", "weights", f"{weights!r}: no such weights file")
     path = Path(weights) if weights is not None else SHIPPED_WEIGHTS
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
@@ -191,9 +199,10 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1, 
     if global_path or overrides:
         from cerlp_vln.planning.dwa.planner import load_dwa_cfg
 
-        keys = [o for o in overrides or [] if not o.startswith("global_path.")]
+        keys = [o for o in overrides if not o.startswith("global_path.")]
         if keys:
-            raise ConfigError("--planner-set", keys[0].split("=")[0], "dclp takes global_path.KEY=VALUE only")
+            raise ConfigError("--planner-set", keys[0].split("=")[0],
+                              "dclp takes weights=PATH and global_path.KEY=VALUE only")
         base = [f"global_path.lookahead_m={DCLP_LOOKAHEAD_M}"] + (["global_path.enabled=true"] if global_path else [])
         gp = load_dwa_cfg("dwa", base + list(overrides or [])).global_path
     return DclpPlanner(actor, cfg, str(path), gp)

@@ -132,3 +132,18 @@ def test_shipped_policy_loads_by_default_and_commands_every_robot(robot):
 def test_shipped_weights_record_how_they_were_trained():
     _, _, trained = load_actor(SHIPPED_WEIGHTS)
     assert trained["command_dagger"]["command"] and trained["updates"] > 0 and trained["env_steps"] > 0
+
+
+def test_planner_set_weights_loads_other_weights(weights, tmp_path):
+    from cerlp_vln.errors import ConfigError
+
+    p = make_planner("dclp", overrides=[f"weights={weights}"])
+    assert p.source == str(weights)
+    shipped = make_planner("dclp")
+    pts = torch.rand(2, 90, 6) + 0.1
+    st = torch.randn(2, 8)
+    assert not torch.equal(p.actor.deterministic(pts, st), shipped.actor.deterministic(pts, st))
+    with pytest.raises(ConfigError, match="weights"):
+        make_planner("dclp", overrides=[f"weights={tmp_path / 'none.pt'}"])
+    with pytest.raises(ConfigError, match="weights=PATH"):
+        make_planner("dclp", overrides=["speed=3"])
