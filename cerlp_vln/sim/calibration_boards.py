@@ -8,6 +8,7 @@ sensor integrates. What is fitted to them, and how, is perception's business
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -56,10 +57,28 @@ def boards_at(camera: Camera, distance_m: float, views: BoardViews, view: int) -
     half_w = 0.8 * distance_m * min(intr.cx + 0.5, intr.width - intr.cx - 0.5) / intr.fx - side / 2
     xs = [0.0] if half_w < 0.6 * side else ([-half_w, half_w] if half_w < 1.1 * side else [-half_w, 0.0, half_w])
     sign = 1.0 if view % 2 == 0 else -1.0
-    return [board_facing_camera(3 * view + i, views.marker_size_m, x, 0.05 * (i - 1) * distance_m * (view % 2),
-                                distance_m * (1.0 + 0.05 * i), yaw_rad=sign * 0.35 * (1 - 2 * (i % 2)),
-                                pitch_rad=0.1 * sign)
-            for i, x in enumerate(xs)]
+    boards = [board_facing_camera(3 * view + i, views.marker_size_m, x, 0.05 * (i - 1) * distance_m * (view % 2),
+                                  distance_m * (1.0 + 0.05 * i), yaw_rad=sign * 0.35 * (1 - 2 * (i % 2)),
+                                  pitch_rad=0.1 * sign)
+              for i, x in enumerate(xs)]
+    return [lift_above_floor(b, camera.base_from_optical) for b in boards]
+
+
+def lift_above_floor(board: ArucoBoard, base_from_optical: np.ndarray, clearance_m: float = 0.02) -> ArucoBoard:
+    """``board`` raised (straight up) until its marker clears the floor by ``clearance_m``, if it does not.
+
+    A board on the optical axis of a low or down-pitched camera sinks into the floor at a distance:
+    DMR7's camera (0.6 m, pitched 0.2 rad down) meets the floor 3 m ahead, where the far boards' markers
+    lay 0.1-0.46 m under it, so no far marker was seen and calibration failed; DMR6's front camera
+    lost the lower part of its markers at both distances."""
+    h = board.marker_size_m / 2.0
+    corners = np.array([[sx * h, sy * h, 0.0] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)])
+    rot, t = base_from_optical[:3, :3], base_from_optical[:3, 3]
+    z = (rot @ (board.rotation @ corners.T + board.translation_m[:, None]))[2] + t[2]
+    lift = clearance_m - float(z.min())
+    if lift <= 0.0:
+        return board
+    return dataclasses.replace(board, translation_m=board.translation_m + rot.T @ np.array([0.0, 0.0, lift]))
 
 
 def render_calibration_views(camera: Camera, distances_m: list[float], views: BoardViews):

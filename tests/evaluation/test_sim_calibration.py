@@ -63,3 +63,26 @@ def test_cli_real_path_still_requires_its_inputs(capsys):
 
     assert main(["calibrate", "--images", "x"]) == 2
     assert "--camera" in capsys.readouterr().err
+
+
+def test_every_shipped_cameras_boards_stand_above_the_floor_and_dmr7_calibrates():
+    """Boards on the optical axis of a low or pitched camera used to sink into the floor at 3 m
+    (DMR7: every far marker hidden, so calibration failed; DMR6: the lower marker rows)."""
+    from cerlp_vln.app.assembly import calibrate_in_sim
+    from cerlp_vln.config import list_configs
+    from cerlp_vln.perception.calibration import marker_object_points
+
+    cfg = SimCalibrationConfig()
+    for robot in list_configs("robots"):
+        for cam in load_embodiment(robot).cameras:
+            t = cam.base_from_optical
+            for d in (cfg.near_m, cfg.far_m):
+                for view in range(cfg.views_per_distance):
+                    for b in boards_at(cam, d, cfg.boards, view):
+                        corners = marker_object_points(cfg.marker_size_m) @ b.rotation.T + b.translation_m
+                        z = corners @ t[:3, :3].T + t[:3, 3]
+                        assert z[:, 2].min() >= 0.0199, (robot, cam.name, d, view)
+    dmr7 = load_embodiment("dmr7")
+    model = SimulatedRelativeDepth(maps={"front": (0.32, 0.05)}, noise_std=0.01, edge_blur_px=1.0, seed=2)
+    corr = calibrate_in_sim(dmr7, model, cfg)["front"]
+    assert corr.s1 == pytest.approx(0.32, rel=0.03) and corr.s2 == pytest.approx(0.05, abs=0.005)
