@@ -107,12 +107,14 @@ class Navigator:
         self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
         self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
+        self._approach_until_s: float | None = None  # driving on after the stop rule fired (stop.approach_m)
 
     def reset(self) -> None:
         self.planner.reset()
         self.goal_world = None
         self.path_world = None
         self.reached = False
+        self._approach_until_s = None
         self._vln = False
         self._next_decision_s = -math.inf
         if self.high_level is not None:
@@ -126,6 +128,7 @@ class Navigator:
         self.path_world = None
         self.reached = False
         self._vln = False
+        self._approach_until_s = None
 
     def set_instruction(self, instruction: str):
         """VLN mode: a new instruction (needs a high-level planner)."""
@@ -136,6 +139,7 @@ class Navigator:
         self.path_world = None
         self._vln = True
         self._next_decision_s = -math.inf
+        self._approach_until_s = None
         return self.high_level.set_instruction(instruction)
 
     def set_camera_intrinsics(self, name: str, intrinsics) -> None:
@@ -154,7 +158,35 @@ class Navigator:
 
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
-        return self.high_level is not None and self._vln and not self.reached and time_s >= self._next_decision_s
+        return (self.high_level is not None and self._vln and not self.reached and self._approach_until_s is None
+                and time_s >= self._next_decision_s)
+
+    def _start_approach(self, inp: "TickInput", scan: Scan) -> bool:
+        """After the stop rule fired: a goal straight ahead, up to ``stop.approach_m``, held back
+        ``approach_clearance_m`` beyond the body's front from the first return ahead. False when
+        the option is off or there is no room to approach (then the stop stands)."""
+        stop = self.high_level.cfg.stop
+        if stop.approach_m <= 0:
+            return False
+        clearance = self.embodiment.body.l_front + stop.approach_clearance_m
+        goal_base = clear_goal_base(np.array([stop.approach_m, 0.0]), scan, clearance, min_m=0.0)
+        if float(np.hypot(*goal_base)) < APPROACH_MIN_M:
+            return False
+        self.goal_world = se2_to_world(inp.pose_world, goal_base)
+        self.path_world = None
+        self._approach_until_s = inp.time_s + stop.approach_max_s
+        return True
+
+    def _approach_done(self, inp: "TickInput", scan: Scan) -> bool:
+        stop = self.high_level.cfg.stop
+        goal_base = se2_to_base(inp.pose_world, self.goal_world)
+        ahead = clear_goal_base(np.array([stop.approach_m, 0.0]), scan,
+                                self.embodiment.body.l_front + stop.approach_clearance_m, min_m=0.0)
+        # Stalled (the local planner will not go closer, e.g. DWA's obstacle cost) after the first second.
+        stalled = (abs(inp.velocity[0]) < 0.02 and abs(inp.velocity[1]) < 0.05
+                   and inp.time_s >= self._approach_until_s - stop.approach_max_s + 1.0)
+        return (float(np.hypot(*goal_base)) < APPROACH_MIN_M or float(np.hypot(*ahead)) < APPROACH_MIN_M
+                or stalled or inp.time_s >= self._approach_until_s)
 
     @property
     def depth_reads_rgb(self) -> bool:
@@ -208,8 +240,10 @@ class Navigator:
                 self.path_world = hl_step.path_world
                 if self.path_world is None:
                     self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
-                self.reached = hl_step.reached
+                self.reached = hl_step.reached and not self._start_approach(inp, scan)
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
+        if self._approach_until_s is not None and not self.reached and self._approach_done(inp, scan):
+            self.reached = True           # the approach after the stop is over: now it counts
         if self.path_world is not None and self._vln:
             # Follow the A* path to the frontier: the local planner gets a reachable point on it.
             self.goal_world = lookahead_point(self.path_world, inp.pose_world,
@@ -261,6 +295,9 @@ class Navigator:
         if safety.recovered and self._vln:
             self._next_decision_s = -math.inf   # blocked where it was heading: let the high level choose again
         return cmd, safety
+
+
+APPROACH_MIN_M = 0.1    # an approach goal nearer than this is reached (or there is no room for one)
 
 
 def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17,

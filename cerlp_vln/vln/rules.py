@@ -66,6 +66,12 @@ class StopConfig:
     # of the scan over its wedge) within this, so a large target filling the view from afar does
     # not end the episode.
     max_depth_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
+    # Ours (0 = the paper): once the rule fires, drive on straight ahead (the robot faces the center
+    # region) up to approach_m, stopping approach_clearance_m before the first obstacle ahead, and only
+    # then count the target reached; a large target (a sofa) fires the rule from afar.
+    approach_m: float = field(default=0.0, metadata={"min": 0.0})
+    approach_clearance_m: float = field(default=0.35, metadata={"min": 0.0})   # beyond the body's front
+    approach_max_s: float = field(default=8.0, metadata={"min": 0.0, "exclusive_min": True})
 
 
 @dataclass(frozen=True)

@@ -65,3 +65,60 @@ def test_a_vln_goal_far_off_the_heading_is_turned_to_on_the_spot():
     assert v == 0.0 and -emb.limits.w_max <= w < 0.0
     v, w = cmd_to([1.5, 0.2])                  # 8 deg: the local planner drives
     assert v > 0.0
+
+
+def _stopping_nav(approach_m: float):
+    """A DMR1 navigator whose high level says "reached" at its first decision (the stop rule's
+    outcome is the input here; the rule itself is tested in tests/vln)."""
+    import dataclasses as dc
+
+    from cerlp_vln.vln.high_level import HighLevelStep
+
+    emb = load_embodiment("dmr1")
+    cfg = load_vln_config("explore", [f"stop.approach_m={approach_m}"])
+    hl = HighLevelPlanner(cfg, emb.cameras[0], make_scorer("oracle"), cameras=emb.cameras,
+                          body_width_m=emb.body.width)
+    nav = Navigator(emb, make_planner("dwa", overrides=["global_path.enabled=false"]), None, None, hl, 1.0, 0.1)
+    nav.set_instruction("find a sofa")
+    real_step = hl.step_views
+
+    def fired(*a, **k):
+        step = real_step(*a, **k)
+        return dc.replace(step, reached=True, goal_world=a[1][:2].copy(), path_world=None)
+
+    hl.step_views = fired
+    return nav, emb
+
+
+def _drive(nav, emb, wall_x: float, ticks: int):
+    """Tick with a wall ``wall_x`` m ahead of the start (depth rendered per camera), moving the pose
+    by the commands; -> (tick at which reached, final x)."""
+    pose = np.zeros(3)
+    for t in range(ticks):
+        depth = {}
+        for c in emb.cameras:
+            z = wall_x - pose[0] - c.mount.x if c.name == "front" else 8.0
+            depth[c.name] = np.full((c.intrinsics.height, c.intrinsics.width), z, np.float32)
+        rgb = {c.name: np.zeros((c.intrinsics.height, c.intrinsics.width, 3), np.uint8) for c in emb.cameras}
+        seg = {c.name: np.full((c.intrinsics.height, c.intrinsics.width), -1, np.int32) for c in emb.cameras}
+        out = nav.tick(TickInput(t * 0.1, pose.copy(), (out.cmd if t else (0.0, 0.0)), rgb=rgb, depth_m=depth,
+                                 segmentation=seg))
+        if out.reached:
+            return t, pose[0]
+        pose[0] += out.cmd[0] * 0.1
+    return None, pose[0]
+
+
+def test_the_paper_stops_where_the_rule_fires_and_approach_drives_on_to_the_target():
+    nav, emb = _stopping_nav(0.0)
+    t, x = _drive(nav, emb, 3.0, 5)
+    assert (t, x) == (0, 0.0)                    # the paper: reached at the decision, where it stands
+    nav, emb = _stopping_nav(4.0)
+    t, x = _drive(nav, emb, 3.0, 120)
+    assert t is not None and t > 5
+    # The wall holds it back: stopped 0.35 m beyond the body's front, give or take the last ticks.
+    gap = 3.0 - x - emb.body.l_front
+    assert 0.25 < gap < 0.5, gap
+    nav, emb = _stopping_nav(1.0)                # room to spare: it drives approach_m on
+    t, x = _drive(nav, emb, 3.0, 120)
+    assert t is not None and abs(x - 1.0) <= 0.1
