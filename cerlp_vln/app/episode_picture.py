@@ -89,6 +89,20 @@ def _bounds(world, poses: np.ndarray) -> tuple[float, float, float, float]:
     return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
 
+PEOPLE_COLOUR = "#34495e"
+
+
+def _draw_people(ax, people: np.ndarray) -> None:
+    """Each walking person's track (dashed) and where they stood at the episode's end (their circle)."""
+    from matplotlib.patches import Circle
+
+    for j in range(people.shape[1]):
+        ax.plot(people[:, j, 0], people[:, j, 1], "--", color=PEOPLE_COLOUR, lw=1.0, alpha=0.7, zorder=3,
+                label="people (end: circle)" if j == 0 else None)
+        x, y, r = people[-1, j]
+        ax.add_patch(Circle((x, y), r, facecolor=PEOPLE_COLOUR, edgecolor="black", alpha=0.6, zorder=3))
+
+
 def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | None = None) -> Picture:
     """Write the picture of ``trace`` to ``out`` (PNG, atomically) and return where things lie on it.
 
@@ -124,6 +138,8 @@ def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | 
         cax.set_axis_off()
     if len(poses):
         ax.plot(*poses[0, :2], "o", ms=9, mfc="white", mec="black", zorder=7, label="start")
+    if trace.people is not None and len(trace.people):
+        _draw_people(ax, np.asarray(trace.people, dtype=float))
     arrow = 0.05 * span
     for x, y, yaw, theta, d, s_max, stop in trace.decisions:
         heading = yaw + theta

@@ -133,6 +133,7 @@ class EpisodeRecorder:
         self._trajectory: list[list[float]] = []
         self._times: list[float] = []
         self._poses: list[list[float]] = []
+        self._people: list[np.ndarray] = []     # (P, 3) per tick where people walk
         self._decisions: list[list[float]] = []
         self._documents: dict[str, Any] = {}
         self._robot = embodiment.name
@@ -168,6 +169,8 @@ class EpisodeRecorder:
         rr, rec = self._rr, self.rec
         self._times.append(float(r.sim_time_s))
         self._poses.append([float(v) for v in r.pose_world])
+        if r.people_world is not None:
+            self._people.append(np.asarray(r.people_world, dtype=float).reshape(-1, 3))
         if r.decision_values is not None:
             theta, d, _, stop = r.decision_values
             s_max = float(np.max(r.region_scores)) if r.region_scores is not None else float("nan")
@@ -279,7 +282,8 @@ class EpisodeRecorder:
         scene = self._documents.get("scene")
         return EpisodeTrace(np.asarray(self._poses, dtype=float).reshape(-1, 3), np.asarray(self._times, dtype=float),
                             np.asarray(self._decisions, dtype=float).reshape(-1, 7), outcome, self._instruction,
-                            scene if isinstance(scene, dict) else {}, self._robot)
+                            scene if isinstance(scene, dict) else {}, self._robot,
+                            np.stack(self._people) if self._people and len(self._people) == len(self._poses) else None)
 
     def finish(self, summary: EpisodeSummary) -> None:
         """Write the summary (static) and flush; the file is complete after this."""

@@ -62,6 +62,7 @@ class EpisodeTrace:
     instruction: str = ""
     scene: dict = field(default_factory=dict)   # the log's "scene" document (room seed, target, ...)
     robot: str = ""
+    people: np.ndarray | None = None          # (n, P, 3) x, y, radius of the walking people per tick (None: nobody)
 
     @staticmethod
     def decision_row(pose_world, theta_cmd_rad: float, d_cmd_m: float, s_max: float, stop: bool) -> list[float]:

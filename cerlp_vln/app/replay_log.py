@@ -36,6 +36,7 @@ class EpisodeLog:
     scene: dict = field(default_factory=dict)
     instruction: str = ""
     summary: dict | None = None
+    people: np.ndarray | None = None  # (n, P, 3) x, y, radius of the walking people per tick (None: nobody)
 
 
 def _column(table: dict, name: str, n: int, width: int) -> np.ndarray:
@@ -280,6 +281,11 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
                  if v]
     config_text = _first_text(static, "config")
     summary_text = _first_text(static, "summary")
+    people = None
+    pos, radii = ticked.get("/world/people:Points3D:positions"), ticked.get("/world/people:Points3D:radii")
+    if pos is not None and radii is not None and all(p is not None for p in pos):
+        people = np.stack([np.c_[np.asarray(p, dtype=float).reshape(-1, 3)[:, :2], np.asarray(r, dtype=float)]
+                           for p, r in zip(pos, radii)])
     return EpisodeLog(
         path=path,
         ticks=np.asarray(ticked.get("tick", []), dtype=int),
@@ -297,6 +303,7 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
         scene=_json_dict(_first_text(static, "scene")),
         instruction=str(_first_text(static, "instruction") or ""),
         summary=_json_dict(summary_text) or None,
+        people=people,
     )
 
 
@@ -321,5 +328,6 @@ def trace_of(log: EpisodeLog) -> EpisodeTrace:
         scores = log.region_scores[i]
         s_max = float(np.max(scores)) if np.isfinite(scores).all() else float("nan")
         rows.append(EpisodeTrace.decision_row(log.poses_world[i], theta, d, s_max, bool(stop)))
+    people = log.people[ok] if log.people is not None and len(log.people) == len(ok) else None
     return EpisodeTrace(log.poses_world[ok], log.sim_time_s[ok], np.asarray(rows, dtype=float).reshape(-1, 7),
-                        summarize(log).outcome, log.instruction, log.scene, str(log.config.get("robot", "")))
+                        summarize(log).outcome, log.instruction, log.scene, str(log.config.get("robot", "")), people)

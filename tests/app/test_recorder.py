@@ -71,3 +71,21 @@ def test_missing_or_garbage_file_is_a_clear_error(tmp_path):
     bad.write_bytes(b"not a recording")
     with pytest.raises(InputError, match="bad.rrd"):
         read_episode(bad)
+
+
+def test_walking_people_are_logged_and_drawn_from_the_log_alone(tmp_path):
+    from cerlp_vln.app.replay_log import trace_of
+    from cerlp_vln.sim.pedestrians import Crowd, Pedestrian
+
+    crowd = Crowd((Pedestrian([[2.0, -2.0], [2.0, 2.0]], speed_mps=1.0), Pedestrian([[4.0, 1.0]])))
+    emb = load_embodiment("dmr1")
+    path = tmp_path / "people.rrd"
+    rec = EpisodeRecorder(path, emb, {"robot": "dmr1"}, "find a chair")
+    for i in range(20):
+        rec.log_tick(TickRecord(i, 0.1 * i, np.array([0.05 * i, 0.0, 0.0]), (0.5, 0.0), people_world=crowd.circles(0.1 * i)))
+    rec.finish(EpisodeSummary("timeout", 20, 1.9, 0.95, "oracle", str(path)))
+    trace = trace_of(read_episode(path))
+    assert trace.people.shape == (20, 2, 3)
+    np.testing.assert_allclose(trace.people[7], crowd.circles(0.7), atol=1e-5)   # float32 in the file
+    assert rec.picture_path is not None and rec.picture_path.is_file()
+    assert rec.trace().people.shape == (20, 2, 3)
