@@ -171,7 +171,7 @@ class CrowdBatch:
 
 # --- generators -------------------------------------------------------------------------------
 
-class _FreeGrid:
+class FreeGrid:
     """Cells of a world where a person of ``radius_m`` (+ slack) stands clear, for A* walks."""
 
     def __init__(self, world: WorldSpec, radius_m: float, bounds: tuple[float, float, float, float] | None = None,
@@ -220,13 +220,15 @@ class _FreeGrid:
 def random_walkers(world: WorldSpec, n: int, rng: np.random.Generator, *,
                    bounds: tuple[float, float, float, float] | None = None, speed_mps: tuple[float, float] = (0.3, 1.2),
                    keep_clear: Sequence[tuple[float, float, float]] = (), legs: int = 4,
-                   radius_m: float = PERSON_RADIUS_M) -> Crowd:
+                   radius_m: float = PERSON_RADIUS_M, grid: FreeGrid | None = None) -> Crowd:
     """``n`` people walking back and forth along seeded random walks through the free space.
 
     keep_clear: (x, y, radius) discs no walk starts in (the robot's start, its goal); a walk
     that finds no route is drawn again, a person that finds none after 20 draws is left out.
+    grid: ``FreeGrid(world, radius_m, bounds)`` built once, for callers that draw many crowds
+    in the same world (training resets).
     """
-    grid = _FreeGrid(world, radius_m, bounds)
+    grid = grid if grid is not None else FreeGrid(world, radius_m, bounds)
 
     def away(points: np.ndarray) -> np.ndarray:
         ok = np.ones(len(points), bool)
@@ -270,7 +272,7 @@ def scenario_pedestrian(kind: str, world: WorldSpec, start_pose: Sequence[float]
     x, y, yaw = (float(v) for v in start_pose)
     fwd, left = np.array([math.cos(yaw), math.sin(yaw)]), np.array([-math.sin(yaw), math.cos(yaw)])
     origin = np.array([x, y])
-    grid = _FreeGrid(world, PERSON_RADIUS_M)
+    grid = FreeGrid(world, PERSON_RADIUS_M)
     speed = float(rng.uniform(*speed_mps))
     for _ in range(30):
         if kind == "crossing":
@@ -316,7 +318,7 @@ def _sight_blocked(occluders: WorldSpec, origin: np.ndarray, points: np.ndarray,
     return (clearance_m(occluders, samples.reshape(-1, 2)).reshape(len(points), -1) < 0).any(axis=1)
 
 
-def _hidden_spot(world: WorldSpec, grid: _FreeGrid, origin: np.ndarray, fwd: np.ndarray, left: np.ndarray,
+def _hidden_spot(world: WorldSpec, grid: FreeGrid, origin: np.ndarray, fwd: np.ndarray, left: np.ndarray,
                  rng: np.random.Generator) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Where a person waits unseen from the robot's start, and where it then walks to, across the way
     1.2-2.5 m ahead. Unseen: behind something taller than a person (a wall by a doorway, a shelf), or

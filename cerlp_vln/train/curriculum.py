@@ -53,11 +53,16 @@ class Stage:
 class CurriculumConfig:
     stages: tuple[Stage, ...]
     window_episodes: int = field(default=200, metadata={"min": 1})   # success rate over this many
+    # The stage a run starts in: 0 for a run from scratch; the last for fine-tuning a trained actor
+    # (SAC after DAgger), which otherwise relearns the easy stages with noisy episodes.
+    start_stage: int = field(default=0, metadata={"min": 0})
 
 
 def check_curriculum(cfg: CurriculumConfig, source: str) -> CurriculumConfig:
     if not cfg.stages:
         raise ConfigError(source, "curriculum.stages", "needs at least one stage")
+    if cfg.start_stage >= len(cfg.stages):
+        raise ConfigError(source, "curriculum.start_stage", f"must be < {len(cfg.stages)} (the number of stages), got {cfg.start_stage}")
     for i, st in enumerate(cfg.stages):
         for key, (lo, hi) in st.intervals().items():
             if not 0.0 < lo <= hi:
@@ -102,7 +107,7 @@ class Curriculum:
 
     def __init__(self, cfg: CurriculumConfig):
         self.cfg = cfg
-        self.index = 0
+        self.index = cfg.start_stage
         self.window: deque[bool] = deque(maxlen=cfg.window_episodes)
 
     @property

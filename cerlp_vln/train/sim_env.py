@@ -171,6 +171,7 @@ class SimVecEnv:
             self.field_geo = np.zeros((self.n_envs, 5))
         self.limit_steps = np.zeros(self.n_envs, dtype=np.int64)
         self.t = np.zeros(self.n_envs, dtype=np.int64)
+        self.walk_grids: dict[int, object] = {}       # world index -> its walkers' FreeGrid, built on first use
         self._pending = False
 
     def _sample(self, e: int) -> None:
@@ -226,21 +227,25 @@ class SimVecEnv:
                 self._sample_path(e, grid, start, goal, hw)
             self.sim.reset([e], w, start[None], goal[None],
                            Body(lf, lr, 2.0 * hw, 0.4),
-                           _limits(lim), self._crowd(ep.world, start, goal, radius))
+                           _limits(lim), self._crowd(w, start, goal, radius))
             return
         raise RuntimeError(f"could not sample a feasible episode in {2 * SAMPLE_TRIES} tries (stage too hard for its bodies?)")
 
-    def _crowd(self, world, start: np.ndarray, goal: np.ndarray, radius_m: float):
-        """The stage's moving obstacles for one episode: random walkers that start clear of the
-        robot (its radius + 1 m) and of the goal; None in a static stage."""
+    def _crowd(self, w: int, start: np.ndarray, goal: np.ndarray, radius_m: float):
+        """The stage's moving obstacles for one episode in world ``w``: random walkers that start
+        clear of the robot (its radius + 1 m) and of the goal; None in a static stage."""
         lo, hi = self.stage.pedestrians
         if hi == 0:
             return None
-        from cerlp_vln.sim.pedestrians import random_walkers
+        from cerlp_vln.sim.pedestrians import PERSON_RADIUS_M, FreeGrid, random_walkers
 
+        world = self.episodes[w][1].world
+        if w not in self.walk_grids:           # the clearance grid is the costly part: once per world
+            self.walk_grids[w] = FreeGrid(world, PERSON_RADIUS_M)
         n = int(self.rng.integers(lo, hi + 1))
         return random_walkers(world, n, self.rng, speed_mps=self.stage.pedestrian_speed_mps, legs=3,
-                              keep_clear=[(start[0], start[1], radius_m + 1.0), (goal[0], goal[1], 0.6)])
+                              keep_clear=[(start[0], start[1], radius_m + 1.0), (goal[0], goal[1], 0.6)],
+                              grid=self.walk_grids[w])
 
     def people_ahead(self, periods: int) -> np.ndarray:
         """(n, periods, P, 3) where every env's people will be 1..periods control periods from now

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
-from cerlp_vln.sim.pedestrians import (Crowd, Pedestrian, SCENARIOS, random_walkers, scenario_crowd,
-                                       scenario_pedestrian)
+from cerlp_vln.sim.pedestrians import (PERSON_RADIUS_M, SCENARIOS, Crowd, FreeGrid, Pedestrian, random_walkers,
+                                       scenario_crowd, scenario_pedestrian)
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world2d.reference import ray_cast_reference, step_reference
 from cerlp_vln.sim.world2d.world import BatchedWorld, beam_angles
@@ -140,6 +140,10 @@ def test_random_walkers_are_seeded_and_walk_around_the_furniture():
     track = np.concatenate([a.positions(t) for t in ts])
     # The walks keep a person's radius clear of everything (to within the A* grid's 0.1 m cells).
     assert clearance_m(world, track).min() >= a.people[0].radius_m - 0.05
+    # A clearance grid built once (training draws many crowds per world) gives the same walks.
+    grid = FreeGrid(world, PERSON_RADIUS_M)
+    d = random_walkers(world, 4, np.random.default_rng(11), keep_clear=[(-4.0, 0.0, 1.5)], grid=grid)
+    np.testing.assert_array_equal(a.positions(5.0), d.positions(5.0))
 
 
 @pytest.mark.parametrize("kind", SCENARIOS)

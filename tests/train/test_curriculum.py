@@ -60,3 +60,17 @@ def test_bad_interval_names_the_key(tmp_path):
     bad.write_text(text)
     with pytest.raises(ConfigError, match=r"curriculum.stages\[0\].l_front_m"):
         load_train_config(bad)
+
+
+def test_a_run_can_start_in_a_later_stage(tiny_curriculum):
+    import dataclasses
+
+    cur = Curriculum(dataclasses.replace(tiny_curriculum, start_stage=1))    # fine-tuning: the last stage
+    assert cur.index == 1 and cur.stage is tiny_curriculum.stages[1]
+
+
+def test_start_stage_past_the_last_names_the_key(tmp_path):
+    bad = tmp_path / "dclp.yaml"
+    bad.write_text(SHIPPED.read_text().replace("curriculum:\n", "curriculum:\n  start_stage: 9\n", 1))
+    with pytest.raises(ConfigError, match=r"curriculum.start_stage"):
+        load_train_config(bad)
