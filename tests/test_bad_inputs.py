@@ -113,6 +113,8 @@ def test_an_os_error_anywhere_is_one_line_naming_the_path(capsys, monkeypatch):
     (["eval", "barn", "--barn-dir", ".", "--runs", "0"], "--runs"),
     (["eval", "barn", "--barn-dir", ".", "--pedestrians", "-1"], "--pedestrians"),
     (["eval", "barn", "--barn-dir", ".", "--pedestrians", "40"], "--pedestrians"),
+    (["eval", "barn", "--barn-dir", ".", "--pedestrians", "2", "--pedestrian-behaviour", "polite"], "--pedestrian-behaviour"),
+    (["eval", "vln", "--pedestrian-behaviour", "rude"], "--pedestrian-behaviour"),
     (["eval", "vln", "--seed", "-1"], "--seed"),
     (["eval", "vln", "--episodes", "0"], "--episodes"),
     (["eval", "vln", "--workers", "0"], "--workers"),

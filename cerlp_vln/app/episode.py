@@ -39,6 +39,7 @@ class EpisodeConfig:
     scan_width: int | None = None   # depth for the scan rendered at this width (px) when the depth source
                                     # reads no RGB; None: at render_width (the scan of every earlier run)
     pedestrians: int = 0            # people stepping into the robot's way (sim.pedestrians scenarios), seeded
+    pedestrian_behaviour: str = "yielding"   # they wait for the robot as people do; "blind": they walk on
 
 
 @dataclass
@@ -143,7 +144,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     crowd = None
     if cfg.pedestrians:
         crowd = scenario_crowd(room.world, room.start_pose, cfg.pedestrians, [room_seed, 29],
-                               robot_speed_mps=embodiment.limits.v_max)
+                               robot_speed_mps=embodiment.limits.v_max).with_behaviour(cfg.pedestrian_behaviour)
     res = world.reset([0], 0, np.array([room.start_pose]), np.array([room.start_pose[:2]]),
                       embodiment.body, embodiment.limits, crowd)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from cerlp_vln.commands.options import (add_safety_args, non_negative, people_count, positive, positive_int,
+from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count, positive, positive_int,
                                        safety_config, seed)
 from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.evaluation.resumable import Interrupted
@@ -40,6 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("--pedestrians", type=people_count, default=0, metavar="N",
                    help="N people walking back and forth through every world (DynaBARN-style moving obstacles, "
                         "seeded per trial); collisions with them are counted apart (default: %(default)s)")
+    add_pedestrian_behaviour(b, "blind")
     b.add_argument("--json", default=None, metavar="OUT.json",
                    help="per-trial rows and the summary (rows also stream to OUT.rows.jsonl as trials finish)")
     add_backend_args(b)
@@ -70,6 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="N people per episode stepping into the robot's way: crossing in front, walking towards it, "
                         "emerging from behind furniture (seeded by the room); collisions with them are counted "
                         "apart (default: %(default)s)")
+    add_pedestrian_behaviour(v, "yielding")
     v.add_argument("--scan-width", type=positive_int, default=None, metavar="PX",
                    help="render the scan's depth at this width (simulated / ground-truth depth only; default: "
                         "the camera width, 320 px: every earlier result); fewer pixels, a faster tick, another scan")
@@ -130,7 +132,7 @@ def _barn(args: argparse.Namespace) -> int:
         args.plot = args.plot or str(Path(args.report) / "trials")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
                        args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth,
-                       safety_config(args), args.pedestrians)
+                       safety_config(args), args.pedestrians, args.pedestrian_behaviour)
     t0 = time.perf_counter()
     try:
         rows = ev.run_trials(specs, rows_path=rows_path, backend=backend, resume=args.resume)
@@ -141,7 +143,7 @@ def _barn(args: argparse.Namespace) -> int:
     summary = ev.summarize(rows)
     title = (f"eval barn: {args.planner} on {summary['n_worlds']} worlds x {args.runs} runs, robot {args.robot}, "
              f"v_max {args.v_max} m/s, {args.sensor}, safety {args.safety}, seed {args.seed}"
-             f"{f', {args.pedestrians} pedestrians' if args.pedestrians else ''} ({wall_s:.0f} s wall, "
+             f"{f', {args.pedestrians} {args.pedestrian_behaviour} pedestrians' if args.pedestrians else ''} ({wall_s:.0f} s wall, "
              f"{backend.describe()}{', resumed' if args.resume else ''})")
     print(ev.format_table(summary, title))
     if args.json:
@@ -198,7 +200,7 @@ def _vln(args: argparse.Namespace) -> int:
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
-                                 pedestrians=args.pedestrians,
+                                 pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
                                  log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
         if rows_path:
             rows_path.parent.mkdir(parents=True, exist_ok=True)

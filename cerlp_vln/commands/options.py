@@ -69,6 +69,13 @@ def add_safety_args(p: argparse.ArgumentParser, default: str) -> None:
                    help="configs/safety/NAME.yaml or a path (default: %(default)s)")
 
 
+def add_pedestrian_behaviour(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--pedestrian-behaviour", choices=["yielding", "blind"], default=default,
+                   help="with --pedestrians: yielding people wait while their next step would bring them within "
+                        "0.25 m of the robot, as people do; blind ones walk their paths whatever is in the way, "
+                        "as DynaBARN's moving obstacles (default: %(default)s)")
+
+
 def safety_config(args: argparse.Namespace) -> str | None:
     """The safety config to build the layer from, or None when ``--safety off``."""
     return args.safety_config if args.safety == "on" else None

@@ -8,7 +8,7 @@ import re
 import sys
 from pathlib import Path
 
-from cerlp_vln.commands.options import add_safety_args, people_count, positive, safety_config
+from cerlp_vln.commands.options import add_pedestrian_behaviour, add_safety_args, people_count, positive, safety_config
 from cerlp_vln.errors import CerlpError, InputError
 
 
@@ -40,6 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pedestrians", type=people_count, default=0, metavar="N",
                    help="N people stepping into the robot's way (crossing in front, walking towards it, emerging "
                         "from behind furniture), seeded by the scene (default: %(default)s)")
+    add_pedestrian_behaviour(p, "yielding")
     p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
     p.add_argument("--no-log", action="store_true", help="do not record")
     p.add_argument("--log", choices=["lean", "full"], default="lean", dest="log_detail",
@@ -81,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         from cerlp_vln.fileio import check_output_dir
 
         check_output_dir(args.out, "--out")
-    cfg = EpisodeConfig(max_time_s=args.max_time, pedestrians=args.pedestrians)
+    cfg = EpisodeConfig(max_time_s=args.max_time, pedestrians=args.pedestrians,
+                        pedestrian_behaviour=args.pedestrian_behaviour)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
     if not emb.cameras:
         raise InputError(f"--robot {args.robot}: robot {emb.name} has no cameras; a VLN episode needs one")

@@ -24,6 +24,7 @@ from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.planning import LocalPlanner, PlannerInput, make_planner
 from cerlp_vln.scan import Scan
 from cerlp_vln.sim import barn
+from cerlp_vln.sim.pedestrians import check_behaviour
 from cerlp_vln.sim.world2d.world import BatchedWorld
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -46,6 +47,7 @@ class TrialSpec:
     depth: str = "simulated"        # camera sensors: simulated | ground-truth | a depth model
     safety: str | None = None       # safety config name (None: off, so rows compare with the paper's)
     pedestrians: int = 0            # people walking through the world (sim.barn.barn_crowd), seeded per trial
+    pedestrian_behaviour: str = "blind"   # sim.pedestrians.BEHAVIOURS: DynaBARN's obstacles do not yield
 
 
 def robot_for(spec: TrialSpec) -> Embodiment:
@@ -132,7 +134,8 @@ def run_trial(spec: TrialSpec) -> dict:
     kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
     planner = make_planner(spec.planner, **kwargs)
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
-    crowd = barn.barn_crowd(world.spec, spec.pedestrians, [spec.seed, spec.world, spec.run, 17]) if spec.pedestrians else None
+    crowd = (barn.barn_crowd(world.spec, spec.pedestrians, [spec.seed, spec.world, spec.run, 17])
+             .with_behaviour(spec.pedestrian_behaviour) if spec.pedestrians else None)
     from cerlp_vln.app.assembly import build_safety
 
     safety = build_safety(emb, spec.safety)
@@ -157,6 +160,7 @@ def run_trial(spec: TrialSpec) -> dict:
            "final_pose": [round(float(x), 4) for x in traj[-1]]}
     if spec.pedestrians:
         row["pedestrians"] = len(crowd)
+        row["pedestrian_behaviour"] = spec.pedestrian_behaviour
         row["hit"] = hit
     if safety is not None:
         row["recoveries"] = safety.recovery.count
@@ -222,7 +226,7 @@ def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None =
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
             seed: int, range_noise_m: float = 0.01, plot_dir: str | None = None,
             planner_overrides: tuple[str, ...] = (), sensor: str = "lidar", depth: str = "simulated",
-            safety: str | None = None, pedestrians: int = 0) -> list[TrialSpec]:
+            safety: str | None = None, pedestrians: int = 0, pedestrian_behaviour: str = "blind") -> list[TrialSpec]:
     """Validate everything a run needs up front (folder, worlds, files, robot, planner), then
     list the trials, so a bad input fails before the first trial rather than half-way."""
     if not Path(barn_dir).is_dir():
@@ -237,6 +241,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
         raise InputError(f"--range-noise must be a finite number >= 0, got {range_noise_m!r}")
     if isinstance(pedestrians, bool) or not isinstance(pedestrians, int) or not 0 <= pedestrians <= 32:
         raise InputError(f"--pedestrians must be an integer in 0..32, got {pedestrians!r}")
+    check_behaviour(pedestrian_behaviour)
     if worlds is not None and not worlds.strip():
         raise InputError("--worlds '': selects no world (leave the option out for every world of the folder)")
     available = barn.world_ids_in(barn_dir)
@@ -247,7 +252,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
     for i in ids:
         barn.load_world(barn_dir, i)
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,
-                     tuple(planner_overrides), plot_dir, sensor, depth, safety, pedestrians)
+                     tuple(planner_overrides), plot_dir, sensor, depth, safety, pedestrians, pedestrian_behaviour)
     emb = robot_for(base)
     if safety is not None:
         from cerlp_vln.app.assembly import build_safety

@@ -35,6 +35,7 @@ class EpisodeSpec:
     scene_kind: str = "room"         # room | apartment (sim/scenes.py)
     scan_width: int | None = None    # EpisodeConfig.scan_width (None: depth at the render width)
     pedestrians: int = 0             # EpisodeConfig.pedestrians: people stepping into the robot's way
+    pedestrian_behaviour: str = "yielding"   # EpisodeConfig.pedestrian_behaviour
 
     @property
     def instruction(self) -> str:
@@ -75,6 +76,9 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     people = kw.get("pedestrians", 0)
     if isinstance(people, bool) or not isinstance(people, int) or not 0 <= people <= 32:
         raise InputError(f"--pedestrians must be an integer in 0..32, got {people!r}")
+    from cerlp_vln.sim.pedestrians import check_behaviour
+
+    check_behaviour(kw.get("pedestrian_behaviour", "yielding"))
     if kw.get("scene_kind", "room") not in SCENE_KINDS:
         raise InputError(f"--scene-kind {kw['scene_kind']!r}: not one of {', '.join(SCENE_KINDS)}")
     policy = kw.get("policy")
@@ -108,7 +112,8 @@ def run_one(spec: EpisodeSpec) -> dict:
     from cerlp_vln.sim.scenes import SceneConfig
     from cerlp_vln.vln.config import load_vln_config
 
-    cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width, pedestrians=spec.pedestrians)
+    cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width, pedestrians=spec.pedestrians,
+                        pedestrian_behaviour=spec.pedestrian_behaviour)
     key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config, spec.safety)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
@@ -138,7 +143,8 @@ def run_one(spec: EpisodeSpec) -> dict:
     if spec.scan_width is not None:
         row["scan_width"] = spec.scan_width
     if spec.pedestrians:
-        row.update(pedestrians=res.extra["pedestrians"], hit=res.extra["hit"])
+        row.update(pedestrians=res.extra["pedestrians"], pedestrian_behaviour=spec.pedestrian_behaviour,
+                   hit=res.extra["hit"])
     return row
 
 

@@ -2,9 +2,10 @@
 
 A ``Pedestrian`` stands at its first waypoint until ``start_s`` (behind a table, in a doorway),
 then walks its polyline at ``speed_mps``: once (and stands at the end) or back and forth. Where it
-is at time t is ``positions``, one vectorised function over envs and people, which both the 2D
-world (collision and scans) and the MuJoCo scene (what the cameras see) call, so the two agree at
-every tick by construction.
+is at time t is ``positions`` (a numba kernel over envs and people). The 2D world steps it for
+collisions and scans, and the MuJoCo scene poses the cameras' people from the 2D world's, so the two
+agree at every tick. A person who ``yields`` waits while its next step would bring it within
+``YIELD_GAP_M`` of the robot (the 2D world adds the wait to its clock); a blind one walks on.
 
 The generators draw seeded people that walk around the furniture (A* on a clearance grid):
 ``random_walkers`` anywhere free (DynaBARN-style moving obstacles, training), and the paper's
@@ -15,19 +16,32 @@ shelf, or from beside it).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numba
 import numpy as np
 
+from cerlp_vln.errors import InputError
 from cerlp_vln.grid_search import path_cells
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world_spec import WorldSpec
 
 PERSON_RADIUS_M = 0.27      # a person seen from above, shoulders included (~0.25-0.3 m)
 PERSON_HEIGHT_M = 1.7
+N_PARAMS = 5               # Crowd.params columns
 SCENARIOS = ("crossing", "oncoming", "emerging")
+BEHAVIOURS = ("blind", "yielding")   # Pedestrian.yields False / True
+YIELD_GAP_M = 0.25         # a yielding person keeps this far from a robot's footprint
+
+
+def check_behaviour(behaviour: str, where: str = "--pedestrian-behaviour") -> str:
+    """``behaviour`` if it is one of ``BEHAVIOURS``, else an ``InputError`` naming ``where``."""
+    if behaviour not in BEHAVIOURS:
+        raise InputError(f"{where} {behaviour!r}: not one of {', '.join(BEHAVIOURS)}")
+    return behaviour
 
 
 @dataclass(frozen=True)
@@ -41,6 +55,9 @@ class Pedestrian:
     back_and_forth: bool = False  # False: walks the path once, then stands at its end
     height_m: float = PERSON_HEIGHT_M
     name: str = "person"
+    # True: waits while its next step would bring it within YIELD_GAP_M of a robot (as people do);
+    # False: walks its path whatever is in the way (DynaBARN's moving obstacles).
+    yields: bool = False
 
     def __post_init__(self) -> None:
         w = np.asarray(self.waypoints, dtype=np.float64).reshape(-1, 2)
@@ -64,7 +81,7 @@ class Crowd:
     people: tuple[Pedestrian, ...] = ()
     waypoints: np.ndarray = field(init=False, repr=False)   # (P, K, 2), the last waypoint repeated
     arc_m: np.ndarray = field(init=False, repr=False)       # (P, K) arc length at each waypoint
-    params: np.ndarray = field(init=False, repr=False)      # (P, 4) speed, start_s, back_and_forth, radius
+    params: np.ndarray = field(init=False, repr=False)      # (P, 5) speed, start_s, back_and_forth, radius, yields
 
     def __post_init__(self) -> None:
         people = tuple(self.people)
@@ -77,11 +94,16 @@ class Crowd:
         seg = np.hypot(*np.moveaxis(np.diff(wp, axis=1), -1, 0)) if k > 1 else np.zeros((len(people), 0))
         object.__setattr__(self, "waypoints", wp)
         object.__setattr__(self, "arc_m", np.concatenate([np.zeros((len(people), 1)), np.cumsum(seg, axis=1)], 1))
-        object.__setattr__(self, "params", np.array([[p.speed_mps, p.start_s, float(p.back_and_forth), p.radius_m]
-                                                      for p in people]).reshape(-1, 4))
+        object.__setattr__(self, "params", np.array([[p.speed_mps, p.start_s, float(p.back_and_forth), p.radius_m,
+                                                       float(p.yields)] for p in people]).reshape(-1, N_PARAMS))
 
     def __len__(self) -> int:
         return len(self.people)
+
+    def with_behaviour(self, behaviour: str) -> Crowd:
+        """The same people, all ``blind`` or all ``yielding`` (``BEHAVIOURS``)."""
+        check_behaviour(behaviour, "pedestrian behaviour")
+        return Crowd(tuple(dataclasses.replace(p, yields=behaviour == "yielding") for p in self.people))
 
     def positions(self, t_s: float) -> np.ndarray:
         """(P, 2) where each person is at time ``t_s`` (s since the episode began)."""
@@ -92,28 +114,65 @@ class Crowd:
         return np.concatenate([self.positions(t_s), self.params[:, 3:4]], axis=1)
 
 
-def positions(waypoints: np.ndarray, arc_m: np.ndarray, params: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+@numba.njit(cache=True)
+def people_positions(waypoints, arc_m, params, t_s, lag_s, out):
+    """``out`` (n, P, 3): x, y, radius of the people of ``n`` envs at the envs' times ``t_s`` (n,).
+
+    waypoints (n, P, K, 2), arc_m (n, P, K) and params (n, P, >= 4: speed, start_s, back_and_forth,
+    radius) as ``sim.pedestrians.Crowd`` packs them; lag_s (n, P): time each person has waited for a
+    robot so far (0 for people who never yield). ``world2d.reference.positions_reference`` is the oracle.
+    """
+    n, n_people, k = arc_m.shape
+    for e in range(n):
+        for p in range(n_people):
+            speed = params[e, p, 0]
+            total = arc_m[e, p, k - 1]
+            s = speed * max(t_s[e] - lag_s[e, p] - params[e, p, 1], 0.0)
+            if params[e, p, 2] > 0.5 and total > 0.0:
+                s = total - abs(s % (2.0 * total) - total)      # back and forth: a triangle wave
+            else:
+                s = min(s, total)
+            x = waypoints[e, p, 0, 0]
+            y = waypoints[e, p, 0, 1]
+            if k > 1:
+                lo, hi = 0, k           # lo: how many waypoints lie at or before s (arc is sorted)
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if arc_m[e, p, mid] <= s:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                i = min(max(lo - 1, 0), k - 2)
+                a0 = arc_m[e, p, i]
+                a1 = arc_m[e, p, i + 1]
+                f = (s - a0) / (a1 - a0) if a1 > a0 else 0.0
+                x = waypoints[e, p, i, 0] + f * (waypoints[e, p, i + 1, 0] - waypoints[e, p, i, 0])
+                y = waypoints[e, p, i, 1] + f * (waypoints[e, p, i + 1, 1] - waypoints[e, p, i, 1])
+            out[e, p, 0] = x
+            out[e, p, 1] = y
+            out[e, p, 2] = params[e, p, 3]
+
+
+
+def positions(waypoints: np.ndarray, arc_m: np.ndarray, params: np.ndarray, t_s: np.ndarray,
+              lag_s: np.ndarray | None = None) -> np.ndarray:
     """(n, P, 2) positions of the people of ``n`` episodes at their own times ``t_s`` (n,).
 
-    waypoints (n, P, K, 2), arc_m (n, P, K), params (n, P, 4) as packed by ``Crowd``.
+    waypoints (n, P, K, 2), arc_m (n, P, K), params (n, P, N_PARAMS) as packed by ``Crowd``;
+    lag_s (n, P): how long each has waited for a robot (default none). The numba kernel
+    ``people_positions``; ``world2d.reference.positions_reference`` is its oracle.
     """
-    speed, start, bounce = params[..., 0], params[..., 1], params[..., 2] > 0.5
-    total = arc_m[..., -1]
-    s = speed * np.maximum(np.asarray(t_s, dtype=np.float64)[:, None] - start, 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        folded = total - np.abs(np.mod(s, 2.0 * total) - total)     # back and forth: a triangle wave
-    s = np.where(bounce & (total > 0), folded, np.minimum(s, total))
-    k = arc_m.shape[-1]
-    if k == 1:
-        return waypoints[..., 0, :].copy()
-    # The segment holding s: the last waypoint at or before it (padding has zero length).
-    i = np.clip((arc_m <= s[..., None]).sum(-1) - 1, 0, k - 2)
-    a0 = np.take_along_axis(arc_m, i[..., None], -1)[..., 0]
-    a1 = np.take_along_axis(arc_m, i[..., None] + 1, -1)[..., 0]
-    p0 = np.take_along_axis(waypoints, i[..., None, None].repeat(2, -1), -2)[..., 0, :]
-    p1 = np.take_along_axis(waypoints, i[..., None, None].repeat(2, -1) + 1, -2)[..., 0, :]
-    f = np.where(a1 > a0, (s - a0) / np.where(a1 > a0, a1 - a0, 1.0), 0.0)
-    return p0 + f[..., None] * (p1 - p0)
+    return _circles(waypoints, arc_m, params, t_s, lag_s)[..., :2]
+
+
+def _circles(waypoints, arc_m, params, t_s, lag_s=None) -> np.ndarray:
+    n, n_people = arc_m.shape[:2]
+    out = np.empty((n, n_people, 3))
+    lag = np.zeros((n, n_people)) if lag_s is None else np.ascontiguousarray(lag_s, dtype=np.float64)
+    people_positions(np.ascontiguousarray(waypoints, dtype=np.float64), np.ascontiguousarray(arc_m, dtype=np.float64),
+                             np.ascontiguousarray(params, dtype=np.float64),
+                             np.ascontiguousarray(np.broadcast_to(np.asarray(t_s, dtype=np.float64), (n,))), lag, out)
+    return out
 
 
 class CrowdBatch:
@@ -123,8 +182,14 @@ class CrowdBatch:
         self.n = int(n_envs)
         self.waypoints = np.zeros((self.n, 0, 1, 2))
         self.arc_m = np.zeros((self.n, 0, 1))
-        self.params = np.zeros((self.n, 0, 4))
+        self.params = np.zeros((self.n, 0, N_PARAMS))
+        self.lag_s = np.zeros((self.n, 0))            # time each person has waited for the robot
         self.count = np.zeros(self.n, dtype=np.int64)
+
+    @property
+    def yields(self) -> np.ndarray:
+        """(n, P) bool: who waits for the robot (``Pedestrian.yields``)."""
+        return self.params[..., 4] > 0.5
 
     @property
     def max_people(self) -> int:
@@ -137,6 +202,7 @@ class CrowdBatch:
         self._grow(p, k)
         for e, c in zip(np.asarray(env_ids, dtype=np.int64).ravel(), crowds):
             self.params[e] = 0.0          # radius 0: an empty slot
+            self.lag_s[e] = 0.0
             self.count[e] = 0 if c is None else len(c)
             if c is None or not len(c):
                 continue
@@ -157,16 +223,18 @@ class CrowdBatch:
         if k0:   # keep old paths valid: repeat their last waypoint into the new columns
             wp[:, :p0, k0:] = self.waypoints[:, :, -1:]
             arc[:, :p0, k0:] = self.arc_m[:, :, -1:]
-        params = np.zeros((self.n, p, 4))
+        params = np.zeros((self.n, p, N_PARAMS))
         params[:, :p0] = self.params
-        self.waypoints, self.arc_m, self.params = wp, arc, params
+        lag = np.zeros((self.n, p))
+        lag[:, :p0] = self.lag_s
+        self.waypoints, self.arc_m, self.params, self.lag_s = wp, arc, params, lag
 
     def circles(self, t_s: np.ndarray) -> np.ndarray:
-        """(n, P, 3) x, y, radius of every env's people at the env's own time (radius 0: no one)."""
+        """(n, P, 3) x, y, radius of every env's people at the env's own time (radius 0: no one),
+        with the waits so far (a time ahead: where they will be if nobody waits any more)."""
         if self.max_people == 0:
             return np.zeros((self.n, 0, 3))
-        xy = positions(self.waypoints, self.arc_m, self.params, t_s)
-        return np.ascontiguousarray(np.concatenate([xy, self.params[..., 3:4]], axis=-1))
+        return _circles(self.waypoints, self.arc_m, self.params, t_s, self.lag_s)
 
 
 # --- generators -------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import pytest
 from cerlp_vln.evaluation import barn as ev
 from cerlp_vln.cli import main
 from cerlp_vln.embodiment import load_embodiment
+from cerlp_vln.errors import InputError
 from cerlp_vln.planning import make_planner
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -98,6 +99,13 @@ def test_people_in_barn_are_seeded_per_trial_and_their_collisions_counted_apart(
     ep = ev.run_barn_episode(world, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb, Still(),
                              np.random.default_rng(0), crowd=walker)
     assert (ep.status, ep.hit) == ("collision", "person")
+    # The same walker, yielding, waits for the robot: nobody is hit, the robot (which never
+    # moves) times out.
+    ep = ev.run_barn_episode(world, np.array(barn.START_POSE), np.array(barn.GOAL_XY), emb, Still(),
+                             np.random.default_rng(0), crowd=walker.with_behaviour("yielding"))
+    assert (ep.status, ep.hit) == ("timeout", "")
+    with pytest.raises(InputError, match="--pedestrian-behaviour"):
+        ev.prepare(str(barn_dir), "1", 1, "dwa", "jackal", 0.5, 0, pedestrians=2, pedestrian_behaviour="polite")
     rows = [ev.run_trial(s) for s in ev.prepare(str(barn_dir), "1", 2, "dwa", "jackal", 0.5, 0, pedestrians=2)]
     assert all(r["pedestrians"] == 2 and r["hit"] in ("", "scene", "person") for r in rows)
     assert (rows[0]["hit"] == "") == (rows[0]["status"] != "collision")

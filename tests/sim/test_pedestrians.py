@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
-from cerlp_vln.sim.pedestrians import (PERSON_RADIUS_M, SCENARIOS, Crowd, FreeGrid, Pedestrian, random_walkers,
-                                       scenario_crowd, scenario_pedestrian)
+from cerlp_vln.sim.pedestrians import (PERSON_RADIUS_M, SCENARIOS, YIELD_GAP_M, Crowd, CrowdBatch, FreeGrid, Pedestrian,
+                                       random_walkers, scenario_crowd, scenario_pedestrian)
 from cerlp_vln.sim.shortest_path import clearance_m
-from cerlp_vln.sim.world2d.reference import ray_cast_reference, step_reference
+from cerlp_vln.sim.world2d.reference import positions_reference, ray_cast_reference, step_reference
 from cerlp_vln.sim.world2d.world import BatchedWorld, beam_angles
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -79,17 +79,51 @@ def test_a_person_walking_into_a_standing_robot_is_a_collision_with_a_person_at_
     np.testing.assert_array_equal(sim.pose[0], [0.0, 0.0, 0.0])
 
 
+def test_a_yielding_person_waits_for_a_standing_robot_and_walks_on_when_it_has_gone():
+    # The same walk as above, by a person who yields: it stops short of the robot's front face
+    # (x = 0.2) by about the gap, never touches it, and walks on once the robot is out of its way.
+    walk = Crowd((Pedestrian([[2.0, 0.0], [-2.0, 0.0]], speed_mps=1.0, radius_m=0.25, yields=True),))
+    sim = _standing_robot(walk)
+    for _ in range(40):
+        res = sim.step(np.zeros(1), np.zeros(1))
+        assert not res.collided[0]
+    x_stop = sim.people(0)[0, 0]
+    assert 0.2 + 0.25 < x_stop <= 0.2 + 0.25 + YIELD_GAP_M + 0.1 + 1e-9
+    assert sim.crowds.lag_s[0, 0] > 0.0
+    sim.pose[0] = [0.0, 1.5, 0.0]          # the robot is taken out of the way
+    sim.step(np.zeros(1), np.zeros(1))
+    assert sim.people(0)[0, 0] < x_stop - 0.05
+    assert walk.with_behaviour("blind").people[0].yields is False
+
+
+def test_the_people_kernel_matches_the_numpy_reference():
+    rng = np.random.default_rng(8)
+    crowds = [Crowd(tuple(Pedestrian(np.cumsum(rng.uniform(-1, 1, (int(rng.integers(1, 9)), 2)), 0),
+                                     float(rng.uniform(0.2, 2.0)), 0.27, float(rng.uniform(0, 3)), bool(rng.random() < 0.5))
+                          for _ in range(int(rng.integers(0, 5))))) for _ in range(16)]
+    batch = CrowdBatch(16)
+    batch.set(np.arange(16), crowds)
+    batch.lag_s[:] = rng.uniform(0, 2, batch.lag_s.shape)
+    for t in (0.0, 0.7, 3.3, 11.0, 47.9):
+        ts = np.full(16, t) + rng.uniform(0, 1, 16)
+        got = batch.circles(ts)
+        ref = positions_reference(batch.waypoints, batch.arc_m, batch.params, ts, batch.lag_s)
+        np.testing.assert_allclose(got[..., :2], ref, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(got[..., 2], batch.params[..., 3])
+
+
 def test_the_scene_is_not_a_person():
     sim = _standing_robot(Crowd(()), WorldSpec(circles=[[0.3, 0.0, 0.2]]))
     res = sim.step(np.zeros(1), np.zeros(1))
     assert res.collided[0] and not res.collided_person[0]
 
 
-def test_batched_world_with_people_matches_the_reference():
+@pytest.mark.parametrize("fov_deg", [270.0, 360.0])     # 360: a person's beams wrap round beam 0
+def test_batched_world_with_people_matches_the_reference(fov_deg):
     rng = np.random.default_rng(3)
     worlds = [WorldSpec(np.c_[rng.uniform(-5, 5, (40, 2)), rng.uniform(0.1, 0.3, 40)]) for _ in range(2)]
     n = 12
-    lidar = Lidar(beams=120, fov_deg=270.0, range_min=0.1, range_max=8.0)
+    lidar = Lidar(beams=120, fov_deg=fov_deg, range_min=0.1, range_max=8.0)
     sim = BatchedWorld(worlds, n, lidar)
     crowds = [random_walkers(worlds[e % 2], e % 4, np.random.default_rng([5, e]), bounds=(-5, -5, 5, 5),
                              speed_mps=(1.0, 2.0)) for e in range(n)]

@@ -264,13 +264,24 @@ def integrate(pose, vel, e, v_cmd, w_cmd, limits, dt):
     vel[e, 1] = w
 
 
+@numba.njit(cache=True, inline="always")
+def _person_beams(e, k0, k1, ox, oy, cm, sm, beam_c, beam_s, cx, cy, r, ranges):
+    """Beams k0..k1 of env ``e`` see the circle (cx, cy, r) where it is nearer than what they hit."""
+    for k in range(k0, k1 + 1):
+        t = ray_circle(ox, oy, cm * beam_c[k] - sm * beam_s[k], sm * beam_c[k] + cm * beam_s[k], cx, cy, r)
+        if t < ranges[e, k]:
+            ranges[e, k] = t
+
+
 @numba.njit(cache=True)
-def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
+def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, beam_a0, beam_da, mount, range_min, range_max,
                 circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist):
     """Collision flags, lidar ranges and goal distance of env ``e`` at its current pose.
 
     ``ped`` (n_envs, P, 3): the env's moving circles (people) now, x, y, r; r <= 0 is an empty
-    slot. They are searched by brute force (a few per env), the static world through its grid.
+    slot. They are searched one by one (a few per env), the static world through its grid. Beam k
+    points at ``beam_a0 + k * beam_da`` in the lidar frame (``beam_da`` 0: not evenly spaced), so a
+    person is tested only against the beams of its angular extent (+-1).
     """
     w = env_world[e]
     x = pose[e, 0]
@@ -291,25 +302,40 @@ def observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min
     oy = y + s * mount[0] + c * mount[1]
     cm = math.cos(th + mount[2])
     sm = math.sin(th + mount[2])
-    for k in range(beam_c.shape[0]):
+    nb = beam_c.shape[0]
+    for k in range(nb):
         dx = cm * beam_c[k] - sm * beam_s[k]
         dy = sm * beam_c[k] + cm * beam_s[k]
-        t = cast_ray(w, ox, oy, dx, dy, range_max, circ, box, world_i, world_f, cell_start, cell_items)
-        for p in range(ped.shape[1]):
-            if ped[e, p, 2] > 0.0:
-                t = min(t, ray_circle(ox, oy, dx, dy, ped[e, p, 0], ped[e, p, 1], ped[e, p, 2]))
-        if t >= range_max:
-            t = range_max
-        elif t < range_min:
-            t = range_min      # blinded by an obstacle at the sensor: report it as near, not free
-        ranges[e, k] = t
+        ranges[e, k] = cast_ray(w, ox, oy, dx, dy, range_max, circ, box, world_i, world_f, cell_start, cell_items)
+    for p in range(ped.shape[1]):
+        r = ped[e, p, 2]
+        if r <= 0.0:
+            continue
+        fx = ped[e, p, 0] - ox
+        fy = ped[e, p, 1] - oy
+        d2 = fx * fx + fy * fy
+        if d2 <= r * r or beam_da <= 0.0:       # the sensor inside the person, or uneven beams: all
+            _person_beams(e, 0, nb - 1, ox, oy, cm, sm, beam_c, beam_s, ped[e, p, 0], ped[e, p, 1], r, ranges)
+            continue
+        half = math.asin(r / math.sqrt(d2))
+        rel = (math.atan2(fy, fx) - th - mount[2] - beam_a0) % (2.0 * math.pi)   # from beam 0, [0, 2 pi)
+        for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):       # the extent may wrap round
+            k0 = max(int(math.floor((rel + shift - half) / beam_da)) - 1, 0)
+            k1 = min(int(math.ceil((rel + shift + half) / beam_da)) + 1, nb - 1)
+            if k0 <= k1:
+                _person_beams(e, k0, k1, ox, oy, cm, sm, beam_c, beam_s, ped[e, p, 0], ped[e, p, 1], r, ranges)
+    for k in range(nb):
+        if ranges[e, k] >= range_max:
+            ranges[e, k] = range_max
+        elif ranges[e, k] < range_min:
+            ranges[e, k] = range_min      # blinded by an obstacle at the sensor: report it as near, not free
     gx = goal[e, 0] - x
     gy = goal[e, 1] - y
     dist[e] = math.sqrt(gx * gx + gy * gy)
 
 
 @numba.njit(cache=True, parallel=True)
-def step_batch(pose, vel, v_cmd, w_cmd, body, limits, dt, env_world, goal, beam_c, beam_s, mount,
+def step_batch(pose, vel, v_cmd, w_cmd, body, limits, dt, env_world, goal, beam_c, beam_s, beam_a0, beam_da, mount,
                range_min, range_max, circ, box, world_i, world_f, cell_start, cell_items, ped,
                ranges, collided, hit_ped, dist, active):
     """One control period for every active env: motion, then collision, scan and goal distance
@@ -318,15 +344,42 @@ def step_batch(pose, vel, v_cmd, w_cmd, body, limits, dt, env_world, goal, beam_
         if not active[e]:
             continue
         integrate(pose, vel, e, v_cmd[e], w_cmd[e], limits, dt)
-        observe_env(e, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
+        observe_env(e, pose, body, env_world, goal, beam_c, beam_s, beam_a0, beam_da, mount, range_min, range_max,
                     circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist)
 
 
 @numba.njit(cache=True, parallel=True)
-def observe_batch(env_ids, pose, body, env_world, goal, beam_c, beam_s, mount, range_min, range_max,
+def observe_batch(env_ids, pose, body, env_world, goal, beam_c, beam_s, beam_a0, beam_da, mount, range_min, range_max,
                   circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided, hit_ped, dist):
     """Observation of the listed envs without moving them (after a reset)."""
     for i in numba.prange(env_ids.shape[0]):
-        observe_env(env_ids[i], pose, body, env_world, goal, beam_c, beam_s, mount, range_min,
+        observe_env(env_ids[i], pose, body, env_world, goal, beam_c, beam_s, beam_a0, beam_da, mount, range_min,
                     range_max, circ, box, world_i, world_f, cell_start, cell_items, ped, ranges, collided,
                     hit_ped, dist)
+
+
+# --- people (sim.pedestrians) -------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def yield_to_robots(lag_s, now, nxt, yields, pose, body, active, dt, gap):
+    """People who yield wait this period (``lag_s += dt``) when their next position ``nxt`` would
+    come within ``gap`` of their env's robot footprint and nearer the robot than ``now``; a person
+    walking away from the robot walks on. Returns how many wait."""
+    n_wait = 0
+    for e in range(pose.shape[0]):
+        if not active[e]:
+            continue
+        x = pose[e, 0]
+        y = pose[e, 1]
+        c = math.cos(pose[e, 2])
+        s = math.sin(pose[e, 2])
+        for p in range(nxt.shape[1]):
+            r = nxt[e, p, 2]
+            if r <= 0.0 or not yields[e, p]:
+                continue
+            if rect_circle(x, y, c, s, body[e, 0], body[e, 1], 0.5 * body[e, 2], nxt[e, p, 0], nxt[e, p, 1], r + gap):
+                d_next = math.hypot(nxt[e, p, 0] - x, nxt[e, p, 1] - y)
+                if d_next < math.hypot(now[e, p, 0] - x, now[e, p, 1] - y):
+                    lag_s[e, p] += dt
+                    n_wait += 1
+    return n_wait

@@ -121,3 +121,26 @@ def step_reference(worlds: list[WorldSpec], env_world: np.ndarray, pose: np.ndar
         collided[e] = footprint_collides_reference(spec, pose[e], body[e])
     dist = np.hypot(goal[:, 0] - pose[:, 0], goal[:, 1] - pose[:, 1])
     return ranges, pose, vel, collided, dist, collided_person
+
+
+def positions_reference(waypoints: np.ndarray, arc_m: np.ndarray, params: np.ndarray, t_s: np.ndarray,
+                        lag_s: np.ndarray | None = None) -> np.ndarray:
+    """(n, P, 2): ``sim.pedestrians.people_positions`` in plain numpy (``sim.pedestrians`` packs the arrays)."""
+    speed, start, bounce = params[..., 0], params[..., 1], params[..., 2] > 0.5
+    total = arc_m[..., -1]
+    lag = np.zeros(speed.shape) if lag_s is None else lag_s
+    s = speed * np.maximum(np.asarray(t_s, dtype=np.float64)[:, None] - lag - start, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        folded = total - np.abs(np.mod(s, 2.0 * total) - total)     # back and forth: a triangle wave
+    s = np.where(bounce & (total > 0), folded, np.minimum(s, total))
+    k = arc_m.shape[-1]
+    if k == 1:
+        return waypoints[..., 0, :].copy()
+    # The segment holding s: the last waypoint at or before it (padding has zero length).
+    i = np.clip((arc_m <= s[..., None]).sum(-1) - 1, 0, k - 2)
+    a0 = np.take_along_axis(arc_m, i[..., None], -1)[..., 0]
+    a1 = np.take_along_axis(arc_m, i[..., None] + 1, -1)[..., 0]
+    p0 = np.take_along_axis(waypoints, i[..., None, None].repeat(2, -1), -2)[..., 0, :]
+    p1 = np.take_along_axis(waypoints, i[..., None, None].repeat(2, -1) + 1, -2)[..., 0, :]
+    f = np.where(a1 > a0, (s - a0) / np.where(a1 > a0, a1 - a0, 1.0), 0.0)
+    return p0 + f[..., None] * (p1 - p0)

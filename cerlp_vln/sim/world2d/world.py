@@ -13,7 +13,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
 from cerlp_vln.scan import Scan, ScanGrid
-from cerlp_vln.sim.pedestrians import Crowd, CrowdBatch
+from cerlp_vln.sim.pedestrians import YIELD_GAP_M, Crowd, CrowdBatch
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -134,6 +134,10 @@ class BatchedWorld:
         self.grid = ScanGrid(lidar.beams, math.radians(lidar.fov_deg), lidar.range_min, lidar.range_max)
         ang = beam_angles(lidar)
         self.beam_c, self.beam_s = np.cos(ang), np.sin(ang)
+        # Evenly spaced beams (ScanGrid's bin centres) let the kernel test a person against only
+        # the beams it spans; 0: test them all.
+        da = float(ang[1] - ang[0]) if len(ang) > 1 else 0.0
+        self.beam_a0, self.beam_da = float(ang[0]), da if np.allclose(np.diff(ang), da, rtol=0, atol=1e-12) else 0.0
         self.mount = np.array([lidar.mount.x, lidar.mount.y, lidar.mount.yaw], dtype=np.float64)
         n = self.n_envs
         self.pose = np.zeros((n, 3))
@@ -189,8 +193,8 @@ class BatchedWorld:
             self.crowds.set(ids, crowds)
         self.ped = self.crowds.circles(self.time_s)
         kernels.observe_batch(ids, self.pose, self.body, self.env_world, self.goal, self.beam_c, self.beam_s,
-                              self.mount, self.lidar.range_min, self.lidar.range_max, *self.packed.args(),
-                              self.ped, self.ranges, self.collided, self.collided_person, self.dist)
+                              self.beam_a0, self.beam_da, self.mount, self.lidar.range_min, self.lidar.range_max,
+                              *self.packed.args(), self.ped, self.ranges, self.collided, self.collided_person, self.dist)
         return self._result()
 
     def step(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> StepResult:
@@ -200,12 +204,19 @@ class BatchedWorld:
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
             raise ValueError("velocity commands must be finite")
         self.ticks[self.active] += 1
-        if self.crowds.max_people:       # the people where they are at the end of the period
-            self.ped = self.crowds.circles(self.time_s)
+        if self.crowds.max_people:       # the people where they are at the end of the period ...
+            nxt = self.crowds.circles(self.time_s)
+            # ... unless they yield: who would step within YIELD_GAP_M of the robot (where they see
+            # it now) waits, and stands where it was.
+            if self.crowds.yields.any() and kernels.yield_to_robots(
+                    self.crowds.lag_s, self.ped, nxt, self.crowds.yields, self.pose, self.body, self.active,
+                    self.dt_s, YIELD_GAP_M):
+                nxt = self.crowds.circles(self.time_s)
+            self.ped = nxt
         kernels.step_batch(self.pose, self.vel, v, w, self.body, self.limits, self.dt_s, self.env_world,
-                           self.goal, self.beam_c, self.beam_s, self.mount, self.lidar.range_min,
-                           self.lidar.range_max, *self.packed.args(), self.ped, self.ranges, self.collided,
-                           self.collided_person, self.dist, self.active)
+                           self.goal, self.beam_c, self.beam_s, self.beam_a0, self.beam_da, self.mount,
+                           self.lidar.range_min, self.lidar.range_max, *self.packed.args(), self.ped, self.ranges,
+                           self.collided, self.collided_person, self.dist, self.active)
         return self._result()
 
     def scan(self, e: int) -> Scan:
