@@ -6,7 +6,7 @@ interleaved, median of repeats. Random weights of the real architectures (timing
 depend on training).
 
     python benchmarks/bench_policy.py                 # all, 2 threads for updates
-    python benchmarks/bench_policy.py --quick         # fewer repeats
+    python benchmarks/bench_policy.py --quick         # fewer repeats (--skip-updates: inference only)
     python benchmarks/bench_policy.py --device cuda   # updates on a GPU
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import statistics
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.planning.base import PlannerInput  # noqa: E402
 from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, DclpPlanner  # noqa: E402
+from cerlp_vln.planning.global_path import GlobalPathCfg  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402
 from cerlp_vln.timing import median_s  # noqa: E402
 from cerlp_vln.train.env import Obs  # noqa: E402
@@ -56,8 +58,9 @@ def bench_inference(repeats: int = 5, n: int = 200) -> list[tuple[str, float, fl
     scan = Scan(ScanGrid(360, 2 * math.pi, 0.05, 10.0), rng.uniform(0.3, 10.0, 360).astype(np.float32))
     inp = PlannerInput(scan, np.array([3.0, 1.0]), 0.2, 0.0, emb.body, emb.limits)
     planners = {k: DclpPlanner(Actor(c).eval(), DclpConfig(network=c)) for k, c in
-                (("repo", REPO), ("linear", NetworkConfig(point_layer="linear")))}
-    pts = torch.rand(128, 90, 6) + 0.1
+                (("repo", REPO), ("linear", NetworkConfig(point_layer="linear")),
+                 ("linear, history 3", NetworkConfig(point_layer="linear", history=3)))}
+    pts = {k: torch.rand(128, 90, 6 + p.actor.cfg.history - 1) + 0.1 for k, p in planners.items()}
     st = torch.randn(128, 8)
     rows: dict[str, list[float]] = {}
     for _ in range(repeats):          # interleave the variants so machine load hits all alike
@@ -65,13 +68,30 @@ def bench_inference(repeats: int = 5, n: int = 200) -> list[tuple[str, float, fl
             rows.setdefault(f"tick, batch 1 ({k})", []).append(_median_time(lambda p=p: p.command(inp), n, 1))
             with torch.inference_mode():
                 rows.setdefault(f"actor, batch 128 ({k})", []).append(
-                    _median_time(lambda p=p: p.actor.deterministic(pts, st), max(10, n // 10), 1))
+                    _median_time(lambda p=p, k=k: p.actor.deterministic(pts[k], st), max(10, n // 10), 1))
     med = {k: statistics.median(v) * 1e3 for k, v in rows.items()}
     out = []
     for k, ms in med.items():
-        ref = med[k.replace("(linear)", "(repo)")]
+        ref = med[re.sub(r"\(linear.*\)", "(repo)", k)]
         out.append((k, ms, ref / ms))
     return out
+
+
+def bench_path(repeats: int = 5, n: int = 200) -> float:
+    """ms per tick of dclp-path's goal input alone (scan into the grid every tick, A* every
+    ``replan_period_s``, lookahead point), amortised over ``n`` ticks of a robot at rest."""
+    emb = load_embodiment("jackal")
+    rng = np.random.default_rng(0)
+    scan = Scan(ScanGrid(360, 2 * math.pi, 0.05, 10.0), rng.uniform(0.3, 10.0, 360).astype(np.float32))
+    inp = PlannerInput(scan, np.array([8.0, 2.0]), 0.2, 0.0, emb.body, emb.limits, 0.1, np.zeros(3))
+    planner = DclpPlanner(Actor(NetworkConfig(point_layer="linear")).eval(), DclpConfig(), global_path=GlobalPathCfg())
+
+    def episode():
+        planner.reset()
+        for _ in range(n):
+            planner.goal_input(inp)
+
+    return median_s(episode, repeats, warmup=1) / n * 1e3
 
 
 def bench_updates(batch_sizes=(100, 256), threads: int = 2, device: str = "cpu", n: int = 20,
@@ -110,12 +130,17 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2, help="torch threads for the update benchmark")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--skip-inference", action="store_true")
+    ap.add_argument("--skip-updates", action="store_true")
     args = ap.parse_args()
     print(f"torch {torch.__version__}, {torch.backends.cpu.get_cpu_capability()}, device {args.device}")
     if not args.skip_inference:
         print("\ninference (1 thread)                       ms     x repo layout")
         for name, ms, ratio in bench_inference(repeats=3 if args.quick else 7):
             print(f"  {name:38s} {ms:8.3f}   {ratio:5.2f}")
+        print(f"  {'path planning alone (dclp-path goal)':38s} {bench_path(repeats=3 if args.quick else 7):8.3f}"
+              "   (per tick: scan into the grid, A* every 0.5 s)")
+    if args.skip_updates:
+        return
     print(f"\nSAC update ({args.threads} threads, {args.device})           batch  updates/s  x repo layout")
     for name, bs, ups, ratio in bench_updates(threads=args.threads, device=args.device,
                                               n=10 if args.quick else 20, repeats=3 if args.quick else 5):
