@@ -20,6 +20,7 @@ import numpy as np
 
 from cerlp_vln.config import CONFIG_ROOT, from_dict, load_yaml, positive
 from cerlp_vln.errors import ConfigError
+from cerlp_vln.sim.pedestrians import BEHAVIOURS
 
 Interval = tuple[float, float]
 
@@ -43,6 +44,9 @@ class Stage:
     # random walkers), at walking speeds from pedestrian_speed_mps; (0, 0): a static world.
     pedestrians: tuple[int, int] = (0, 0)
     pedestrian_speed_mps: Interval = (0.3, 1.2)
+    # blind: they walk into a robot in their way (a third of the expert's episodes end so with 1-4
+    # of them in the last stage); yielding: they wait for it (sim.pedestrians.BEHAVIOURS).
+    pedestrian_behaviour: str = "blind"
 
     def intervals(self) -> dict[str, Interval]:
         return {k: getattr(self, k) for k in ("l_front_m", "l_rear_m", "half_width_m", "v_max_mps",
@@ -75,6 +79,9 @@ def check_curriculum(cfg: CurriculumConfig, source: str) -> CurriculumConfig:
         lo, hi = st.pedestrian_speed_mps
         if not 0.0 < lo <= hi:
             raise ConfigError(source, f"curriculum.stages[{i}].pedestrian_speed_mps", f"must be 0 < lo <= hi, got [{lo}, {hi}]")
+        if st.pedestrian_behaviour not in BEHAVIOURS:
+            raise ConfigError(source, f"curriculum.stages[{i}].pedestrian_behaviour",
+                              f"must be one of {', '.join(BEHAVIOURS)}, got {st.pedestrian_behaviour!r}")
     return cfg
 
 

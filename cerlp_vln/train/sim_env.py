@@ -245,7 +245,7 @@ class SimVecEnv:
         n = int(self.rng.integers(lo, hi + 1))
         return random_walkers(world, n, self.rng, speed_mps=self.stage.pedestrian_speed_mps, legs=3,
                               keep_clear=[(start[0], start[1], radius_m + 1.0), (goal[0], goal[1], 0.6)],
-                              grid=self.walk_grids[w])
+                              grid=self.walk_grids[w]).with_behaviour(self.stage.pedestrian_behaviour)
 
     def people_ahead(self, periods: int) -> np.ndarray:
         """(n, periods, P, 3) where every env's people will be 1..periods control periods from now

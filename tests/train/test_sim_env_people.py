@@ -60,10 +60,26 @@ def test_the_expert_that_knows_the_walks_runs_into_fewer_people(crowded):
     assert seeing < blind
 
 
+def test_yielding_walkers_hit_the_expert_less_often_than_blind_ones(crowded):
+    def hits(behaviour):
+        e = SimVecEnv(8, seed=5, n_worlds=4, kinds={"clutter": 1.0}, expert_field="pose", expert_holds=(3, 6, 10),
+                      margin_m=0.08)
+        e.set_stage(dataclasses.replace(crowded, pedestrian_behaviour=behaviour))
+        e.reset(5)
+        assert e.sim.crowds.yields[e.sim.crowds.params[..., 3] > 0].all() == (behaviour == "yielding")
+        return _run(e, 250)[0]
+
+    blind = hits("blind")
+    assert blind > 0, "the walkers never met the robots: the test shows nothing"
+    assert hits("yielding") < blind
+
+
 def test_people_counts_are_validated():
     st = load_curriculum().stages[0]
     with pytest.raises(ConfigError, match="pedestrians"):
         check_curriculum(CurriculumConfig((dataclasses.replace(st, pedestrians=(3, 1)),)), "x.yaml")
+    with pytest.raises(ConfigError, match=r"stages\[0\].pedestrian_behaviour"):
+        check_curriculum(CurriculumConfig((dataclasses.replace(st, pedestrian_behaviour="polite"),)), "x.yaml")
 
 
 def test_the_v1_expert_refuses_people(crowded):
