@@ -3,7 +3,9 @@ log, the viewer page loads, streams the recording from the gRPC server and draws
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -61,7 +63,8 @@ def test_web_viewer_loads_and_draws_the_recording(tmp_path, webgl_browser):
     web, grpc = free_port(), free_port()
     proc = subprocess.Popen([rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
                              "--port", str(grpc), "--renderer", "webgl", str(log)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     try:
         wait_for_port(web, proc)
         wait_for_port(grpc, proc)
@@ -97,8 +100,10 @@ def test_web_viewer_loads_and_draws_the_recording(tmp_path, webgl_browser):
         assert magenta > 5000, f"the viewer did not draw the recording's frame ({magenta} pixels; see {tmp_path})"
         assert any("Wasm loaded" in c for c in console)
     finally:
-        proc.terminate()
+        # `rerun` is a Python launcher that execs or spawns the viewer binary: stop the whole process
+        # group, or the binary keeps serving (and spinning a core) after the test.
+        os.killpg(proc.pid, signal.SIGTERM)
         try:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
