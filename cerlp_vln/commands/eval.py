@@ -56,6 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v.add_argument("--scorer", default="oracle", choices=["auto", "clip", "oracle"], help="(default: %(default)s)")
     v.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint")
     v.add_argument("--planner", default="dclp", help="local planner (default: %(default)s)")
+    v.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a planner config key (repeatable; dclp: weights=runs/x/policy.pt)")
     add_safety_args(v, "on")
     v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
     v.add_argument("--vln-config", default="default",
@@ -201,7 +203,8 @@ def _vln(args: argparse.Namespace) -> int:
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
                                  pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
-                                 log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args))
+                                 log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args),
+                                 planner_overrides=tuple(args.planner_set))
         if rows_path:
             rows_path.parent.mkdir(parents=True, exist_ok=True)
         try:

@@ -31,6 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="simulated | ground-truth | depth-anything-v2-small|base|large | a local checkpoint folder "
                         "(default: %(default)s)")
     p.add_argument("--planner", default="dclp", help="local planner: dclp | dwa (default: %(default)s)")
+    p.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a planner config key (repeatable; dclp: weights=runs/x/policy.pt)")
     add_safety_args(p, "on")
     p.add_argument("--vln-config", default="default", help="configs/vln/NAME.yaml or a path (default: %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -96,8 +98,9 @@ def run(args: argparse.Namespace) -> int:
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     say(describe_vln_config(args.vln_config, vln_cfg))
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
-    nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
-                                     safety=safety_config(args))
+    with overrides_blamed(args.planner_set, "--planner-set"):
+        nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
+                                         safety=safety_config(args), planner_overrides=tuple(args.planner_set))
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, {scene.kind} seed {seed}, "
         f"cameras at {cfg.render_width} px wide" + (f", {args.pedestrians} pedestrians" if args.pedestrians else ""))
@@ -111,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
 
         config = {"instruction": args.instruction, "robot": emb.name, "room_seed": seed, "scene": scene,
-                  "planner": args.planner,
+                  "planner": args.planner, "planner_overrides": list(args.planner_set),
                   "safety": safety_config(args),
                   "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
         name = seed if scene.kind == "room" else f"{scene.kind}-{seed}"

@@ -36,6 +36,7 @@ class EpisodeSpec:
     scan_width: int | None = None    # EpisodeConfig.scan_width (None: depth at the render width)
     pedestrians: int = 0             # EpisodeConfig.pedestrians: people stepping into the robot's way
     pedestrian_behaviour: str = "yielding"   # EpisodeConfig.pedestrian_behaviour
+    planner_overrides: tuple[str, ...] = ()   # --planner-set KEY=VALUE (e.g. weights=runs/x/policy.pt)
 
     @property
     def instruction(self) -> str:
@@ -67,6 +68,13 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     planner = kw.get("planner", "dclp")
     if planner not in list_planners():
         raise InputError(f"--planner {planner!r}: unknown (known: {', '.join(list_planners())})")
+    overrides = tuple(kw.get("planner_overrides", ()))
+    if overrides:
+        from cerlp_vln.config import overrides_blamed
+        from cerlp_vln.planning import make_planner
+
+        with overrides_blamed(overrides, "--planner-set"):
+            make_planner(planner, overrides=list(overrides))   # a bad key or weights file fails here
     depth = kw.get("depth", "simulated")
     if depth != GROUND_TRUTH and depth not in DEPTH_MODELS and "/" not in depth and not Path(depth).expanduser().exists():
         raise InputError(f"--depth {depth!r}: not {GROUND_TRUTH}, a known depth model ({', '.join(DEPTH_MODELS)}) "
@@ -114,12 +122,14 @@ def run_one(spec: EpisodeSpec) -> dict:
 
     cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width, pedestrians=spec.pedestrians,
                         pedestrian_behaviour=spec.pedestrian_behaviour)
-    key = (spec.robot, spec.planner, spec.scorer, spec.depth, spec.policy, spec.vln_config, spec.safety)
+    key = (spec.robot, spec.planner, spec.planner_overrides, spec.scorer, spec.depth, spec.policy, spec.vln_config,
+           spec.safety)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
-        nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety)
+        nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety,
+                                         planner_overrides=spec.planner_overrides)
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label, vln_cfg)
     emb, nav, scorer_label, depth_label, vln_cfg = _NAV_CACHE[key]
     nav.reset()
@@ -142,6 +152,8 @@ def run_one(spec: EpisodeSpec) -> dict:
            "cause": failure_cause(res.summary.outcome, features), **features}
     if spec.scan_width is not None:
         row["scan_width"] = spec.scan_width
+    if spec.planner_overrides:
+        row["planner_overrides"] = list(spec.planner_overrides)
     if spec.pedestrians:
         row.update(pedestrians=res.extra["pedestrians"], pedestrian_behaviour=spec.pedestrian_behaviour,
                    hit=res.extra["hit"])
