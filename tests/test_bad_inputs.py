@@ -21,6 +21,7 @@ from cerlp_vln.errors import CerlpError, ConfigError, InputError
 from cerlp_vln.fileio import (atomic_write_json, check_output_dir, check_output_file, load_image_npy)
 
 CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def unwritable_dir(tmp_path):
@@ -643,6 +644,16 @@ def test_train_resume_without_a_checkpoint_is_refused(tmp_path, capsys):
     rc, err = run_cli(["train", "--resume", "--out", str(tmp_path / "run")], capsys)
     assert rc == 2
     assert_one_line(err, "--resume", "imitation.pt")
+    assert not (tmp_path / "run").exists()
+
+
+def test_train_init_actor_of_another_network_is_refused(tmp_path, capsys):
+    pytest.importorskip("torch")
+    v2 = ROOT / "benchmarks/results/dclp_v2/policy.pt"          # history 1
+    rc, err = run_cli(["train", "--config", str(ROOT / "configs/train/dclp_v2.yaml"), "--init-actor", str(v2),
+                       "--set", "network.history=3", "--out", str(tmp_path / "run")], capsys)
+    assert rc == 2
+    assert_one_line(err, "--init-actor", "policy.pt", "network")
     assert not (tmp_path / "run").exists()
 
 

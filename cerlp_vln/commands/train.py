@@ -35,7 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--minutes", type=positive, default=None,
                    help="stop (with a checkpoint) after this wall time, > 0 (default: the config's budget)")
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
-    p.add_argument("--init-actor", default=None, metavar="POLICY.pt", help="sac: start the actor from these weights")
+    p.add_argument("--init-actor", default=None, metavar="POLICY.pt",
+                   help="start the actor from these weights (sac: fine-tuning; dagger: more imitation, e.g. in a "
+                        "later stage with --set curriculum.start_stage=K); the config's network must match them")
     p.add_argument("--rerun", action="store_true", help="also log the curves to a rerun .rrd file")
     p.set_defaults(func=_train)
 
@@ -58,10 +60,14 @@ def _train(args: argparse.Namespace) -> int:
     if cfg.seed < 0:
         raise ConfigError(str(args.config), "seed", f"must be >= 0, got {cfg.seed}")
     if args.init_actor is not None:
-        if args.phase != "sac":
-            raise InputError("--init-actor applies to --phase sac only")
         if not Path(args.init_actor).is_file():
             raise InputError(f"--init-actor {args.init_actor}: file not found")
+        from cerlp_vln.planning.dclp.policy import load_actor
+
+        pretrained, pcfg, _ = load_actor(Path(args.init_actor))      # checks checksum and shapes
+        if pcfg.network != cfg.network:
+            raise InputError(f"--init-actor {args.init_actor}: its network ({pcfg.network}) is not the config's "
+                             f"({cfg.network}); set network.* to match")
     if args.device == "cuda" and not torch.cuda.is_available():
         raise InputError("--device cuda: no CUDA device is available here")
     out = check_output_dir(args.out, "--out")
@@ -88,6 +94,8 @@ def _train(args: argparse.Namespace) -> int:
 
         torch.manual_seed(cfg.seed)
         actor = Actor(cfg.network)
+        if args.init_actor is not None and not args.resume:
+            actor.load_state_dict(pretrained.state_dict())
         summary = dagger(actor, DclpConfig(cfg.features, cfg.network, cfg.allow_reverse), Curriculum(cfg.curriculum),
                          cfg.imitation, out, seed=cfg.seed, minutes=args.minutes, resume=args.resume,
                          progress=progress, rerun=args.rerun)

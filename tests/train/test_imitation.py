@@ -69,3 +69,25 @@ def test_seeded_dagger_runs_are_identical(tmp_path):
     b, rows_b = _tiny_dagger(tmp_path / "b", seed=5)
     assert len(rows_a) == 3 and rows_a[2][-3] != ""          # header, 2 iterations, the last one evaluated
     assert all(torch.equal(a[k], b[k]) for k in a) and rows_a == rows_b
+
+
+def test_dagger_from_given_weights_starts_from_them(tmp_path):
+    # `train --init-actor P` (DAgger): more imitation from a trained actor, e.g. in a later stage. With
+    # a vanishing learning rate the one iteration's result is the start itself.
+    from pathlib import Path
+
+    from cerlp_vln.cli import main
+
+    root = Path(__file__).resolve().parents[2]
+    init = root / "benchmarks/results/dclp_v2/policy.pt"
+    small = ["imitation.n_envs=4", "imitation.n_worlds=2", "imitation.steps_per_iter=48", "imitation.updates_per_iter=2",
+             "imitation.batch_size=32", "imitation.max_iters=1", "imitation.eval_episodes=2",
+             "imitation.eval_max_steps=20", "imitation.lr=1e-12", "curriculum.start_stage=3"]
+    argv = ["train", "--config", str(root / "configs/train/dclp_v2.yaml"), "--init-actor", str(init),
+            "--out", str(tmp_path / "run")] + [x for kv in small for x in ("--set", kv)]
+    assert main(argv) == 0
+    start, _, _ = load_actor(init)
+    after, _, trained = load_actor(tmp_path / "run" / "policy_last.pt")
+    assert trained["updates"] == 2
+    for k, v in start.state_dict().items():
+        assert torch.allclose(v, after.state_dict()[k], atol=1e-6), k
