@@ -1,7 +1,11 @@
 # DCLP training with moving obstacles (issue 17, part 4): configs/train/dclp_v2.yaml plus people who
-# walk (sim/pedestrians.py random walkers, 0.3-1.2 m/s, not avoiding the robot) in the two last
-# stages, and a scan history of 3 so the policy can see them move. The expert knows their walks
-# (train/sim_env.SimVecEnv.people_ahead). Measure against dclp_v2 with `eval barn --pedestrians 3`.
+# walk (sim/pedestrians.py random walkers, 0.3-1.2 m/s) in the two last stages, and a scan history of
+# 3 so the policy can see them move. The expert knows their walks (train/sim_env.SimVecEnv.people_ahead).
+# They yield (wait when the robot is within 0.25 m of their way): with blind walkers the expert itself
+# scored 67.2 / 32.8 / 0% (SR / CR / TO) in the last stage, a third of its episodes unavoidable hits
+# (measured 2026-12-18), so there was nothing good to copy there. Fine-tune a history-3 actor with
+# `train --config configs/train/dclp_people.yaml --init-actor POLICY.pt --set curriculum.start_stage=2`;
+# measure against it with `eval barn --pedestrians 3` and `eval vln --pedestrians 2`.
 # DRL-DCLP's values are noted where ours differ (DCLP-FACTS.md); pi/6 = 0.5236, 2 pi = 6.2832.
 seed: 0
 features: {n_sectors: 90, range_min_m: 0.05, range_max_m: 10.0}
@@ -75,6 +79,7 @@ curriculum:
       world_difficulty: 0.7
       promote_success: 0.85
       pedestrians: [0, 2]
+      pedestrian_behaviour: yielding
     - name: full-hard
       l_front_m: [0.075, 0.60]
       l_rear_m: [0.075, 0.60]
@@ -87,6 +92,7 @@ curriculum:
       world_difficulty: 1.0
       promote_success: 1.0           # last stage: never left
       pedestrians: [1, 4]
+      pedestrian_behaviour: yielding
 # DAgger warm start of the actor (cerlp_vln/train/imitation.py): the shipped policy's recipe.
 # One BC step at batch 256, measured: a 2-core Xeon with AMX (other jobs running) ~75 ms on 1 torch
 # thread with bf16 autocast (~100 ms fp32); a 2-core AMD EPYC (no native bf16) 73 ms fp32 on 1 thread,
