@@ -191,8 +191,7 @@ def build_navigator(emb: Embodiment, planner_name: str, depth: DepthSource, high
     layer of the safety config ``safety`` names (None: the planner's command as is)."""
     from cerlp_vln.planning import make_planner
 
-    planner = make_planner(planner_name, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
-    return Navigator(emb, planner, depth.model, depth.corrections, high_level,
+    return Navigator(emb, make_planner(planner_name, planner_overrides), depth.model, depth.corrections, high_level,
                      1.0 / decision_rate_hz, control_period_s, goal_tolerance_m, build_safety(emb, safety))
 
 

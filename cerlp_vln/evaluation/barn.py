@@ -131,8 +131,7 @@ def run_trial(spec: TrialSpec) -> dict:
     """Run one trial; returns its row (status, time, metrics)."""
     world = barn.load_world(spec.barn_dir, spec.world)
     emb = robot_for(spec)
-    kwargs = {"overrides": list(spec.planner_overrides)} if spec.planner_overrides else {}
-    planner = make_planner(spec.planner, **kwargs)
+    planner = make_planner(spec.planner, spec.planner_overrides)
     rng = np.random.default_rng([spec.seed, spec.world, spec.run])
     crowd = (barn.barn_crowd(world.spec, spec.pedestrians, [spec.seed, spec.world, spec.run, 17])
              .with_behaviour(spec.pedestrian_behaviour) if spec.pedestrians else None)
@@ -259,7 +258,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
 
         build_safety(emb, safety)   # a bad safety config fails here, before any trial
     with overrides_blamed(planner_overrides, "--planner-set"):
-        make_planner(planner, **({"overrides": list(planner_overrides)} if planner_overrides else {}))
+        make_planner(planner, planner_overrides)
     return [replace(base, world=i, run=r) for i in ids for r in range(runs)]
 
 

@@ -74,7 +74,7 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
         from cerlp_vln.planning import make_planner
 
         with overrides_blamed(overrides, "--planner-set"):
-            make_planner(planner, overrides=list(overrides))   # a bad key or weights file fails here
+            make_planner(planner, overrides)   # a bad key or weights file fails here
     depth = kw.get("depth", "simulated")
     if depth != GROUND_TRUTH and depth not in DEPTH_MODELS and "/" not in depth and not Path(depth).expanduser().exists():
         raise InputError(f"--depth {depth!r}: not {GROUND_TRUTH}, a known depth model ({', '.join(DEPTH_MODELS)}) "

@@ -54,8 +54,11 @@ def list_planners() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def make_planner(name: str, **cfg: Any) -> LocalPlanner:
-    """A ready planner by registry name; unknown names list the known ones."""
+def make_planner(name: str, overrides: list[str] | tuple[str, ...] = (), **cfg: Any) -> LocalPlanner:
+    """A ready planner by registry name; unknown names list the known ones. ``overrides``: its
+    KEY=VALUE config overrides (``--planner-set``; none: the factory's own defaults)."""
+    if overrides:
+        cfg["overrides"] = list(overrides)
     if name not in _REGISTRY:
         raise ConfigError("--planner", None, f"unknown planner {name!r} (known: {', '.join(list_planners())})")
     if name not in _FACTORIES:
