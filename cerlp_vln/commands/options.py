@@ -70,10 +70,13 @@ def add_safety_args(p: argparse.ArgumentParser, default: str) -> None:
 
 
 def add_pedestrian_behaviour(p: argparse.ArgumentParser, default: str) -> None:
+    from cerlp_vln.sim.pedestrians import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M
+
     p.add_argument("--pedestrian-behaviour", choices=["yielding", "blind"], default=default,
                    help="with --pedestrians: yielding people wait while their next step would bring them within "
-                        "0.25 m of the robot, as people do; blind ones walk their paths whatever is in the way, "
-                        "as DynaBARN's moving obstacles (default: %(default)s)")
+                        f"{YIELD_GAP_M:g} m of the robot and, after {PATIENCE_S:g} s, walk back the way they came "
+                        f"for {BACK_OFF_S:g} s to make room, as people do; blind ones walk their paths whatever "
+                        "is in the way, as DynaBARN's moving obstacles (default: %(default)s)")
 
 
 def safety_config(args: argparse.Namespace) -> str | None:

@@ -5,7 +5,9 @@ then walks its polyline at ``speed_mps``: once (and stands at the end) or back a
 is at time t is ``positions`` (a numba kernel over envs and people). The 2D world steps it for
 collisions and scans, and the MuJoCo scene poses the cameras' people from the 2D world's, so the two
 agree at every tick. A person who ``yields`` waits while its next step would bring it within
-``YIELD_GAP_M`` of the robot (the 2D world adds the wait to its clock); a blind one walks on.
+``YIELD_GAP_M`` of the robot (the 2D world adds the wait to its clock); after ``PATIENCE_S`` of
+waiting it gives way, walking back the way it came for ``BACK_OFF_S``, then walks on, as people in a
+corridor do. A blind one walks on.
 
 The generators draw seeded people that walk around the furniture (A* on a clearance grid):
 ``random_walkers`` anywhere free (DynaBARN-style moving obstacles, training), and the paper's
@@ -35,6 +37,8 @@ N_PARAMS = 5               # Crowd.params columns
 SCENARIOS = ("crossing", "oncoming", "emerging")
 BEHAVIOURS = ("blind", "yielding")   # Pedestrian.yields False / True
 YIELD_GAP_M = 0.25         # a yielding person keeps this far from a robot's footprint
+PATIENCE_S = 3.0           # ... waits this long for it in a row ...
+BACK_OFF_S = 2.0           # ... then walks back the way it came this long, making room
 
 
 def check_behaviour(behaviour: str, where: str = "--pedestrian-behaviour") -> str:
@@ -55,8 +59,8 @@ class Pedestrian:
     back_and_forth: bool = False  # False: walks the path once, then stands at its end
     height_m: float = PERSON_HEIGHT_M
     name: str = "person"
-    # True: waits while its next step would bring it within YIELD_GAP_M of a robot (as people do);
-    # False: walks its path whatever is in the way (DynaBARN's moving obstacles).
+    # True: waits while its next step would bring it within YIELD_GAP_M of a robot, gives way after
+    # PATIENCE_S (as people do); False: walks its path whatever is in the way (DynaBARN's moving obstacles).
     yields: bool = False
 
     def __post_init__(self) -> None:
@@ -183,7 +187,9 @@ class CrowdBatch:
         self.waypoints = np.zeros((self.n, 0, 1, 2))
         self.arc_m = np.zeros((self.n, 0, 1))
         self.params = np.zeros((self.n, 0, N_PARAMS))
-        self.lag_s = np.zeros((self.n, 0))            # time each person has waited for the robot
+        self.lag_s = np.zeros((self.n, 0))            # path time each person has lost to the robot
+        self.wait_s = np.zeros((self.n, 0))           # ... how long it has waited in a row
+        self.retreat_s = np.zeros((self.n, 0))        # ... how long it will still walk back
         self.count = np.zeros(self.n, dtype=np.int64)
 
     @property
@@ -202,7 +208,7 @@ class CrowdBatch:
         self._grow(p, k)
         for e, c in zip(np.asarray(env_ids, dtype=np.int64).ravel(), crowds):
             self.params[e] = 0.0          # radius 0: an empty slot
-            self.lag_s[e] = 0.0
+            self.lag_s[e] = self.wait_s[e] = self.retreat_s[e] = 0.0
             self.count[e] = 0 if c is None else len(c)
             if c is None or not len(c):
                 continue
@@ -225,9 +231,9 @@ class CrowdBatch:
             arc[:, :p0, k0:] = self.arc_m[:, :, -1:]
         params = np.zeros((self.n, p, N_PARAMS))
         params[:, :p0] = self.params
-        lag = np.zeros((self.n, p))
-        lag[:, :p0] = self.lag_s
-        self.waypoints, self.arc_m, self.params, self.lag_s = wp, arc, params, lag
+        self.waypoints, self.arc_m, self.params = wp, arc, params
+        self.lag_s, self.wait_s, self.retreat_s = (np.pad(a, ((0, 0), (0, p - p0)))
+                                                   for a in (self.lag_s, self.wait_s, self.retreat_s))
 
     def circles(self, t_s: np.ndarray) -> np.ndarray:
         """(n, P, 3) x, y, radius of every env's people at the env's own time (radius 0: no one),
@@ -235,6 +241,22 @@ class CrowdBatch:
         if self.max_people == 0:
             return np.zeros((self.n, 0, 3))
         return _circles(self.waypoints, self.arc_m, self.params, t_s, self.lag_s)
+
+    def ahead(self, t_s: np.ndarray, periods: int, dt_s: float) -> np.ndarray:
+        """(n, periods, P, 3): ``circles`` 1..periods control periods after ``t_s``, for someone who
+        knows how people yield: one waiting now goes on waiting until its patience runs out, then
+        walks back ``BACK_OFF_S``; one walking back goes on doing so; the others walk on."""
+        if self.max_people == 0:
+            return np.zeros((self.n, periods, 0, 3))
+        out = np.empty((self.n, periods, self.max_people, 3))
+        waiting = self.wait_s > 0.0
+        stand_s = np.where(waiting, PATIENCE_S - self.wait_s, 0.0)        # still to wait, then ...
+        back_s = np.where(waiting, BACK_OFF_S, self.retreat_s)            # ... to walk back
+        for k in range(1, periods + 1):
+            tau = k * dt_s
+            extra = np.minimum(tau, stand_s) + 2.0 * np.clip(tau - stand_s, 0.0, back_s)
+            out[:, k - 1] = _circles(self.waypoints, self.arc_m, self.params, np.asarray(t_s) + tau, self.lag_s + extra)
+        return out
 
 
 # --- generators -------------------------------------------------------------------------------

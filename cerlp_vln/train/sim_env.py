@@ -249,12 +249,12 @@ class SimVecEnv:
 
     def people_ahead(self, periods: int) -> np.ndarray:
         """(n, periods, P, 3) where every env's people will be 1..periods control periods from now
-        (the privileged expert's knowledge of their walks); P = 0 when nobody walks."""
+        (the privileged expert's knowledge of their walks and of how they yield,
+        ``CrowdBatch.ahead``); P = 0 when nobody walks."""
         s = self.sim
         if s.crowds.max_people == 0:
             return np.zeros((self.n_envs, 0, 0, 3))
-        t = s.time_s
-        return np.ascontiguousarray(np.stack([s.crowds.circles(t + k * DT_S) for k in range(1, periods + 1)], 1))
+        return np.ascontiguousarray(s.crowds.ahead(s.time_s, periods, DT_S))
 
     def _sample_path(self, e: int, grid, start: np.ndarray, goal: np.ndarray, hw: float) -> None:
         from cerlp_vln.grid_search import path_cells

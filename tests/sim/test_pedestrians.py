@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
-from cerlp_vln.sim.pedestrians import (PERSON_RADIUS_M, SCENARIOS, YIELD_GAP_M, Crowd, CrowdBatch, FreeGrid, Pedestrian,
+from cerlp_vln.sim.pedestrians import (BACK_OFF_S, PATIENCE_S, PERSON_RADIUS_M, SCENARIOS, YIELD_GAP_M, Crowd, CrowdBatch, FreeGrid, Pedestrian,
                                        random_walkers, scenario_crowd, scenario_pedestrian)
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world2d.reference import positions_reference, ray_cast_reference, step_reference
@@ -94,6 +94,40 @@ def test_a_yielding_person_waits_for_a_standing_robot_and_walks_on_when_it_has_g
     sim.step(np.zeros(1), np.zeros(1))
     assert sim.people(0)[0, 0] < x_stop - 0.05
     assert walk.with_behaviour("blind").people[0].yields is False
+
+
+def test_a_yielding_person_gives_way_after_its_patience_and_comes_back():
+    # A robot that stays put in the person's way: the person waits PATIENCE_S, walks back the way it
+    # came for BACK_OFF_S (at its own speed), then walks up again and waits again; it never touches it.
+    # (It starts 4.05 m out so that its stops fall clear of the gap's edge.)
+    sim = _standing_robot(Crowd((Pedestrian([[4.05, 0.0], [-2.0, 0.0]], speed_mps=1.0, radius_m=0.25, yields=True),)))
+    xs = []
+    for _ in range(120):
+        res = sim.step(np.zeros(1), np.zeros(1))
+        assert not res.collided[0]
+        xs.append(sim.people(0)[0, 0])
+    xs = np.array(xs)
+    stopped = int(np.argmax(np.abs(np.diff(xs)) < 1e-9))   # the first period it waited
+    x_stop = xs[stopped]
+    waited = int(np.argmax(np.diff(xs[stopped:]) > 1e-9))   # periods until it first walked back
+    assert waited * sim.dt_s == pytest.approx(PATIENCE_S, abs=sim.dt_s + 1e-9)
+    furthest = xs[stopped:].max()
+    assert furthest == pytest.approx(x_stop + BACK_OFF_S * 1.0, abs=0.11)   # 2 m back at 1 m/s
+    later = xs[stopped + waited + int(BACK_OFF_S / sim.dt_s) + 5:]
+    assert later.min() == pytest.approx(x_stop, abs=0.11)                 # up to the robot again
+
+
+def test_the_expert_foresees_yielding_people_waiting_and_walking_back():
+    # CrowdBatch.ahead, made while the person waits, says where the 2D world then puts it when the
+    # robot stays put: standing out its patience, walking back, walking on.
+    sim = _standing_robot(Crowd((Pedestrian([[2.05, 0.0], [-2.0, 0.0]], speed_mps=1.0, radius_m=0.25, yields=True),)))
+    for _ in range(20):
+        sim.step(np.zeros(1), np.zeros(1))
+    assert sim.crowds.wait_s[0, 0] > 0.0
+    ahead = sim.crowds.ahead(sim.time_s, 40, sim.dt_s)
+    for k in range(40):
+        sim.step(np.zeros(1), np.zeros(1))
+        np.testing.assert_allclose(ahead[0, k, 0], sim.people(0)[0], atol=1e-9, err_msg=f"period {k + 1}")
 
 
 def test_the_people_kernel_matches_the_numpy_reference():

@@ -361,11 +361,15 @@ def observe_batch(env_ids, pose, body, env_world, goal, beam_c, beam_s, beam_a0,
 # --- people (sim.pedestrians) -------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def yield_to_robots(lag_s, now, nxt, yields, pose, body, active, dt, gap):
+def yield_to_robots(lag_s, wait_s, retreat_s, now, nxt, yields, pose, body, active, dt, gap, patience_s, back_off_s):
     """People who yield wait this period (``lag_s += dt``) when their next position ``nxt`` would
     come within ``gap`` of their env's robot footprint and nearer the robot than ``now``; a person
-    walking away from the robot walks on. Returns how many wait."""
-    n_wait = 0
+    walking away from the robot walks on. One who has waited ``patience_s`` in a row gives way: it
+    walks back the way it came for ``back_off_s`` (``lag_s += 2 dt``: its path time runs backwards),
+    then walks on, so a robot and a person facing each other in a passage do not wait for ever.
+    ``wait_s`` (time waited in a row) and ``retreat_s`` (back-off time left) are the state it keeps.
+    Returns how many people did not walk on as planned."""
+    n_moved = 0
     for e in range(pose.shape[0]):
         if not active[e]:
             continue
@@ -377,9 +381,22 @@ def yield_to_robots(lag_s, now, nxt, yields, pose, body, active, dt, gap):
             r = nxt[e, p, 2]
             if r <= 0.0 or not yields[e, p]:
                 continue
+            if retreat_s[e, p] > 0.0:
+                retreat_s[e, p] = max(retreat_s[e, p] - dt, 0.0)
+                lag_s[e, p] += 2.0 * dt
+                n_moved += 1
+                continue
+            approaching = False
             if rect_circle(x, y, c, s, body[e, 0], body[e, 1], 0.5 * body[e, 2], nxt[e, p, 0], nxt[e, p, 1], r + gap):
-                d_next = math.hypot(nxt[e, p, 0] - x, nxt[e, p, 1] - y)
-                if d_next < math.hypot(now[e, p, 0] - x, now[e, p, 1] - y):
-                    lag_s[e, p] += dt
-                    n_wait += 1
-    return n_wait
+                approaching = math.hypot(nxt[e, p, 0] - x, nxt[e, p, 1] - y) < math.hypot(now[e, p, 0] - x,
+                                                                                        now[e, p, 1] - y)
+            if not approaching:
+                wait_s[e, p] = 0.0
+                continue
+            lag_s[e, p] += dt
+            wait_s[e, p] += dt
+            n_moved += 1
+            if wait_s[e, p] >= patience_s - 1e-9:     # it gives way from the next period on
+                wait_s[e, p] = 0.0
+                retreat_s[e, p] = back_off_s
+    return n_moved

@@ -13,7 +13,7 @@ import numpy as np
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
 from cerlp_vln.scan import Scan, ScanGrid
-from cerlp_vln.sim.pedestrians import YIELD_GAP_M, Crowd, CrowdBatch
+from cerlp_vln.sim.pedestrians import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M, Crowd, CrowdBatch
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
 
@@ -207,10 +207,11 @@ class BatchedWorld:
         if self.crowds.max_people:       # the people where they are at the end of the period ...
             nxt = self.crowds.circles(self.time_s)
             # ... unless they yield: who would step within YIELD_GAP_M of the robot (where they see
-            # it now) waits, and stands where it was.
-            if self.crowds.yields.any() and kernels.yield_to_robots(
-                    self.crowds.lag_s, self.ped, nxt, self.crowds.yields, self.pose, self.body, self.active,
-                    self.dt_s, YIELD_GAP_M):
+            # it now) waits, and stands where it was; who has waited PATIENCE_S walks back a while.
+            c = self.crowds
+            if c.yields.any() and kernels.yield_to_robots(
+                    c.lag_s, c.wait_s, c.retreat_s, self.ped, nxt, c.yields, self.pose, self.body, self.active,
+                    self.dt_s, YIELD_GAP_M, PATIENCE_S, BACK_OFF_S):
                 nxt = self.crowds.circles(self.time_s)
             self.ped = nxt
         kernels.step_batch(self.pose, self.vel, v, w, self.body, self.limits, self.dt_s, self.env_world,
