@@ -38,6 +38,10 @@ class SacConfig:
     autotune_alpha: bool = True
     target_entropy: float = -2.0                                            # -dim(A)
     actor_l2: float = field(default=0.0, metadata={"min": 0.0})              # DRL-DCLP: 0.001 * sum theta^2
+    # Fine-tuning (--init-actor): the actor loss adds prior_weight * mean|Q| * |pi(s) - pi_0(s)|^2,
+    # pi_0 the frozen warm-start actor (deterministic actions): TD3+BC's term (Fujimoto & Gu 2021,
+    # lambda = 2.5 / mean|Q|, i.e. prior_weight 0.4), which keeps SAC near what imitation taught.
+    prior_weight: float = field(default=0.0, metadata={"min": 0.0})
     bf16: bool = False                                                      # bf16 autocast of forward passes, where native
 
 
@@ -62,6 +66,12 @@ class Sac:
         self.gen = torch.Generator(device=self.device).manual_seed(seed + 1)   # exploration noise
         self.n_updates = 0
         self.bf16 = use_bf16(cfg.bf16, str(self.device))   # emulated bf16 is 5x slower (train.precision)
+        self.prior: Actor | None = None                     # set_prior: the warm start, frozen
+
+    def set_prior(self, actor: Actor) -> None:
+        """Start the actor from ``actor`` and keep a frozen copy for ``prior_weight``'s term."""
+        self.actor.load_state_dict(actor.state_dict())
+        self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.cfg.prior_weight > 0 else None
 
     def _autocast(self):
         if not self.bf16:
@@ -101,7 +111,14 @@ class Sac:
         with self._autocast():
             a, logp = self.actor.sample(b.points, b.state, self.gen)
             q1_pi, q2_pi = self.critic(b.points, b.state, a)
-        actor_loss = (alpha * logp - torch.min(q1_pi, q2_pi)).mean()
+        q_pi = torch.min(q1_pi, q2_pi)
+        actor_loss = (alpha * logp - q_pi).mean()
+        if self.prior is not None:
+            with torch.no_grad(), self._autocast():
+                a_prior = self.prior.deterministic(b.points, b.state)
+            with self._autocast():
+                gap = (self.actor.deterministic(b.points, b.state) - a_prior).float().pow(2).sum(1).mean()
+            actor_loss = actor_loss + self.cfg.prior_weight * q_pi.abs().mean().detach() * gap
         if self.cfg.actor_l2 > 0:
             actor_loss = actor_loss + self.cfg.actor_l2 * sum(p.pow(2).sum() for p in self.actor.parameters())
         self.actor_opt.zero_grad(set_to_none=True)
@@ -134,7 +151,8 @@ class Sac:
                 "critic_target": self.critic_target.state_dict(), "actor_opt": self.actor_opt.state_dict(),
                 "critic_opt": self.critic_opt.state_dict(), "log_alpha": self.log_alpha.detach().clone(),
                 "alpha_opt": self.alpha_opt.state_dict() if self.alpha_opt else None,
-                "gen": self.gen.get_state(), "n_updates": self.n_updates}
+                "gen": self.gen.get_state(), "n_updates": self.n_updates,
+                "prior": self.prior.state_dict() if self.prior is not None else None}
 
     def load_state_dict(self, s: dict) -> None:
         self.actor.load_state_dict(s["actor"])
@@ -148,3 +166,6 @@ class Sac:
             self.alpha_opt.load_state_dict(s["alpha_opt"])
         self.gen.set_state(s["gen"])
         self.n_updates = int(s["n_updates"])
+        if s.get("prior") is not None and self.cfg.prior_weight > 0:
+            self.prior = copy.deepcopy(self.actor).requires_grad_(False)
+            self.prior.load_state_dict(s["prior"])

@@ -115,7 +115,7 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
         from cerlp_vln.planning.dclp.policy import load_actor
 
         pretrained, _, _ = load_actor(init_actor)      # checks checksum and shapes
-        agent.actor.load_state_dict(pretrained.state_dict())
+        agent.set_prior(pretrained)
     deadline = None if minutes is None else time.perf_counter() + 60.0 * minutes
     if resume:
         ck = torch.load(ckpt_path, map_location=agent.device, weights_only=False)

@@ -80,3 +80,34 @@ def test_checkpoint_state_round_trip(free_space_env, tiny_curriculum):
     # after a step, MKL kernels may differ in the last bits between two tensors at different addresses)
     batch = buf.sample(16)
     assert a.update(batch)["losses/qf1_loss"] == b.update(batch)["losses/qf1_loss"]
+
+
+def test_the_prior_term_keeps_a_fine_tuned_actor_near_its_warm_start(free_space_env, tiny_curriculum):
+    # The same updates from the same warm start, with and without prior_weight: the actor's
+    # deterministic actions drift from the warm start's less with it; the prior itself stays frozen
+    # and survives a checkpoint.
+    torch.set_num_threads(1)
+    buf = _filled_buffer(free_space_env, tiny_curriculum.stages[0])
+    torch.manual_seed(3)
+    from cerlp_vln.planning.dclp.network import Actor
+
+    warm = Actor(SMALL)
+    probe = buf.sample(256)
+    p, s = torch.as_tensor(probe.points), torch.as_tensor(probe.state)
+    with torch.no_grad():
+        a0 = warm.deterministic(p, s)
+    drift = {}
+    for w in (0.0, 5.0):
+        agent = Sac(SMALL, SacConfig(batch_size=32, prior_weight=w, actor_lr=1e-3), seed=0)
+        agent.set_prior(warm)
+        assert (agent.prior is None) == (w == 0.0)
+        for _ in range(150):
+            agent.update(buf.sample(32))
+        with torch.no_grad():
+            drift[w] = float((agent.actor.deterministic(p, s) - a0).pow(2).sum(1).mean())
+        if w:
+            assert all(torch.equal(a, b) for a, b in zip(agent.prior.state_dict().values(), warm.state_dict().values()))
+            again = Sac(SMALL, SacConfig(batch_size=32, prior_weight=w), seed=1)
+            again.load_state_dict(agent.state_dict())
+            assert all(torch.equal(a, b) for a, b in zip(again.prior.state_dict().values(), warm.state_dict().values()))
+    assert drift[5.0] < 0.5 * drift[0.0], drift
