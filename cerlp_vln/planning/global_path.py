@@ -1,6 +1,8 @@
 """A global path on an occupancy grid built from the scans seen so far (unseen space is free).
 
-As the BARN Challenge baseline's ``move_base`` does: obstacle cells are marked from scan hits,
+As the BARN Challenge baseline's ``move_base`` does: obstacle cells are marked from scan hits and
+freed again where a later beam passes through them (its obstacle layer's ray-trace clearing, so a
+person who walked by leaves no trail),
 inflated (lethal inside the footprint's inscribed radius, a decaying cost out to
 ``inflation_m``), and an 8-connected A* (``grid_search.path_cells``: a step costs its length
 times the cost of the cell it enters) finds the cheapest path. Lethal cells are not walls but
@@ -12,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numba
 import numpy as np
 
@@ -20,26 +23,25 @@ from cerlp_vln.grid_search import path_cells
 
 
 @numba.njit(cache=True)
-def _mark(obst_d, occ, cells, radius_cells, res):
-    """Mark cells occupied and lower the distance-to-obstacle field around each new one."""
-    ny, nx = obst_d.shape
-    for n in range(cells.shape[0]):
-        i = cells[n, 0]
-        j = cells[n, 1]
-        if occ[j, i]:
-            continue
-        occ[j, i] = True
-        for dj in range(-radius_cells, radius_cells + 1):
-            jj = j + dj
-            if jj < 0 or jj >= ny:
-                continue
-            for di in range(-radius_cells, radius_cells + 1):
-                ii = i + di
-                if ii < 0 or ii >= nx:
-                    continue
-                d = math.sqrt(di * di + dj * dj) * res
-                if d < obst_d[jj, ii]:
-                    obst_d[jj, ii] = d
+def _clear_rays(occ, origin_ij, hits_ij):
+    """Free the cells each beam passed through, from ``origin_ij`` (2,) to each of ``hits_ij``
+    (k, 2), both in fractional cells, up to (not including) the cell it ended in. Sampled every
+    half cell: a corner a beam only grazes may stay marked."""
+    ny, nx = occ.shape
+    for n in range(hits_ij.shape[0]):
+        dx = hits_ij[n, 0] - origin_ij[0]
+        dy = hits_ij[n, 1] - origin_ij[1]
+        end_i = int(math.floor(hits_ij[n, 0]))
+        end_j = int(math.floor(hits_ij[n, 1]))
+        steps = int(math.ceil(2.0 * math.hypot(dx, dy)))
+        for k in range(steps):
+            t = k / steps
+            i = int(math.floor(origin_ij[0] + t * dx))
+            j = int(math.floor(origin_ij[1] + t * dy))
+            if i == end_i and j == end_j:
+                break
+            if 0 <= i < nx and 0 <= j < ny:
+                occ[j, i] = False
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,7 @@ class GlobalPathCfg:
     replan_period_s: float = 0.5
     lookahead_m: float = 2.5        # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
     window_m: float = 2.5           # path points up to this far along it feed the path critic
+    clear_free: bool = True         # free cells a beam passed through (false: a hit stays for the episode)
 
 
 class OccupancyPlanner:
@@ -65,9 +68,8 @@ class OccupancyPlanner:
         self.origin = lo
         self.nx, self.ny = (np.ceil((hi - lo) / cfg.resolution_m).astype(int) + 1)
         self.inscribed_m = inscribed_m
-        self.obst_d = np.full((self.ny, self.nx), np.inf)
         self.occ = np.zeros((self.ny, self.nx), dtype=np.bool_)
-        self._radius_cells = int(math.ceil((inscribed_m + cfg.inflation_m) / cfg.resolution_m))
+        self._obst_d: np.ndarray | None = None        # distance to the nearest marked cell, made when asked
 
     def cell(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) world points -> integer (i, j) cells (may lie outside the grid)."""
@@ -76,20 +78,36 @@ class OccupancyPlanner:
     def inside(self, ij: np.ndarray) -> np.ndarray:
         return (ij[..., 0] >= 0) & (ij[..., 0] < self.nx) & (ij[..., 1] >= 0) & (ij[..., 1] < self.ny)
 
-    def update(self, points_world: np.ndarray) -> None:
-        """Mark scan hits (k, 2) in the world frame as obstacles."""
-        ij = self.cell(points_world)
-        ij = np.ascontiguousarray(ij[self.inside(ij)])
-        if len(ij):
-            _mark(self.obst_d, self.occ, ij, self._radius_cells, self.cfg.resolution_m)
+    def update(self, points_world: np.ndarray, origin_world: np.ndarray | None = None) -> None:
+        """Mark scan hits (k, 2) in the world frame as obstacles; with the sensor's ``origin_world``
+        (and ``clear_free``), first free the cells the beams to them passed through."""
+        pts = np.asarray(points_world, dtype=float).reshape(-1, 2)
+        if origin_world is not None and self.cfg.clear_free and len(pts):
+            res = self.cfg.resolution_m
+            _clear_rays(self.occ, (np.asarray(origin_world, dtype=float) - self.origin) / res,
+                        np.ascontiguousarray((pts - self.origin) / res))
+        ij = self.cell(pts)
+        ij = ij[self.inside(ij)]
+        self.occ[ij[:, 1], ij[:, 0]] = True
+        self._obst_d = None
+
+    @property
+    def obst_d(self) -> np.ndarray:
+        """(ny, nx) distance (m) from each cell centre to the nearest marked cell's centre."""
+        if self._obst_d is None:
+            free = (~self.occ).astype(np.uint8)
+            self._obst_d = (cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
+                            * self.cfg.resolution_m) if not free.all() else np.full(free.shape, np.inf)
+        return self._obst_d
 
     def cost_grid(self) -> np.ndarray:
         """Entry cost per cell: 1 in the open, rising to 1 + lethal_cost inside the inscribed radius."""
         c = self.cfg
-        excess = np.maximum(self.obst_d - self.inscribed_m, 0.0)
+        obst_d = self.obst_d
+        excess = np.maximum(obst_d - self.inscribed_m, 0.0)
         cost = 1.0 + c.lethal_cost * np.exp(-c.cost_scale * excess)
-        cost[self.obst_d > self.inscribed_m + c.inflation_m] = 1.0
-        cost[self.obst_d <= self.inscribed_m] = 1.0 + 20.0 * c.lethal_cost
+        cost[obst_d > self.inscribed_m + c.inflation_m] = 1.0
+        cost[obst_d <= self.inscribed_m] = 1.0 + 20.0 * c.lethal_cost
         return cost
 
     def plan(self, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray | None:
@@ -141,8 +159,8 @@ class PathFollower:
         if self._grid is None or self._goal_world is None or np.hypot(*(goal_world - self._goal_world)) > 0.5:
             self._grid = OccupancyPlanner(cfg, pose[:2], goal_world, inscribed_m)
             self._goal_world, self._path, self._since_plan_s = goal_world, None, math.inf
-        if len(points_base):
-            self._grid.update(se2_to_world(pose, points_base))
+        if len(points_base):        # the scan's origin is the base frame's
+            self._grid.update(se2_to_world(pose, points_base), pose[:2])
         self._since_plan_s += dt_s
         if self._path is None or self._since_plan_s >= cfg.replan_period_s:
             self._path = self._grid.plan(pose[:2], goal_world)

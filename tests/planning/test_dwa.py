@@ -97,6 +97,32 @@ def test_global_path_goes_around_a_wall():
     assert np.hypot(*(path[-1] - [3.0, 0.0])) < 0.05
 
 
+def test_a_person_who_walked_by_leaves_no_trail_on_the_global_path_grid():
+    # A hit at (2, 0), then beams from the robot at the origin that pass through it to a wall at
+    # x = 4: the cell is freed (ray-trace clearing) and the wall's cells are marked. With
+    # clear_free off the first hit stays for the episode.
+    for clear in (True, False):
+        grid = OccupancyPlanner(GlobalPathCfg(margin_m=5.0, clear_free=clear), np.zeros(2), np.array([4.0, 0.0]), 0.25)
+        grid.update(np.array([[2.0, 0.0]]), np.zeros(2))
+        ij = tuple(grid.cell(np.array([2.0, 0.0])))
+        assert grid.occ[ij[1], ij[0]]
+        wall = np.c_[np.full(21, 4.0), np.linspace(-0.5, 0.5, 21)]
+        grid.update(wall, np.zeros(2))
+        assert grid.occ[ij[1], ij[0]] == (not clear)
+        w = grid.cell(wall)
+        assert grid.occ[w[:, 1], w[:, 0]].all()
+
+
+def test_the_obstacle_distance_field_is_the_distance_to_the_nearest_marked_cell():
+    rng = np.random.default_rng(4)
+    grid = OccupancyPlanner(GlobalPathCfg(margin_m=1.0), np.zeros(2), np.array([2.0, 1.0]), 0.2)
+    grid.update(rng.uniform([-1, -1], [3, 2], (40, 2)))
+    jj, ii = np.nonzero(grid.occ)
+    cj, ci = np.mgrid[:grid.ny, :grid.nx]
+    brute = np.min(np.hypot(ci[..., None] - ii, cj[..., None] - jj), axis=-1) * grid.cfg.resolution_m
+    np.testing.assert_allclose(grid.obst_d, brute, atol=1e-5)
+
+
 def test_adaptive_padding_lets_the_robot_through_a_tight_corridor():
     # Walls 0.01 m beside each flank (half width 0.25 -> walls at y = +-0.26), shorter than the 0.02 m
     # padding: with fixed padding every rollout "collides" at once; shrunk to half the 0.01 m
