@@ -1,7 +1,7 @@
 """Cross-embodiment table (issue 4): DCLP zero-shot vs DWA on every shipped robot's body.
 
     python benchmarks/eval_cross_embodiment.py --episodes 30 --workers 2 \
-        --json benchmarks/results/cross_embodiment.json [--weights PATH.pt]
+        --json benchmarks/results/cross_embodiment.json [--weights PATH.pt] [--worlds rooms]
 """
 
 from __future__ import annotations
@@ -12,8 +12,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's cerlp_vln
-from cerlp_vln.evaluation.cross_embodiment import SUCCESS_M, format_table, run_table  # noqa: E402
+from cerlp_vln.evaluation.cross_embodiment import SUCCESS_M, WORLDS, format_table, run_table  # noqa: E402
 from cerlp_vln.fileio import atomic_write_json  # noqa: E402
+from cerlp_vln.sim.pedestrians import BEHAVIOURS  # noqa: E402
 
 
 def main() -> int:
@@ -21,6 +22,10 @@ def main() -> int:
     ap.add_argument("--episodes", type=int, default=30, help="episodes per robot")
     ap.add_argument("--seed", type=int, default=12345)
     ap.add_argument("--difficulty", type=float, default=0.5)
+    ap.add_argument("--worlds", choices=sorted(WORLDS), default="procedural",
+                    help="procedural: BARN-like + clutter; rooms: eval vln's furnished rooms, point to point")
+    ap.add_argument("--pedestrians", type=int, default=0, help="people walking through every episode's world")
+    ap.add_argument("--pedestrian-behaviour", choices=list(BEHAVIOURS), default="yielding")
     ap.add_argument("--robots", default=None, help="comma list (default: every robot in configs/robots)")
     ap.add_argument("--planners", default="dclp,dwa")
     ap.add_argument("--weights", default=None, help="DCLP weights (default: the shipped file)")
@@ -36,18 +41,23 @@ def main() -> int:
     from cerlp_vln.evaluation.backends import Backend
 
     res = run_table(a.robots.split(",") if a.robots else None, planners, a.episodes, a.seed, a.difficulty,
-                    backend=Backend(a.backend, a.workers, a.ray_address))
+                    backend=Backend(a.backend, a.workers, a.ray_address), worlds=a.worlds,
+                    pedestrians=a.pedestrians, pedestrian_behaviour=a.pedestrian_behaviour)
     wall = time.perf_counter() - t0
     if a.merge:
         import json
 
         old = json.loads(Path(a.merge).read_text())
         c = old["config"]
-        if (c["episodes"], c["seed"], c["difficulty"]) != (a.episodes, a.seed, a.difficulty):
+        if (c["episodes"], c["seed"], c["difficulty"], c.get("worlds", "procedural"), c.get("pedestrians", 0),
+                c.get("pedestrian_behaviour", "yielding")) != (a.episodes, a.seed, a.difficulty, a.worlds,
+                                                               a.pedestrians, a.pedestrian_behaviour):
             raise SystemExit(f"--merge {a.merge}: made with other episodes ({c})")
         res = [r for r in old["results"] if r["planner"] not in planners] + res
-    print(f"cross-embodiment: {a.episodes} seeded procedural episodes per robot (barn_like + clutter, difficulty "
-          f"{a.difficulty}, seed {a.seed}), success within {SUCCESS_M} m, timeout 100 s ({wall:.0f} s wall)")
+    where = "procedural episodes (barn_like + clutter" if a.worlds == "procedural" else "furnished-room episodes (eval vln's rooms"
+    print(f"cross-embodiment: {a.episodes} seeded {where}, difficulty {a.difficulty}, seed {a.seed}) per robot, "
+          f"success within {SUCCESS_M} m, timeout 100 s"
+          + (f", {a.pedestrians} {a.pedestrian_behaviour} people" if a.pedestrians else "") + f" ({wall:.0f} s wall)")
     print(format_table(res))
     if a.json:
         atomic_write_json(Path(a.json), {"config": vars(a), "wall_s": wall, "results": res})

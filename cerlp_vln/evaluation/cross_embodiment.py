@@ -1,7 +1,8 @@
-"""Cross-embodiment table: one planner, many bodies, the same seeded procedural episodes.
+"""Cross-embodiment table: one planner, many bodies, the same seeded episodes.
 
 For every shipped robot (DMR1-DMR7, Jackal) ``n_episodes`` episodes are drawn from seeded
-procedural worlds (BARN-like cylinder fields and clutter, never BARN itself) with that robot's
+procedural worlds (BARN-like cylinder fields and clutter, never BARN itself) or furnished rooms
+(``worlds="rooms"``: eval vln's rooms, point to point) with that robot's
 body and limits, a start with room for the body and a goal it can reach (``SimVecEnv``'s
 sampler, so each robot's episodes are the same for every planner). Each planner then drives
 them with ``evaluation.barn.run_barn_episode``, the BARN evaluator's own loop: 0.1 s period,
@@ -22,9 +23,12 @@ import numpy as np
 from cerlp_vln.config import list_configs
 from cerlp_vln.embodiment import Embodiment, Lidar, Mount, load_embodiment
 from cerlp_vln.planning import make_planner
+from cerlp_vln.sim.pedestrians import PERSON_RADIUS_M, Crowd, random_walkers
 from cerlp_vln.train.curriculum import Stage
 
-KINDS = {"barn_like": 0.5, "clutter": 0.5}
+# The worlds of the table: seeded procedural ones, or furnished rooms of eval vln's seeds 0-299
+# (train.sim_env kind "eval_rooms": never a training world), the wall with a doorway in half.
+WORLDS = {"procedural": {"barn_like": 0.5, "clutter": 0.5}, "rooms": {"eval_rooms": 1.0}}
 SUCCESS_M = 0.5
 
 
@@ -37,8 +41,8 @@ def robot_with_lidar(name: str, v_max: float | None = None) -> Embodiment:
     return emb
 
 
-def episodes_for(emb: Embodiment, n: int, seed: int, difficulty: float):
-    """``n`` (world, start, goal) for this body, the same for every planner."""
+def episodes_for(emb: Embodiment, n: int, seed: int, difficulty: float, worlds: str = "procedural"):
+    """``n`` (world, start, goal) for this body in ``WORLDS[worlds]``, the same for every planner."""
     from cerlp_vln.train.sim_env import SimVecEnv
 
     b, m = emb.body, emb.limits
@@ -47,7 +51,7 @@ def episodes_for(emb: Embodiment, n: int, seed: int, difficulty: float):
                   (m.a_v_max,) * 2, (m.a_w_max,) * 2, world_difficulty=difficulty)
     body = np.tile([b.l_front, b.l_rear, hw], (n, 1))
     lim = np.tile([m.v_max, m.w_max, m.a_v_max, m.a_w_max], (n, 1))
-    env = SimVecEnv(n, seed=seed, n_worlds=n, lidar=emb.lidar, range_noise_m=0.0, kinds=KINDS,
+    env = SimVecEnv(n, seed=seed, n_worlds=n, lidar=emb.lidar, range_noise_m=0.0, kinds=WORLDS[worlds],
                     fixed_bodies=body, fixed_limits=lim)
     env.set_stage(stage)
     env.reset(seed)
@@ -55,8 +59,19 @@ def episodes_for(emb: Embodiment, n: int, seed: int, difficulty: float):
     return [(s.worlds[s.env_world[e]], s.pose[e].copy(), s.goal[e].copy()) for e in range(n)]
 
 
+def crowd_for(world, start: np.ndarray, goal: np.ndarray, n_people: int, behaviour: str, seed) -> Crowd | None:
+    """``n_people`` random walkers in an episode's world (none starting within 1 m of the
+    robot's start or 0.6 m of its goal), seeded by the episode: the same for every planner."""
+    if n_people <= 0:
+        return None
+    return random_walkers(world, n_people, np.random.default_rng(seed), legs=3,
+                          keep_clear=[(start[0], start[1], 1.0 + PERSON_RADIUS_M), (goal[0], goal[1], 0.6)]
+                          ).with_behaviour(behaviour)
+
+
 def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: float,
-              planner_kwargs: dict | None = None) -> dict:
+              planner_kwargs: dict | None = None, worlds: str = "procedural", pedestrians: int = 0,
+              pedestrian_behaviour: str = "yielding") -> dict:
     import numba
 
     from cerlp_vln.evaluation.barn import run_barn_episode
@@ -65,15 +80,19 @@ def run_robot(robot: str, planner_name: str, n: int, seed: int, difficulty: floa
     emb = robot_with_lidar(robot)
     planner = make_planner(planner_name, **(planner_kwargs or {}))
     rows = []
-    for i, (world, start, goal) in enumerate(episodes_for(emb, n, seed, difficulty)):
+    for i, (world, start, goal) in enumerate(episodes_for(emb, n, seed, difficulty, worlds)):
         rng = np.random.default_rng([seed, i])
-        status, t_s, _, _ = run_barn_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01,
-                                             success_m=SUCCESS_M)
-        rows.append({"episode": i, "world": world.name, "status": status, "time_s": t_s,
-                     "straight_m": round(math.hypot(*(goal - start[:2])), 3)})
+        crowd = crowd_for(world, start, goal, pedestrians, pedestrian_behaviour, [seed, i, 17])
+        ep = run_barn_episode(world, start, goal, emb, planner, rng, range_noise_m=0.01, success_m=SUCCESS_M,
+                              crowd=crowd)
+        rows.append({"episode": i, "world": world.name, "status": ep.status, "time_s": ep.time_s,
+                     "straight_m": round(math.hypot(*(goal - start[:2])), 3), "hit": ep.hit,
+                     "pedestrians": 0 if crowd is None else len(crowd)})
     st = [r["status"] for r in rows]
-    return {"robot": robot, "planner": planner_name, "n": n,
+    return {"robot": robot, "planner": planner_name, "n": n, "worlds": worlds, "pedestrians": pedestrians,
+            "pedestrian_behaviour": pedestrian_behaviour if pedestrians else None,
             "success": st.count("success") / n, "collision": st.count("collision") / n,
+            "collision_person": sum(r["hit"] == "person" for r in rows) / n,
             "timeout": st.count("timeout") / n, "episodes": rows}
 
 
@@ -82,7 +101,8 @@ def _robot_task(task: tuple) -> dict:
 
 
 def run_table(robots: list[str] | None, planners: dict[str, dict], n: int, seed: int, difficulty: float,
-              workers: int = 1, backend=None) -> list[dict]:
+              workers: int = 1, backend=None, worlds: str = "procedural", pedestrians: int = 0,
+              pedestrian_behaviour: str = "yielding") -> list[dict]:
     """One (robot, planner) cell per task on ``backend`` (``backends.Backend``; default: ``workers``
     local processes); cells come back in (robot, planner) order whatever finished first."""
     from tqdm import tqdm
@@ -90,7 +110,8 @@ def run_table(robots: list[str] | None, planners: dict[str, dict], n: int, seed:
     from cerlp_vln.evaluation.backends import Backend, run_indexed
 
     robots = robots or list_configs("robots")
-    tasks = [(r, p, n, seed, difficulty, planners[p]) for r in robots for p in planners]
+    tasks = [(r, p, n, seed, difficulty, planners[p], worlds, pedestrians, pedestrian_behaviour)
+             for r in robots for p in planners]
     bar = tqdm(total=len(tasks), desc="cross-embodiment", unit="robot x planner", disable=not sys.stderr.isatty())
     out: list[dict | None] = [None] * len(tasks)
     try:
@@ -112,4 +133,7 @@ def format_table(results: list[dict]) -> str:
         cells = [by[(r, p)] for p in planners]
         lines.append(f"{r:8}" + "".join(f" | {c['success']:>6.0%} {c['collision']:>6.0%} {c['timeout']:>6.0%}  "
                                         for c in cells))
+    if any(d.get("pedestrians") for d in results):
+        lines.append("collisions with people: " + ", ".join(
+            f"{d['robot']} {d['planner']} {d['collision_person']:.0%}" for d in results))
     return "\n".join(lines)

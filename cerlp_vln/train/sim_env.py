@@ -39,15 +39,19 @@ W_FRACS = np.linspace(-1.0, 1.0, 13)
 
 
 ROOM_SEED0 = 10_000   # furnished rooms for training: seeds from here, never the evaluations' 0-299
+EVAL_ROOMS = 300      # kind "eval_rooms" (evaluation only; no training config can name it): rooms 0-299
 
 
 def make_world(kind: str, seed: int, difficulty: float, widest_m: float):
     """A procedural world; ``gaps`` and ``corridor`` are sized for the stage's widest body;
     ``rooms``: a furnished room (``sim.rooms``) as a robot of a random height collides with it,
-    half of them split by a wall with a doorway."""
+    half of them split by a wall with a doorway; ``eval_rooms``: the same from the evaluation
+    rooms (``eval vln``'s seeds 0-299), for point-to-point evaluations of bodies."""
     nominal = Body(0.3, 0.3, widest_m, 0.4)
     if kind == "rooms":
         return furnished_room(seed, difficulty, widest_m)
+    if kind == "eval_rooms":
+        return furnished_room(seed % EVAL_ROOMS, difficulty, widest_m, seed0=0, name="room")
     if kind == "apartments":
         return apartment(seed, difficulty, widest_m)
     return procedural.episode(kind, seed, difficulty, nominal)
@@ -66,14 +70,16 @@ def apartment(seed: int, difficulty: float, widest_m: float) -> procedural.Episo
     return procedural.Episode(spec, np.array(room.start_pose), np.array(room.start_pose[:2]))
 
 
-def furnished_room(seed: int, difficulty: float, widest_m: float) -> procedural.Episode:
-    """A room of ``sim.rooms`` (seed ``ROOM_SEED0 + seed``); with probability 1/2 a wall across it
+def furnished_room(seed: int, difficulty: float, widest_m: float, seed0: int = ROOM_SEED0,
+                   name: str = "train_room") -> procedural.Episode:
+    """A room of ``sim.rooms`` (seed ``seed0 + seed``); with probability 1/2 a wall across it
     with one doorway of the widest body + 0.1 m (hard) to + 0.7 m (easy)."""
     from cerlp_vln.sim import rooms
     from cerlp_vln.sim.world_spec import WorldSpec, wall
 
     rng = np.random.default_rng([seed, 7])
-    room = rooms.generate_room(ROOM_SEED0 + seed % 1_000_000_000)
+    room_seed = seed0 + seed % 1_000_000_000
+    room = rooms.generate_room(room_seed)
     spec = rooms.collision_world(room, float(rng.uniform(0.3, 0.8)), 0.05)
     lx, ly = room.size_m
     boxes = spec.boxes
@@ -82,7 +88,7 @@ def furnished_room(seed: int, difficulty: float, widest_m: float) -> procedural.
         x = lx * rng.uniform(0.35, 0.65)
         c = rng.uniform(door / 2 + 0.1, ly - door / 2 - 0.1)
         boxes = np.concatenate([boxes, [wall(x, 0.0, x, c - door / 2), wall(x, c + door / 2, x, ly)]])
-    spec = WorldSpec(spec.circles, boxes, name=f"train_room_{ROOM_SEED0 + seed % 1_000_000_000}")
+    spec = WorldSpec(spec.circles, boxes, name=f"{name}_{room_seed}")
     return procedural.Episode(spec, np.array(room.start_pose), np.array([lx / 2, ly / 2]))
 
 
