@@ -235,12 +235,13 @@ class CrowdBatch:
         self.lag_s, self.wait_s, self.retreat_s = (np.pad(a, ((0, 0), (0, p - p0)))
                                                    for a in (self.lag_s, self.wait_s, self.retreat_s))
 
-    def circles(self, t_s: np.ndarray) -> np.ndarray:
+    def circles(self, t_s: np.ndarray, extra_lag_s: float = 0.0) -> np.ndarray:
         """(n, P, 3) x, y, radius of every env's people at the env's own time (radius 0: no one),
-        with the waits so far (a time ahead: where they will be if nobody waits any more)."""
+        with the waits so far (a time ahead: where they will be if nobody waits any more), plus
+        ``extra_lag_s`` of path time lost."""
         if self.max_people == 0:
             return np.zeros((self.n, 0, 3))
-        return _circles(self.waypoints, self.arc_m, self.params, t_s, self.lag_s)
+        return _circles(self.waypoints, self.arc_m, self.params, t_s, self.lag_s + extra_lag_s)
 
     def ahead(self, t_s: np.ndarray, periods: int, dt_s: float) -> np.ndarray:
         """(n, periods, P, 3): ``circles`` 1..periods control periods after ``t_s``, for someone who

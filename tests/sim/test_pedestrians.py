@@ -117,6 +117,19 @@ def test_a_yielding_person_gives_way_after_its_patience_and_comes_back():
     assert later.min() == pytest.approx(x_stop, abs=0.11)                 # up to the robot again
 
 
+def test_a_person_giving_way_does_not_back_into_a_robot_behind_it():
+    # It waits for the robot at the origin, then gives way; as it starts to walk back the robot
+    # is moved behind it (x = 1.5, rear face at 1.3): it backs off only to the gap, then stands.
+    sim = _standing_robot(Crowd((Pedestrian([[4.05, 0.0], [-2.0, 0.0]], speed_mps=1.0, radius_m=0.25, yields=True),)))
+    while sim.crowds.retreat_s[0, 0] == 0.0:
+        sim.step(np.zeros(1), np.zeros(1))
+    sim.pose[0] = [1.5, 0.0, 0.0]
+    for _ in range(int(BACK_OFF_S / sim.dt_s) + 5):
+        res = sim.step(np.zeros(1), np.zeros(1))
+        assert not res.collided[0]
+        assert sim.people(0)[0, 0] + 0.25 + YIELD_GAP_M <= 1.3 + 0.1 + 1e-9
+
+
 def test_the_expert_foresees_yielding_people_waiting_and_walking_back():
     # CrowdBatch.ahead, made while the person waits, says where the 2D world then puts it when the
     # robot stays put: standing out its patience, walking back, walking on.

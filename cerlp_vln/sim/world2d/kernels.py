@@ -360,15 +360,24 @@ def observe_batch(env_ids, pose, body, env_world, goal, beam_c, beam_s, beam_a0,
 
 # --- people (sim.pedestrians) -------------------------------------------------------------------
 
+@numba.njit(cache=True, inline="always")
+def _closing_in(x, y, c, s, lf, lr, hw, cx, cy, r, px, py):
+    """A person stepping from (px, py) to (cx, cy) (radius r, gap included) comes within reach of
+    the footprint at (x, y, heading cos c, sin s), and nearer to it."""
+    return rect_circle(x, y, c, s, lf, lr, hw, cx, cy, r) and math.hypot(cx - x, cy - y) < math.hypot(px - x, py - y)
+
+
 @numba.njit(cache=True)
-def yield_to_robots(lag_s, wait_s, retreat_s, now, nxt, yields, pose, body, active, dt, gap, patience_s, back_off_s):
-    """People who yield wait this period (``lag_s += dt``) when their next position ``nxt`` would
-    come within ``gap`` of their env's robot footprint and nearer the robot than ``now``; a person
-    walking away from the robot walks on. One who has waited ``patience_s`` in a row gives way: it
-    walks back the way it came for ``back_off_s`` (``lag_s += 2 dt``: its path time runs backwards),
-    then walks on, so a robot and a person facing each other in a passage do not wait for ever.
-    ``wait_s`` (time waited in a row) and ``retreat_s`` (back-off time left) are the state it keeps.
-    Returns how many people did not walk on as planned."""
+def yield_to_robots(lag_s, wait_s, retreat_s, now, nxt, back, yields, pose, vel, body, active, dt, gap, patience_s,
+                    back_off_s):
+    """People who yield stand this period (``lag_s += dt``) when their next position would come
+    within ``gap`` of their env's robot footprint, where it is or where its velocity ``vel`` takes
+    it this period, and nearer to it; a person walking away from the robot walks on. One that has
+    waited ``patience_s`` in a row gives way: for ``back_off_s`` it walks back the way it came
+    (``lag_s += 2 dt``: its path time runs backwards; ``back``: where that step leads), still
+    standing rather than stepping towards the robot, then walks on, so that a robot and a person
+    facing each other in a passage do not wait for ever. ``wait_s`` (time waited in a row) and
+    ``retreat_s`` (back-off time left) are its state. Returns how many did not walk on as planned."""
     n_moved = 0
     for e in range(pose.shape[0]):
         if not active[e]:
@@ -377,20 +386,31 @@ def yield_to_robots(lag_s, wait_s, retreat_s, now, nxt, yields, pose, body, acti
         y = pose[e, 1]
         c = math.cos(pose[e, 2])
         s = math.sin(pose[e, 2])
+        th1 = pose[e, 2] + vel[e, 1] * dt          # where the robot will be (straight-line guess)
+        x1 = x + vel[e, 0] * dt * math.cos(0.5 * (pose[e, 2] + th1))
+        y1 = y + vel[e, 0] * dt * math.sin(0.5 * (pose[e, 2] + th1))
+        c1 = math.cos(th1)
+        s1 = math.sin(th1)
+        lf = body[e, 0]
+        lr = body[e, 1]
+        hw = 0.5 * body[e, 2]
         for p in range(nxt.shape[1]):
             r = nxt[e, p, 2]
             if r <= 0.0 or not yields[e, p]:
                 continue
-            if retreat_s[e, p] > 0.0:
+            backing = retreat_s[e, p] > 0.0
+            cx = back[e, p, 0] if backing else nxt[e, p, 0]
+            cy = back[e, p, 1] if backing else nxt[e, p, 1]
+            px = now[e, p, 0]
+            py = now[e, p, 1]
+            closing = (_closing_in(x, y, c, s, lf, lr, hw, cx, cy, r + gap, px, py)
+                       or _closing_in(x1, y1, c1, s1, lf, lr, hw, cx, cy, r + gap, px, py))
+            if backing:
                 retreat_s[e, p] = max(retreat_s[e, p] - dt, 0.0)
-                lag_s[e, p] += 2.0 * dt
+                lag_s[e, p] += dt if closing else 2.0 * dt
                 n_moved += 1
                 continue
-            approaching = False
-            if rect_circle(x, y, c, s, body[e, 0], body[e, 1], 0.5 * body[e, 2], nxt[e, p, 0], nxt[e, p, 1], r + gap):
-                approaching = math.hypot(nxt[e, p, 0] - x, nxt[e, p, 1] - y) < math.hypot(now[e, p, 0] - x,
-                                                                                        now[e, p, 1] - y)
-            if not approaching:
+            if not closing:
                 wait_s[e, p] = 0.0
                 continue
             lag_s[e, p] += dt

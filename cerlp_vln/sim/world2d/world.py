@@ -209,10 +209,13 @@ class BatchedWorld:
             # ... unless they yield: who would step within YIELD_GAP_M of the robot (where they see
             # it now) waits, and stands where it was; who has waited PATIENCE_S walks back a while.
             c = self.crowds
-            if c.yields.any() and kernels.yield_to_robots(
-                    c.lag_s, c.wait_s, c.retreat_s, self.ped, nxt, c.yields, self.pose, self.body, self.active,
-                    self.dt_s, YIELD_GAP_M, PATIENCE_S, BACK_OFF_S):
-                nxt = self.crowds.circles(self.time_s)
+            if c.yields.any():
+                # where a step back would take those giving way (their path time runs backwards)
+                back = c.circles(self.time_s, extra_lag_s=2.0 * self.dt_s) if c.retreat_s.any() else nxt
+                if kernels.yield_to_robots(c.lag_s, c.wait_s, c.retreat_s, self.ped, nxt, back, c.yields, self.pose,
+                                           self.vel, self.body, self.active, self.dt_s, YIELD_GAP_M, PATIENCE_S,
+                                           BACK_OFF_S):
+                    nxt = c.circles(self.time_s)
             self.ped = nxt
         kernels.step_batch(self.pose, self.vel, v, w, self.body, self.limits, self.dt_s, self.env_world,
                            self.goal, self.beam_c, self.beam_s, self.beam_a0, self.beam_da, self.mount,
