@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,6 +117,17 @@ def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
     return actor, meta.config, meta.trained
 
 
+class _Deterministic(torch.nn.Module):
+    """``Actor.deterministic`` as a module's forward, for ``torch.jit.trace``."""
+
+    def __init__(self, actor: Actor):
+        super().__init__()
+        self.actor = actor
+
+    def forward(self, points: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return self.actor.deterministic(points, state)
+
+
 class DclpPlanner(LocalPlanner):
     """Deterministic DCLP actor: scan + goal + velocity + body + limits -> (v, w) within the limits."""
 
@@ -128,7 +140,23 @@ class DclpPlanner(LocalPlanner):
         self.cfg = cfg
         self.source = source
         self.global_path = global_path if global_path is not None and global_path.enabled else None
+        self._frozen: dict[tuple, torch.jit.ScriptModule] = {}   # input shape -> the traced actor
         self.reset()
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_frozen": {}}      # TorchScript does not pickle: traced anew
+
+    def _deterministic(self, points: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """``actor.deterministic`` at batch 1 through a frozen TorchScript trace of it: half the
+        time of eager mode (no per-module Python calls; ``benchmarks/bench_policy.py``) and
+        bit-identical (``tests/planning/dclp/test_policy.py``). The actor's weights are fixed here."""
+        key = (tuple(points.shape), tuple(state.shape))
+        if key not in self._frozen:
+            with torch.no_grad(), warnings.catch_warnings():
+                warnings.simplefilter("ignore")         # TracerWarnings: traced for this shape only
+                traced = torch.jit.trace(_Deterministic(self.actor).eval(), (points, state), check_trace=False)
+                self._frozen[key] = torch.jit.freeze(traced)
+        return self._frozen[key](points, state)
 
     def reset(self) -> None:
         self._follower = PathFollower(self.global_path) if self.global_path is not None else None
@@ -161,7 +189,7 @@ class DclpPlanner(LocalPlanner):
                 stack = self._history.push(pooled)
             points = point_features(stack[0], body_vector(inp.body))
         with torch.inference_mode():
-            a = self.actor.deterministic(torch.from_numpy(points)[None], torch.from_numpy(state)[None])
+            a = self._deterministic(torch.from_numpy(points)[None], torch.from_numpy(state)[None])
         return a[0].numpy().astype(np.float64)
 
     def command(self, inp: PlannerInput) -> tuple[float, float]:

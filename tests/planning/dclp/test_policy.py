@@ -19,7 +19,7 @@ from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.errors import CerlpError  # noqa: E402
 from cerlp_vln.planning import PlannerInput, make_planner  # noqa: E402
 from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
-from cerlp_vln.planning.dclp.policy import SHIPPED_WEIGHTS, DclpConfig, load_actor, save_policy  # noqa: E402
+from cerlp_vln.planning.dclp.policy import SHIPPED_WEIGHTS, DclpConfig, DclpPlanner, load_actor, save_policy  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402
 
 
@@ -147,3 +147,48 @@ def test_planner_set_weights_loads_other_weights(weights, tmp_path):
         make_planner("dclp", overrides=[f"weights={tmp_path / 'none.pt'}"])
     with pytest.raises(ConfigError, match="weights=PATH"):
         make_planner("dclp", overrides=["speed=3"])
+
+
+@pytest.mark.parametrize("robot", list_configs("robots"))
+def test_shipped_policy_drives_every_robot_100_seeded_steps_without_a_nan(robot):
+    # Closed loop in the 2D simulator, the shipped weights on the robot's own body and limits:
+    # every command finite and within the limits, for 100 periods (or until the episode ends).
+    from cerlp_vln.evaluation.cross_embodiment import episodes_for, robot_with_lidar
+    from cerlp_vln.geometry import se2_to_base
+    from cerlp_vln.sim.world2d.world import BatchedWorld
+
+    emb = robot_with_lidar(robot)
+    (world, start, goal), = episodes_for(emb, 1, seed=21, difficulty=0.5)
+    sim = BatchedWorld([world], 1, emb.lidar)
+    res = sim.reset([0], 0, start[None], goal[None], emb.body, emb.limits)
+    planner = make_planner("dclp")
+    lim = emb.limits
+    for step in range(100):
+        inp = PlannerInput(Scan(sim.grid, res.ranges[0]), se2_to_base(res.pose[0], goal), float(res.velocity[0, 0]),
+                           float(res.velocity[0, 1]), emb.body, lim, 0.1, pose_world=res.pose[0].copy())
+        v, w = planner.command(inp)
+        assert math.isfinite(v) and math.isfinite(w), step
+        assert abs(v) <= lim.v_max + 1e-9 and abs(w) <= lim.w_max + 1e-9
+        res = sim.step(np.array([v]), np.array([w]))
+        assert np.all(np.isfinite(res.pose[0]))
+        if res.collided[0] or res.dist_to_goal[0] < 0.3:
+            break
+    assert step >= 10 or res.dist_to_goal[0] < 0.3      # it drove, and did not crash at once
+
+
+@pytest.mark.parametrize("history", [1, 3])
+def test_the_traced_actor_of_a_tick_equals_the_eager_one_bit_for_bit(history):
+    # DclpPlanner runs a frozen TorchScript trace of actor.deterministic at batch 1 (for speed);
+    # it must give exactly the eager module's action, for any input of that shape.
+    import pickle
+
+    torch.manual_seed(history)
+    net = NetworkConfig(history=history)
+    planner = DclpPlanner(Actor(net).eval(), DclpConfig(network=net))
+    rng = np.random.default_rng(history)
+    for _ in range(50):
+        pts = torch.from_numpy(rng.uniform(0.05, 10.0, (1, 90, 6 + history - 1)).astype(np.float32))
+        st = torch.from_numpy(rng.normal(0.0, 1.0, (1, 8)).astype(np.float32))
+        with torch.inference_mode():
+            assert torch.equal(planner._deterministic(pts, st), planner.actor.deterministic(pts, st))
+    assert pickle.loads(pickle.dumps(planner))._frozen == {}      # a copy traces anew
