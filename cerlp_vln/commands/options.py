@@ -70,9 +70,9 @@ def add_safety_args(p: argparse.ArgumentParser, default: str) -> None:
 
 
 def add_pedestrian_behaviour(p: argparse.ArgumentParser, default: str) -> None:
-    from cerlp_vln.sim.pedestrians import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M
+    from cerlp_vln.sim.yielding import BACK_OFF_S, BEHAVIOURS, PATIENCE_S, YIELD_GAP_M
 
-    p.add_argument("--pedestrian-behaviour", choices=["yielding", "blind"], default=default,
+    p.add_argument("--pedestrian-behaviour", choices=sorted(BEHAVIOURS, reverse=True), default=default,
                    help="with --pedestrians: yielding people wait while their next step would bring them within "
                         f"{YIELD_GAP_M:g} m of the robot and, after {PATIENCE_S:g} s, walk back the way they came "
                         f"for {BACK_OFF_S:g} s to make room, as people do; blind ones walk their paths whatever "

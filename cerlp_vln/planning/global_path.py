@@ -1,11 +1,11 @@
 """A global path on an occupancy grid built from the scans seen so far (unseen space is free).
 
-As the BARN Challenge baseline's ``move_base`` does: obstacle cells are marked from scan hits and
-freed again where a later beam passes through them (its obstacle layer's ray-trace clearing, so a
-person who walked by leaves no trail),
-inflated (lethal inside the footprint's inscribed radius, a decaying cost out to
-``inflation_m``), and an 8-connected A* (``grid_search.path_cells``: a step costs its length
-times the cost of the cell it enters) finds the cheapest path. Lethal cells are not walls but
+As the BARN Challenge baseline's ``move_base`` does: obstacle cells are marked from scan hits
+(with ``clear_free``, freed again where a later beam passes through them: its obstacle layer's
+ray-trace clearing, so a person who walked by leaves no trail), inflated (lethal inside the
+footprint's inscribed radius, a decaying cost out to ``inflation_m``), and an 8-connected A*
+(``grid_search.path_cells``: a step costs its length times the cost of the cell it enters) finds
+the cheapest path. Lethal cells are not walls but
 very expensive, so a path always exists (the local planner decides what is safe).
 """
 
@@ -55,7 +55,10 @@ class GlobalPathCfg:
     replan_period_s: float = 0.5
     lookahead_m: float = 2.5        # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
     window_m: float = 2.5           # path points up to this far along it feed the path critic
-    clear_free: bool = True         # free cells a beam passed through (false: a hit stays for the episode)
+    # Free cells a beam passed through (false: a hit stays for the episode). An option: it lets DWA
+    # through BARN with walkers (67.6% vs 28.8%) and leaves static BARN as it was, but on camera scans
+    # in the VLN rooms it turned both reference episodes into timeouts (README "Pedestrians").
+    clear_free: bool = False
 
 
 class OccupancyPlanner:

@@ -26,26 +26,15 @@ from typing import Sequence
 import numba
 import numpy as np
 
-from cerlp_vln.errors import InputError
 from cerlp_vln.grid_search import path_cells
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world_spec import WorldSpec
+from cerlp_vln.sim.yielding import BACK_OFF_S, BEHAVIOURS, PATIENCE_S, YIELD_GAP_M, check_behaviour  # noqa: F401
 
 PERSON_RADIUS_M = 0.27      # a person seen from above, shoulders included (~0.25-0.3 m)
 PERSON_HEIGHT_M = 1.7
 N_PARAMS = 5               # Crowd.params columns
 SCENARIOS = ("crossing", "oncoming", "emerging")
-BEHAVIOURS = ("blind", "yielding")   # Pedestrian.yields False / True
-YIELD_GAP_M = 0.25         # a yielding person keeps this far from a robot's footprint
-PATIENCE_S = 3.0           # ... waits this long for it in a row ...
-BACK_OFF_S = 2.0           # ... then walks back the way it came this long, making room
-
-
-def check_behaviour(behaviour: str, where: str = "--pedestrian-behaviour") -> str:
-    """``behaviour`` if it is one of ``BEHAVIOURS``, else an ``InputError`` naming ``where``."""
-    if behaviour not in BEHAVIOURS:
-        raise InputError(f"{where} {behaviour!r}: not one of {', '.join(BEHAVIOURS)}")
-    return behaviour
 
 
 @dataclass(frozen=True)

@@ -40,3 +40,4 @@ global_path:
   replan_period_s: 0.5
   lookahead_m: 2.5
   window_m: 2.5
+  clear_free: false     # true: beams free the cells they pass (people leave no trail; README "Pedestrians")
