@@ -14,7 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's cerlp_vln
 from cerlp_vln.evaluation.cross_embodiment import SUCCESS_M, WORLDS, format_table, run_table  # noqa: E402
 from cerlp_vln.fileio import atomic_write_json  # noqa: E402
-from cerlp_vln.sim.pedestrians import BEHAVIOURS  # noqa: E402
+from cerlp_vln.sim.yielding import BEHAVIOURS  # noqa: E402
 
 
 def main() -> int:

@@ -24,7 +24,7 @@ from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.planning import LocalPlanner, PlannerInput, make_planner
 from cerlp_vln.scan import Scan
 from cerlp_vln.sim import barn
-from cerlp_vln.sim.pedestrians import check_behaviour
+from cerlp_vln.sim.yielding import check_behaviour
 from cerlp_vln.sim.world2d.world import BatchedWorld
 from cerlp_vln.sim.world_spec import WorldSpec
 

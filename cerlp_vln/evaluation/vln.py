@@ -84,7 +84,7 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     people = kw.get("pedestrians", 0)
     if isinstance(people, bool) or not isinstance(people, int) or not 0 <= people <= 32:
         raise InputError(f"--pedestrians must be an integer in 0..32, got {people!r}")
-    from cerlp_vln.sim.pedestrians import check_behaviour
+    from cerlp_vln.sim.yielding import check_behaviour
 
     check_behaviour(kw.get("pedestrian_behaviour", "yielding"))
     if kw.get("scene_kind", "room") not in SCENE_KINDS:

@@ -29,7 +29,7 @@ import numpy as np
 from cerlp_vln.grid_search import path_cells
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world_spec import WorldSpec
-from cerlp_vln.sim.yielding import BACK_OFF_S, BEHAVIOURS, PATIENCE_S, YIELD_GAP_M, check_behaviour  # noqa: F401
+from cerlp_vln.sim.yielding import BACK_OFF_S, PATIENCE_S, check_behaviour
 
 PERSON_RADIUS_M = 0.27      # a person seen from above, shoulders included (~0.25-0.3 m)
 PERSON_HEIGHT_M = 1.7

@@ -20,7 +20,7 @@ import numpy as np
 
 from cerlp_vln.config import CONFIG_ROOT, from_dict, load_yaml, positive
 from cerlp_vln.errors import ConfigError
-from cerlp_vln.sim.pedestrians import BEHAVIOURS
+from cerlp_vln.sim.yielding import BEHAVIOURS
 
 Interval = tuple[float, float]
 

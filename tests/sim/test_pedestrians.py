@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
-from cerlp_vln.sim.pedestrians import (BACK_OFF_S, PATIENCE_S, PERSON_RADIUS_M, SCENARIOS, YIELD_GAP_M, Crowd, CrowdBatch, FreeGrid, Pedestrian,
+from cerlp_vln.sim.pedestrians import (PERSON_RADIUS_M, SCENARIOS, Crowd, CrowdBatch, FreeGrid, Pedestrian,
                                        random_walkers, scenario_crowd, scenario_pedestrian)
 from cerlp_vln.sim.shortest_path import clearance_m
 from cerlp_vln.sim.world2d.reference import positions_reference, ray_cast_reference, step_reference
 from cerlp_vln.sim.world2d.world import BatchedWorld, beam_angles
 from cerlp_vln.sim.world_spec import WorldSpec
+from cerlp_vln.sim.yielding import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M
 
 BODY = Body(0.2, 0.2, 0.4, 0.3)
 LIMITS = Limits(1.0, 1.5, 2.0, 3.0)

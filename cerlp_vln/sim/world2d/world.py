@@ -13,9 +13,10 @@ import numpy as np
 
 from cerlp_vln.embodiment import Body, Lidar, Limits
 from cerlp_vln.scan import Scan, ScanGrid
-from cerlp_vln.sim.pedestrians import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M, Crowd, CrowdBatch
+from cerlp_vln.sim.pedestrians import Crowd, CrowdBatch
 from cerlp_vln.sim.world2d import kernels
 from cerlp_vln.sim.world_spec import WorldSpec
+from cerlp_vln.sim.yielding import BACK_OFF_S, PATIENCE_S, YIELD_GAP_M
 
 
 @dataclass(frozen=True)
