@@ -42,27 +42,14 @@ class ValueMap:
         self.cfg = cfg
         self.value = np.zeros(grid.shape)
         self.confidence = np.zeros(grid.shape)
+        self._view_key, self._view_scan, self._view_cache = None, None, None
 
     def update(self, scores: np.ndarray, wedges: CameraWedges, pose_world: np.ndarray, scan: Scan) -> None:
         """Write one camera's (3,) region scores over its wedges, seen from ``pose_world``."""
-        g = self.grid
-        res = g.resolution_m
-        x, y, yaw = (float(v) for v in pose_world)
-        r_cells = int(np.ceil(self.cfg.max_range_m / res))
-        rc = g.cell([x, y])
-        j0, j1 = max(rc[1] - r_cells, 0), min(rc[1] + r_cells + 1, g.shape[0])
-        i0, i1 = max(rc[0] - r_cells, 0), min(rc[0] + r_cells + 1, g.shape[1])
-        if j0 >= j1 or i0 >= i1:
+        view = self._view(pose_world, scan)
+        if view is None:
             return
-        cy = g.origin[1] + (np.arange(j0, j1) + 0.5) * res
-        cx = g.origin[0] + (np.arange(i0, i1) + 0.5) * res
-        dx, dy = cx[None, :] - x, cy[:, None] - y
-        dist = np.hypot(dx, dy)
-        bearing = _wrap(np.arctan2(dy, dx) - yaw)                 # base frame
-        # Seen: no farther than the scan's range along that bearing (plus a cell: the surface itself).
-        k = scan.grid.bin_index(bearing)
-        seen_m = np.where(k >= 0, scan.ranges[np.clip(k, 0, None)].astype(float), 0.0)
-        visible = (dist <= np.minimum(seen_m + res, self.cfg.max_range_m)) & (dist > 0)
+        (j0, j1, i0, i1), bearing, visible = view
         off_axis = _wrap(bearing - wedges.axis_yaw_rad)
         e = _wrap(wedges.edges_rad - wedges.axis_yaw_rad)          # relative to the axis, decreasing
         in_fov = visible & (off_axis <= e[0]) & (off_axis >= e[3])
@@ -75,6 +62,34 @@ class ValueMap:
         upd = in_fov & (total > 0)
         v_old[upd] = (c_old[upd] * v_old[upd] + new_c[upd] * new_v[upd]) / total[upd]
         c_old[upd] = (c_old[upd] ** 2 + new_c[upd] ** 2) / total[upd]
+
+    def _view(self, pose_world: np.ndarray, scan: Scan):
+        """The window of cells around the robot, each cell's bearing (base frame) and whether the scan
+        saw that far: the same for every camera of one decision, so computed once per pose and scan."""
+        key = tuple(float(v) for v in pose_world)
+        if self._view_scan is scan and self._view_key == key:
+            return self._view_cache
+        g = self.grid
+        res = g.resolution_m
+        x, y, yaw = key
+        r_cells = int(np.ceil(self.cfg.max_range_m / res))
+        rc = g.cell([x, y])
+        j0, j1 = max(rc[1] - r_cells, 0), min(rc[1] + r_cells + 1, g.shape[0])
+        i0, i1 = max(rc[0] - r_cells, 0), min(rc[0] + r_cells + 1, g.shape[1])
+        view = None
+        if j0 < j1 and i0 < i1:
+            cy = g.origin[1] + (np.arange(j0, j1) + 0.5) * res
+            cx = g.origin[0] + (np.arange(i0, i1) + 0.5) * res
+            dx, dy = cx[None, :] - x, cy[:, None] - y
+            dist = np.hypot(dx, dy)
+            bearing = _wrap(np.arctan2(dy, dx) - yaw)                 # base frame
+            # Seen: no farther than the scan's range along that bearing (plus a cell: the surface itself).
+            k = scan.grid.bin_index(bearing)
+            seen_m = np.where(k >= 0, scan.ranges[np.clip(k, 0, None)].astype(float), 0.0)
+            visible = (dist <= np.minimum(seen_m + res, self.cfg.max_range_m)) & (dist > 0)
+            view = ((j0, j1, i0, i1), bearing, visible)
+        self._view_key, self._view_scan, self._view_cache = key, scan, view
+        return view
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:

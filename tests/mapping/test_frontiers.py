@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from cerlp_vln.mapping.frontiers import find_frontiers, lookahead_point, plan_path
+from cerlp_vln.mapping.frontiers import distance_cells, find_frontiers, lookahead_point, plan_path
 from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
 
 CFG = OccupancyConfig(resolution_m=0.05, size_m=6.0)
@@ -48,3 +50,18 @@ def test_a_frontier_cut_off_by_walls_is_unreachable():
     g.logodds[:, i] = CFG.l_max
     g.touched[:, i] = True
     assert find_frontiers(g, np.array([0.0, 0.0]), 0.4)[0] == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), ny=st.integers(1, 120), nx=st.integers(1, 120),
+       density=st.sampled_from([0.0005, 0.01, 0.1, 0.6, 1.0]))
+def test_distance_cells_is_scipys_euclidean_transform_bit_for_bit(seed, ny, nx, density):
+    # The frontiers' cost grid was built on scipy's transform: the faster one must not move a bit.
+    from scipy import ndimage
+
+    occupied = np.random.default_rng(seed).random((ny, nx)) < density
+    got = distance_cells(~occupied)
+    if occupied.any():
+        np.testing.assert_array_equal(got, ndimage.distance_transform_edt(~occupied))
+    else:
+        assert np.isinf(got).all()   # no obstacle anywhere: every cell is infinitely clear

@@ -46,6 +46,43 @@ def test_simulated_noise_edge_blur_and_per_camera_maps():
         m(RGB)
 
 
+def _simulated_numpy(depth_m, s1, s2, noise_std, edge_blur_px, rng):
+    """The simulated model as numpy array operations (the code before the fused kernels)."""
+    import cv2
+
+    inv = np.where(np.isfinite(depth_m) & (depth_m > 0), 1.0 / np.maximum(depth_m, 1e-6), 0.0).astype(np.float32)
+    if edge_blur_px > 0:
+        ref = np.maximum(inv, 1e-3)
+        jump = np.zeros(inv.shape, bool)
+        jump[:, 1:] |= np.abs(np.diff(inv, axis=1)) > 0.1 * ref[:, 1:]
+        jump[1:, :] |= np.abs(np.diff(inv, axis=0)) > 0.1 * ref[1:, :]
+        r = max(1, int(np.ceil(2 * edge_blur_px)))
+        band = cv2.dilate(jump.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
+        inv = np.where(band, cv2.GaussianBlur(inv, (0, 0), edge_blur_px), inv)
+    rel = (inv - np.float32(s2)) / np.float32(s1)
+    if noise_std > 0:
+        rel = rel * (1.0 + rng.normal(0.0, noise_std, rel.shape)).astype(np.float32)
+    return rel.astype(np.float32, copy=False)
+
+
+@pytest.mark.parametrize("noise_std, blur_px", [(0.01, 1.0), (0.0, 0.0), (0.03, 2.5), (0.0, 1.0)])
+def test_simulated_equals_its_numpy_formulation_bit_for_bit(noise_std, blur_px):
+    # Every earlier result was made by the numpy formulation: the fused kernels must not move a bit.
+    rng = np.random.default_rng(5)
+    depth = rng.uniform(0.3, 9.0, (48, 64)).astype(np.float32)
+    depth[:, 20:40] = 1.5                                       # a flat object: clean edges
+    depth[rng.random(depth.shape) < 0.05] = np.inf               # nothing hit
+    depth[0, :5] = (np.nan, 0.0, -1.0, 1e-9, np.float32(3e38))   # invalid, tiny and huge
+    m = SimulatedRelativeDepth(noise_std=noise_std, edge_blur_px=blur_px, seed=3)
+    m.reseed_noise(11)
+    got = [m(None, depth_m=depth, camera="front") for _ in range(2)]   # the stream advances alike
+    ref_rng = np.random.default_rng(11)
+    want = [_simulated_numpy(depth, *m.hidden_map("front"), noise_std, blur_px, ref_rng) for _ in range(2)]
+    for g, w in zip(got, want):
+        assert g.dtype == np.float32
+        np.testing.assert_array_equal(g.view(np.uint32), w.view(np.uint32))
+
+
 def test_registry_and_missing_weights_say_how_to_supply_them(tmp_path):
     assert {"simulated", "depth-anything-v2-small", "depth-anything-v2-large"} <= set(list_depth_models())
     with pytest.raises(CerlpError, match="unknown depth model"):

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from cerlp_vln.errors import CerlpError
+from cerlp_vln.perception import kernels
 
 LABEL = "simulated depth (ground truth + noise), not a depth model"
 
@@ -65,21 +66,21 @@ class SimulatedRelativeDepth:
         if rgb is not None and depth_m.shape != rgb.shape[:2]:
             raise CerlpError(f"simulated depth: depth_m is {depth_m.shape}, the image {rgb.shape[:2]}")
         s1, s2 = self.hidden_map(camera)
-        inv = np.where(np.isfinite(depth_m) & (depth_m > 0), 1.0 / np.maximum(depth_m, 1e-6), 0.0).astype(np.float32)
+        depth = np.ascontiguousarray(depth_m, dtype=np.float32)
+        inv, jump = np.empty(depth.shape, np.float32), np.empty(depth.shape, np.uint8)
+        kernels.inverse_depth_edges(depth, inv, jump)
+        blurred, band = inv, _NONE_U8
         if self.edge_blur_px > 0:
-            inv = self._blur_edges(inv)
-        rel = (inv - np.float32(s2)) / np.float32(s1)
-        if self.noise_std > 0:
-            rel = rel * (1.0 + self._rng.normal(0.0, self.noise_std, rel.shape)).astype(np.float32)
-        return rel.astype(np.float32, copy=False)
+            # Edges: a 10 % jump of inverse depth to a 4-neighbour; the band is ~2 sigma wide.
+            r = max(1, int(np.ceil(2 * self.edge_blur_px)))
+            band = cv2.dilate(jump, np.ones((2 * r + 1, 2 * r + 1), np.uint8))
+            blurred = cv2.GaussianBlur(inv, (0, 0), self.edge_blur_px)
+        # The same draws as rng.normal(0, std, shape): 0 + std * z (the stream of every earlier run).
+        noise = self._rng.standard_normal(depth.shape) if self.noise_std > 0 else _NONE_F64
+        rel = np.empty(depth.shape, np.float32)
+        kernels.relative_from_inverse(inv, blurred, band, s1, s2, noise, self.noise_std, rel)
+        return rel
 
-    def _blur_edges(self, inv: np.ndarray) -> np.ndarray:
-        # Edges: a 10 % jump of inverse depth to a 4-neighbour; the band is ~2 sigma wide.
-        ref = np.maximum(inv, 1e-3)
-        jump = np.zeros(inv.shape, bool)
-        jump[:, 1:] |= np.abs(np.diff(inv, axis=1)) > 0.1 * ref[:, 1:]
-        jump[1:, :] |= np.abs(np.diff(inv, axis=0)) > 0.1 * ref[1:, :]
-        r = max(1, int(np.ceil(2 * self.edge_blur_px)))
-        band = cv2.dilate(jump.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
-        blurred = cv2.GaussianBlur(inv, (0, 0), self.edge_blur_px)
-        return np.where(band, blurred, inv)
+
+_NONE_U8 = np.zeros((0, 0), np.uint8)
+_NONE_F64 = np.zeros((0, 0), np.float64)
