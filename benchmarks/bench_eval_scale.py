@@ -1,8 +1,9 @@
 """Evaluation speed (issue 14), each figure against its reference measured in the same run:
 
-1. ``eval vln`` (oracle, simulated depth, DWA, one worker): simulated seconds per wall second of
-   this checkout against another checkout (``--ref-tree``: today's code in a git worktree), the
-   same episodes; their rows must agree (outcome, steps, path) unless the reference differs.
+1. ``eval vln`` (each tree's default high level, oracle, simulated depth, DWA, one worker): simulated
+   seconds per wall second of this checkout against another checkout (``--ref-tree``: today's code in a
+   git worktree), the same episodes; their rows must agree (outcome, steps, path) unless the reference
+   differs.
 2. ``bench tick`` (three cameras, 320x240) of both checkouts.
 3. ``eval barn`` on ``--barn-trials`` trials: the local pool against ``--backend ray`` (a local
    head of the same CPUs); rows must be equal; the overhead is Ray's share of the wall time.
@@ -41,11 +42,8 @@ def cli(tree: Path, args: list[str]) -> tuple[float, str]:
 
 def vln_speed(tree: Path, episodes: int, seed: int, tmp: Path, tag: str, extra: list[str]) -> dict:
     out = tmp / f"vln_{tag}.json"
-    # The paper's rules in both trees (the same episodes): `paper` since the default became `explore`.
-    paper = "paper" if (tree / "configs" / "vln" / "paper.yaml").is_file() else "default"
     wall, _ = cli(tree, ["eval", "vln", "--episodes", str(episodes), "--seed", str(seed), "--planner", "dwa",
-                         "--scorer", "oracle", "--depth", "simulated", "--vln-config", paper, "--json", str(out),
-                         *extra])
+                         "--scorer", "oracle", "--depth", "simulated", "--json", str(out), *extra])
     rows = json.loads(out.read_text())["episodes"]
     sim_s = sum(r["sim_time_s"] for r in rows)
     ep_wall = sum(r["wall_s"] for r in rows)
@@ -54,19 +52,24 @@ def vln_speed(tree: Path, episodes: int, seed: int, tmp: Path, tag: str, extra: 
             "rows": sorted(((r["robot"], r["room_seed"], r["outcome"], r["steps"], r["path_length_m"]) for r in rows))}
 
 
-def vln_interleaved(trees: dict[str, Path], episodes: int, seed: int, tmp: Path, chunk: int) -> dict[str, dict]:
-    """``vln_speed`` of each tree, ``chunk`` episodes at a time in turn, so a change of load on a
-    shared machine hits every tree alike; the same episodes for each."""
+def vln_interleaved(trees: dict[str, tuple[Path, list[str]]], episodes: int, seed: int, tmp: Path,
+                    chunk: int) -> dict[str, dict]:
+    """``vln_speed`` of each (tree, extra arguments), ``chunk`` episodes at a time in turn, so a change
+    of load on a shared machine hits every tree alike; the same episodes for each."""
     parts: dict[str, list[dict]] = {k: [] for k in trees}
     for start in range(0, episodes, chunk):
-        for name, tree in trees.items():
-            parts[name].append(vln_speed(tree, min(chunk, episodes - start), seed + start, tmp, name, []))
+        for name, (tree, extra) in trees.items():
+            parts[name].append(vln_speed(tree, min(chunk, episodes - start), seed + start, tmp, name, extra))
     out = {}
     for name, ps in parts.items():
         sim_s, ep, cmd = (sum(p[k] for p in ps) for k in ("sim_s", "episode_wall_s", "command_wall_s"))
         out[name] = {"sim_s": sim_s, "episode_wall_s": ep, "command_wall_s": cmd, "x_real_time": sim_s / ep,
                      "x_real_time_command": sim_s / cmd, "rows": sorted(r for p in ps for r in p["rows"])}
     return out
+
+
+def _same_outcomes(a: dict, b: dict) -> int:
+    return sum(x[2] == y[2] for x, y in zip(a["rows"], b["rows"]))
 
 
 def tick_ms(tree: Path) -> dict:
@@ -102,7 +105,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--chunk", type=int, default=5, help="episodes per command, the trees taking turns")
-    ap.add_argument("--scan-width", type=int, default=None, help="also time this checkout with --scan-width PX")
+    ap.add_argument("--scan-width", default=None, metavar="PX|full",
+                    help="also time this checkout with --scan-width PX|full, interleaved with the others")
     ap.add_argument("--barn-dir", default=str(HERE.parent / "shared" / "barn"))
     ap.add_argument("--barn-trials", type=int, default=50)
     ap.add_argument("--workers", type=int, default=2)
@@ -113,10 +117,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         if "vln" not in skip:
-            trees = {"new": HERE, **({"ref": Path(a.ref_tree)} if a.ref_tree else {})}
+            trees = {"new": (HERE, []), **({"ref": (Path(a.ref_tree), [])} if a.ref_tree else {}),
+                     **({"sw": (HERE, ["--scan-width", a.scan_width])} if a.scan_width else {})}
             speeds = vln_interleaved(trees, a.episodes, a.seed, tmp, a.chunk)
             new = speeds["new"]
-            print(f"eval vln, {a.episodes} episodes (seeds {a.seed}..), DWA, oracle, simulated depth, 1 worker:")
+            print(f"eval vln, {a.episodes} episodes (seeds {a.seed}..), default high level, DWA, oracle, simulated "
+                  "depth, 1 worker:")
             print(f"  this checkout: {new['x_real_time']:.2f}x real time per worker "
                   f"({new['sim_s']:.0f} sim s in {new['episode_wall_s']:.0f} s of episodes, "
                   f"{new['command_wall_s']:.0f} s with start-up and calibration: {new['x_real_time_command']:.2f}x)")
@@ -126,12 +132,12 @@ def main() -> None:
                       f"({ref['command_wall_s']:.0f} s command)")
                 print(f"  speed-up: {new['x_real_time'] / ref['x_real_time']:.2f}x per episode, "
                       f"{ref['command_wall_s'] / new['command_wall_s']:.2f}x per command; rows (outcome, steps, "
-                      f"path) {'identical' if new['rows'] == ref['rows'] else 'DIFFER'}")
+                      f"path) {'identical' if new['rows'] == ref['rows'] else 'DIFFER'}; "
+                      f"{_same_outcomes(new, ref)}/{len(new['rows'])} outcomes alike")
             if a.scan_width:
-                sw = vln_speed(HERE, a.episodes, a.seed, tmp, "sw", ["--scan-width", str(a.scan_width)])
-                same = sum(x[2] == y[2] for x, y in zip(sw["rows"], new["rows"]))
+                sw = speeds["sw"]
                 print(f"  --scan-width {a.scan_width}: {sw['x_real_time']:.2f}x real time; "
-                      f"{same}/{len(new['rows'])} outcomes as at full width")
+                      f"{_same_outcomes(sw, new)}/{len(new['rows'])} outcomes as this checkout's default")
         if "tick" not in skip:
             t_new = tick_ms(HERE)
             line = f"bench tick, three cameras 320x240: this checkout {t_new['tick_ms']:.1f} ms " \

@@ -27,6 +27,12 @@ from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.sim.world_spec import WorldSpec
 
 
+# The scan's depth (simulated or ground truth) is rendered only as wide as the scan needs ("auto"):
+# the least width at which the centre pixel, the widest in angle, still spans no more than one scan
+# bin, so every bin of the camera's view gets a pixel column (DMR1: 221 of its 320 px for 1 deg bins).
+SCAN_WIDTH_AUTO = "auto"
+
+
 @dataclass(frozen=True)
 class EpisodeConfig:
     """How an episode is run and judged (defaults are ours; the paper's real-world rule is 2 m)."""
@@ -36,8 +42,9 @@ class EpisodeConfig:
     reach_m: float = 1.0            # stop within this of the target object's surface
     facing_deg: float = 45.0        # ... with the object within this of the heading
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
-    scan_width: int | None = None   # depth for the scan rendered at this width (px) when the depth source
-                                    # reads no RGB; None: at render_width (the scan of every earlier run)
+    scan_width: int | str | None = SCAN_WIDTH_AUTO   # depth for the scan rendered this wide (px, or
+                                    # "auto") when the depth source reads no RGB; None: at render_width
+                                    # (every run before 2026-12-21)
     pedestrians: int = 0            # people stepping into the robot's way (sim.pedestrians scenarios), seeded
     pedestrian_behaviour: str = "yielding"   # they wait for the robot as people do; "blind": they walk on
 
@@ -151,7 +158,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     poses = [pose.copy()]
     decisions: list[tuple[float, float]] = []
     outcome, stop_pose, tick, hit = "timeout", None, 0, ""
-    scan_shape = _scan_shape(embodiment, cfg, nav)
+    scan_shapes = _scan_shapes(embodiment, cfg, nav)
     stage_ms: dict[str, float] = {}
     # One robot in the 2D world: numba's thread pool costs more than the step (measured 7 ms a
     # step under load against 0.015 ms on one thread), and the renderer wants the cores.
@@ -170,7 +177,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                 people = world.people(0)
                 if len(people):       # the cameras see the people where the 2D world has them now
                     scene.set_people(people[:, :2])
-                render_frames(scene, tuple(pose), embodiment.cameras, nav.frame_needs(t), inp, log_imgs, scan_shape)
+                render_frames(scene, tuple(pose), embodiment.cameras, nav.frame_needs(t), inp, log_imgs, scan_shapes)
                 t1 = time.perf_counter()
                 out = nav.tick(inp)
                 t2 = time.perf_counter()
@@ -228,30 +235,35 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                          room=room, scene_kind=room.kind, stage_ms=stage_ms)
 
 
-def _scan_shape(embodiment: Embodiment, cfg: EpisodeConfig, nav: Navigator) -> tuple[int, int] | None:
-    """(H, W) of the depth rendered for the scan, or None: the camera's own size."""
-    if cfg.scan_width is None:
-        return None
-    if isinstance(cfg.scan_width, bool) or not isinstance(cfg.scan_width, int) or cfg.scan_width < 1:
-        raise InputError(f"--scan-width must be an integer >= 1, got {cfg.scan_width!r}")
-    if nav.depth_reads_rgb:
-        raise InputError("--scan-width: the depth model reads the RGB image; the scan's depth has its size "
-                         "(use it with --depth simulated or ground-truth)")
-    cam = embodiment.cameras[0]
-    if any(c.intrinsics.width != cam.intrinsics.width or c.intrinsics.height != cam.intrinsics.height
-           for c in embodiment.cameras) or cfg.scan_width > cam.intrinsics.width:
-        raise InputError(f"--scan-width {cfg.scan_width}: must be <= the render width {cam.intrinsics.width} "
-                         "on a robot whose cameras share one image size")
-    return max(1, round(cam.intrinsics.height * cfg.scan_width / cam.intrinsics.width)), cfg.scan_width
+def _scan_shapes(embodiment: Embodiment, cfg: EpisodeConfig, nav: Navigator) -> dict[str, tuple[int, int]]:
+    """(H, W) of the depth rendered for the scan, per camera wider than ``cfg.scan_width`` (the
+    others, and every camera of a depth model that reads the image, render it at their own size)."""
+    if cfg.scan_width is None or nav.depth_reads_rgb:
+        return {}
+    auto = cfg.scan_width == SCAN_WIDTH_AUTO
+    if not auto and (isinstance(cfg.scan_width, bool) or not isinstance(cfg.scan_width, int) or cfg.scan_width < 1):
+        raise InputError(f"--scan-width must be an integer >= 1 or {SCAN_WIDTH_AUTO}, got {cfg.scan_width!r}")
+    shapes = {}
+    for c in embodiment.cameras:
+        intr = c.intrinsics
+        # auto: fx scaled to w / W must reach 1 / tan(bin): then atan(1 / fx) <= one bin.
+        w = (math.ceil(intr.width / (intr.fx * math.tan(nav.v2s.grid.angle_increment))) if auto
+             else cfg.scan_width)
+        if w < intr.width:
+            shapes[c.name] = (max(1, round(intr.height * w / intr.width)), w)
+    return shapes
 
 
 def render_frames(scene, pose: tuple, cameras, needs: dict[str, FrameNeeds], inp: TickInput,
-                  all_rgb: bool = False, scan_shape: tuple[int, int] | None = None) -> None:
+                  all_rgb: bool = False, scan_shapes: dict[str, tuple[int, int]] | None = None) -> None:
     """Render into ``inp`` what ``needs`` asks of each camera (and RGB of all when ``all_rgb``):
-    one lit pass where RGB is wanted, a flat pass for depth alone or object ids (scene3d.py)."""
+    one lit pass where RGB is wanted, a flat pass for depth alone or object ids (scene3d.py); the
+    depth of a camera in ``scan_shapes`` from a flat pass of its own, at that (H, W)."""
+    scan_shapes = scan_shapes or {}
     for c in cameras:
         n = needs.get(c.name, FrameNeeds())
         want_rgb = n.rgb or all_rgb
+        scan_shape = scan_shapes.get(c.name)
         own_depth = n.depth and scan_shape is None
         if want_rgb or own_depth or n.segmentation:
             rgb, depth, seg = scene.render(pose, c, segmentation=n.segmentation, rgb=want_rgb, depth=own_depth)

@@ -202,8 +202,9 @@ class Navigator:
         # The cameras the high level scores (the policy explore: every one) when a decision is due.
         hl_cams = {c.name for c in self.high_level.cameras} if decide else set()
         rgb_all = self.depth_reads_rgb
-        return {c.name: FrameNeeds(rgb=rgb_all or c.name in hl_cams, depth=True, segmentation=c.name in hl_cams)
-                for c in self.embodiment.cameras}
+        rgb_hl = decide and self.high_level.scorer.reads_rgb   # the oracle reads the segmentation only
+        return {c.name: FrameNeeds(rgb=rgb_all or (rgb_hl and c.name in hl_cams), depth=True,
+                                   segmentation=c.name in hl_cams) for c in self.embodiment.cameras}
 
     def metric_depths(self, inp: TickInput) -> dict[str, np.ndarray]:
         """Per camera metric depth: the depth model + its scale correction, or the given depth."""
@@ -234,8 +235,10 @@ class Navigator:
             self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
         if self.decision_due(inp.time_s):
             cam = self.high_level.camera.name
-            if cam in inp.rgb:
-                hl_step = self.high_level.step_views(inp.rgb, inp.pose_world, inp.segmentation, scan)
+            # The views to score: the images, or for a scorer that reads none (the oracle) the segmentations.
+            views = inp.rgb if self.high_level.scorer.reads_rgb else {n: inp.rgb.get(n) for n in inp.segmentation}
+            if cam in views:
+                hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan)
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
                 self.path_world = hl_step.path_world
                 if self.path_world is None:

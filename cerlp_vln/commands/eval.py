@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count, positive, positive_int,
-                                       safety_config, seed)
+from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count,
+                                       positive, positive_int, safety_config, scan_width, seed)
 from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.evaluation.resumable import Interrupted
 
@@ -74,9 +74,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "emerging from behind furniture (seeded by the room); collisions with them are counted "
                         "apart (default: %(default)s)")
     add_pedestrian_behaviour(v, "yielding")
-    v.add_argument("--scan-width", type=positive_int, default=None, metavar="PX",
-                   help="render the scan's depth at this width (simulated / ground-truth depth only; default: "
-                        "the camera width, 320 px: every earlier result); fewer pixels, a faster tick, another scan")
+    v.add_argument("--scan-width", type=scan_width, default="auto", metavar="PX|auto|full",
+                   help="render the scan's depth this wide (simulated depth only; a depth model reads the image): "
+                        "auto = the least width that gives every scan bin a pixel (DMR1: 221 of 320 px), full = "
+                        "the camera's width (every result before 2026-12-21) (default: %(default)s)")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
     v.add_argument("--logs", default=None, metavar="DIR", help="evaluate logged episodes in DIR instead of running")
     v.add_argument("--json", default=None, metavar="OUT.json",

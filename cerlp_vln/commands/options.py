@@ -61,6 +61,18 @@ positive = number(above=0.0)
 non_negative = number(minimum=0.0)
 
 
+def scan_width(text: str) -> int | str | None:
+    """--scan-width: pixels, ``auto`` (as wide as the scan needs) or ``full`` (the camera's width)."""
+    if text.strip() == "auto":
+        return "auto"
+    if text.strip() == "full":
+        return None
+    try:
+        return positive_int(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be a width in pixels (>= 1), auto or full, got {text!r}") from None
+
+
 def add_safety_args(p: argparse.ArgumentParser, default: str) -> None:
     p.add_argument("--safety", choices=["on", "off"], default=default,
                    help="the safety layer behind the local planner: velocity smoother, footprint collision monitor, "

@@ -33,7 +33,7 @@ class EpisodeSpec:
     clip_weights: str | None = None
     safety: str | None = "default"   # safety config name (None: off)
     scene_kind: str = "room"         # room | apartment (sim/scenes.py)
-    scan_width: int | None = None    # EpisodeConfig.scan_width (None: depth at the render width)
+    scan_width: int | str | None = "auto"   # EpisodeConfig.scan_width: px, "auto" or None (the render width)
     pedestrians: int = 0             # EpisodeConfig.pedestrians: people stepping into the robot's way
     pedestrian_behaviour: str = "yielding"   # EpisodeConfig.pedestrian_behaviour
     planner_overrides: tuple[str, ...] = ()   # --planner-set KEY=VALUE (e.g. weights=runs/x/policy.pt)

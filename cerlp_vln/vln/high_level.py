@@ -122,7 +122,8 @@ class HighLevelPlanner:
     def step_views(self, rgb: dict[str, np.ndarray], pose_world: np.ndarray,
                    segmentation: dict[str, np.ndarray] | None = None, scan: Scan | None = None) -> HighLevelStep:
         """One decision from the images of ``self.cameras`` (those present; the configured one
-        must be), all scored in one scorer call."""
+        must be), all scored in one scorer call. An image may be None for a scorer that reads
+        none (``reads_rgb`` False: the oracle scores the segmentation)."""
         if self.target is None:
             raise RuntimeError("set_instruction() before step()")
         segmentation = segmentation or {}

@@ -37,6 +37,7 @@ class OracleScorer(RegionScorer):
 
     name = "oracle"
     privileged = True
+    reads_rgb = False
 
     def __init__(self, segment_classes: Mapping[int, str] | None = None, fraction_scale: float = 0.05,
                  known_classes: Iterable[str] | None = None):

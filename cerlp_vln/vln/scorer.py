@@ -54,6 +54,7 @@ class RegionScorer(abc.ABC):
 
     name: str = "?"
     privileged: bool = False
+    reads_rgb: bool = True   # False: it scores from the segmentation alone (a simulator need not render RGB)
 
     @property
     def label(self) -> str:

@@ -1,5 +1,6 @@
-"""Write ``episode_reference.json``: seeded VLN episodes (outcome, ticks, every pose) that the
-rendering changes of issue 14 must not move (tests/app/test_episode_reference.py).
+"""Write ``episode_reference.json``: seeded VLN episodes (outcome, ticks, every pose) that a
+speed-up must not move (tests/app/test_episode_reference.py); rewrite it only for a renderer change
+that is meant to move them, measured and said.
 
     PYTHONPATH=. python tests/data/make_episode_reference.py   # on the commit to compare against
 """
