@@ -5,8 +5,9 @@
    git worktree), the same episodes; their rows must agree (outcome, steps, path) unless the reference
    differs.
 2. ``bench tick`` (three cameras, 320x240) of both checkouts.
-3. ``eval barn`` on ``--barn-trials`` trials: the local pool against ``--backend ray`` (a local
-   head of the same CPUs); rows must be equal; the overhead is Ray's share of the wall time.
+3. ``eval barn`` on ``--barn-trials`` trials: the local pool against ``--backend ray``, once starting
+   its own local instance and once on a head already running (``ray start --head``, as on a cluster),
+   of the same CPUs; rows must be equal; the overhead is Ray's share of the wall time.
 
     git worktree add --detach /tmp/ref <commit>
     python benchmarks/bench_eval_scale.py --ref-tree /tmp/ref --episodes 20 --barn-trials 50 --workers 2
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -81,20 +83,47 @@ def tick_ms(tree: Path) -> dict:
     raise SystemExit(f"{tree}: no three-camera row in bench tick:\n{text}")
 
 
-def barn_backends(tree: Path, barn_dir: str, trials: int, workers: int, tmp: Path) -> dict:
+def ticks_interleaved(trees: dict[str, Path], repeats: int) -> dict[str, dict]:
+    """The median of ``repeats`` runs of ``bench tick`` per tree, the trees taking turns."""
+    runs: dict[str, list[dict]] = {k: [] for k in trees}
+    for _ in range(repeats):
+        for name, tree in trees.items():
+            runs[name].append(tick_ms(tree))
+    return {name: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for name, rs in runs.items()}
+
+
+def barn_backends(tree: Path, barn_dir: str, trials: int, workers: int, tmp: Path, ref: Path | None) -> dict:
+    """The reference tree's local pool (if given), this tree's local pool, Ray starting its own
+    local instance, and Ray on a head already running (as on a cluster: ``ray start --head``, then
+    ``--ray-address``), in turn; the same rows from each."""
     from cerlp_vln.sim.barn import world_ids_in
 
     ids = sorted(world_ids_in(barn_dir))[:trials]
     worlds = ",".join(map(str, ids))
+    port = 6391
+    ray_bin = str(Path(sys.executable).with_name("ray"))
+    subprocess.run([ray_bin, "start", "--head", "--port", str(port), "--num-cpus", str(workers),
+                    "--include-dashboard=false"], check=True, capture_output=True)
     res = {}
-    for backend in ("local", "ray"):
-        out = tmp / f"barn_{backend}.json"
-        wall, _ = cli(tree, ["eval", "barn", "--barn-dir", barn_dir, "--worlds", worlds, "--planner", "dwa",
-                             "--workers", str(workers), "--backend", backend, "--json", str(out)])
+    if ref is not None:
+        out = tmp / "barn_ref.json"
+        wall, _ = cli(ref, ["eval", "barn", "--barn-dir", barn_dir, "--worlds", worlds, "--planner", "dwa",
+                            "--workers", str(workers), "--json", str(out)])
         data = json.loads(out.read_text())
-        res[backend] = {"wall_s": data["wall_s"], "command_wall_s": wall, "rows": data["trials"]}
-    res["same_rows"] = res["local"]["rows"] == res["ray"]["rows"]
+        res["ref"] = {"wall_s": data["wall_s"], "command_wall_s": wall, "rows": data["trials"]}
+    try:
+        for name, backend in (("local", ["--backend", "local"]), ("ray", ["--backend", "ray"]),
+                              ("ray_head", ["--backend", "ray", "--ray-address", f"127.0.0.1:{port}"])):
+            out = tmp / f"barn_{name}.json"
+            wall, _ = cli(tree, ["eval", "barn", "--barn-dir", barn_dir, "--worlds", worlds, "--planner", "dwa",
+                                 "--workers", str(workers), *backend, "--json", str(out)])
+            data = json.loads(out.read_text())
+            res[name] = {"wall_s": data["wall_s"], "command_wall_s": wall, "rows": data["trials"]}
+    finally:
+        subprocess.run([ray_bin, "stop"], capture_output=True)
+    res["same_rows"] = res["local"]["rows"] == res["ray"]["rows"] == res["ray_head"]["rows"]
     res["ray_overhead"] = res["ray"]["wall_s"] / res["local"]["wall_s"] - 1.0
+    res["ray_head_overhead"] = res["ray_head"]["wall_s"] / res["local"]["wall_s"] - 1.0
     res["trials"] = len(ids)
     return res
 
@@ -110,6 +139,7 @@ def main() -> None:
     ap.add_argument("--barn-dir", default=str(HERE.parent / "shared" / "barn"))
     ap.add_argument("--barn-trials", type=int, default=50)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--tick-repeats", type=int, default=3, help="bench tick runs per tree (the median is kept)")
     ap.add_argument("--skip", default="", help="comma list of vln,tick,barn to skip")
     a = ap.parse_args()
     skip = set(filter(None, a.skip.split(",")))
@@ -139,19 +169,25 @@ def main() -> None:
                 print(f"  --scan-width {a.scan_width}: {sw['x_real_time']:.2f}x real time; "
                       f"{_same_outcomes(sw, new)}/{len(new['rows'])} outcomes as this checkout's default")
         if "tick" not in skip:
-            t_new = tick_ms(HERE)
-            line = f"bench tick, three cameras 320x240: this checkout {t_new['tick_ms']:.1f} ms " \
-                   f"(render {t_new['render_ms']:.1f} ms)"
+            ticks = ticks_interleaved({"new": HERE, **({"ref": Path(a.ref_tree)} if a.ref_tree else {})}, a.tick_repeats)
+            t_new = ticks["new"]
+            line = f"bench tick, three cameras 320x240, median of {a.tick_repeats}: this checkout " \
+                   f"{t_new['tick_ms']:.1f} ms (render {t_new['render_ms']:.1f} ms)"
             if a.ref_tree:
-                t_ref = tick_ms(Path(a.ref_tree))
+                t_ref = ticks["ref"]
                 line += (f", reference {t_ref['tick_ms']:.1f} ms (render {t_ref['render_ms']:.1f} ms): "
                          f"{t_new['tick_ms'] / t_ref['tick_ms']:.2f} of it")
             print(line)
         if "barn" not in skip:
-            b = barn_backends(HERE, a.barn_dir, a.barn_trials, a.workers, tmp)
+            b = barn_backends(HERE, a.barn_dir, a.barn_trials, a.workers, tmp, Path(a.ref_tree) if a.ref_tree else None)
             print(f"eval barn, {b['trials']} trials, DWA, {a.workers} workers: local {b['local']['wall_s']:.1f} s, "
-                  f"ray {b['ray']['wall_s']:.1f} s (with starting the local head): overhead "
-                  f"{100 * b['ray_overhead']:+.1f} %; rows {'identical' if b['same_rows'] else 'DIFFER'}")
+                  f"ray {b['ray']['wall_s']:.1f} s starting its own instance ({100 * b['ray_overhead']:+.1f} %), "
+                  f"{b['ray_head']['wall_s']:.1f} s on a running head ({100 * b['ray_head_overhead']:+.1f} %); "
+                  f"rows {'identical' if b['same_rows'] else 'DIFFER'}")
+            if "ref" in b:
+                print(f"  reference {a.ref_tree}, local: {b['ref']['wall_s']:.1f} s "
+                      f"({b['local']['wall_s'] / b['ref']['wall_s']:.2f} of it); rows "
+                      f"{'identical' if b['ref']['rows'] == b['local']['rows'] else 'DIFFER'}")
 
 
 if __name__ == "__main__":

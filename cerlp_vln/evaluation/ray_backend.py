@@ -36,7 +36,9 @@ def ray_results(fn: Callable[[Any], Any], items: list[tuple[int, Any]], backend,
             if backend.address:
                 ray.init(address=backend.address, log_to_driver=False)
             else:
-                ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+                # "local": a new instance of its own, even where a head started with `ray start` runs
+                # (ray.init() would join that one, and refuse num_cpus for it).
+                ray.init(address="local", num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
         except ConnectionError as exc:
             raise CerlpError(f"--ray-address {backend.address}: no Ray cluster there ({exc})") from None
         started = True

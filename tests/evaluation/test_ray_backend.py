@@ -24,7 +24,7 @@ def ray_instance():
 
     # The workers unpickle this module's functions by value (they need not import tests/).
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)   # its own, even beside a head
     yield
     ray.shutdown()
 
