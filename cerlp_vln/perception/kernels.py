@@ -80,3 +80,13 @@ def relative_from_inverse(inv: np.ndarray, blurred: np.ndarray, band: np.ndarray
             if noisy:
                 r = np.float32(r * np.float32(1.0 + noise_std * noise[i, j]))
             out[i, j] = r
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False)
+def metric_from_relative(rel: np.ndarray, s1: float, s2: float, out: np.ndarray) -> None:
+    """out = 1 / (s1 rel + s2) in float32 (numpy's roundings), NaN where that is not finite and > 0.
+    1-D arrays (the caller flattens)."""
+    f1, f2, one, nan = np.float32(s1), np.float32(s2), np.float32(1.0), np.float32(np.nan)
+    for i in range(rel.size):
+        den = np.float32(np.float32(f1 * rel[i]) + f2)
+        out[i] = np.float32(one / den) if (math.isfinite(den) and den > 0) else nan

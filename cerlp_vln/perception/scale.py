@@ -28,13 +28,14 @@ class ScaleCorrection:
     s2: float
 
     def metric_depth(self, rel: np.ndarray) -> np.ndarray:
-        """(H, W) relative inverse depth -> metric depth (m), float32, NaN where invalid."""
-        with np.errstate(over="ignore", invalid="ignore"):   # inf or huge input: invalid pixels, no warning
-            rel = np.asarray(rel, dtype=np.float32)
-            den = np.float32(self.s1) * rel + np.float32(self.s2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = np.float32(1.0) / den
-        return np.where((den > 0) & np.isfinite(den), z, np.float32(np.nan)).astype(np.float32, copy=False)
+        """(H, W) relative inverse depth -> metric depth (m), float32, NaN where invalid (an inf or
+        huge input too: no warning). One pass in ``kernels.metric_from_relative``."""
+        from cerlp_vln.perception import kernels   # numba, imported where used: the CLI starts without it
+
+        rel = np.ascontiguousarray(rel, dtype=np.float32)
+        out = np.empty(rel.shape, np.float32)
+        kernels.metric_from_relative(rel.reshape(-1), float(self.s1), float(self.s2), out.reshape(-1))
+        return out
 
     def inverse_depth(self, rel: np.ndarray) -> np.ndarray:
         """Metric inverse depth 1/Z (what calibration fits), NaN where not positive."""

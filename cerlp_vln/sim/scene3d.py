@@ -21,6 +21,7 @@ import subprocess
 import sys
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from cerlp_vln.embodiment import Camera, Intrinsics
@@ -231,13 +232,9 @@ class Scene3D:
 
     def _metric_depth(self, buf: "_FrameBuffers") -> np.ndarray:
         """Reversed-z buffer (bottom row first) -> optical z, top row first; the arithmetic of
-        mujoco's Renderer (float64), in preallocated buffers."""
-        raw = buf.raw[::-1]
-        np.add(raw, self._c, out=buf.f64, dtype=np.float64)
-        with np.errstate(divide="ignore"):
-            np.divide(self._d, buf.f64, out=buf.f64)
-        depth = buf.f64.astype(np.float32)
-        depth[raw <= 0.0] = np.inf  # reversed z: 0 is the far plane, i.e. nothing was hit
+        mujoco's Renderer (float64, then float32), in one pass."""
+        depth = np.empty(buf.raw.shape, np.float32)
+        _depth_from_buffer(buf.raw, self._c, self._d, depth)
         return depth
 
     def _decode_segmentation(self, seg_rgb: np.ndarray) -> np.ndarray:
@@ -264,7 +261,17 @@ class _FrameBuffers:
         self.rgb = np.empty((h, w, 3), np.uint8)
         self.seg_rgb = np.empty((h, w, 3), np.uint8)
         self.raw = np.empty((h, w), np.float32)
-        self.f64 = np.empty((h, w), np.float64)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+def _depth_from_buffer(raw: np.ndarray, c: float, d: float, out: np.ndarray) -> None:
+    """out[i] = float32(d / (raw[h-1-i] + c)) in float64, as mujoco's Renderer; inf where raw <= 0
+    (reversed z: 0 is the far plane, i.e. nothing was hit)."""
+    h, w = raw.shape
+    for i in range(h):
+        for j in range(w):
+            r = raw[h - 1 - i, j]
+            out[i, j] = np.float32(np.inf) if r <= 0.0 else np.float32(d / (np.float64(r) + c))
 
 
 def world_from_base_se3(pose_world) -> np.ndarray:

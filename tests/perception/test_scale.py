@@ -23,6 +23,20 @@ def test_non_positive_or_non_finite_denominators_become_invalid():
     assert z.dtype == np.float32
 
 
+@pytest.mark.parametrize("s1, s2", [(0.45, 0.05), (0.3, -0.02), (2.0, 1e-4)])
+def test_metric_depth_equals_its_numpy_formulation_bit_for_bit(s1, s2):
+    # The numpy code every earlier result was made with; the kernel must not move a bit.
+    rng = np.random.default_rng(2)
+    rel = np.concatenate([rng.uniform(-0.5, 4.0, 4998), [0.0, np.nan, np.inf, -np.inf, 3e38, -3e38, 1e-30]])
+    rel = rel.astype(np.float32).reshape(-1, 7)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        den = np.float32(s1) * rel + np.float32(s2)
+        want = np.where((den > 0) & np.isfinite(den), np.float32(1.0) / den, np.float32(np.nan)).astype(np.float32)
+    got = ScaleCorrection(s1, s2).metric_depth(rel)
+    assert got.shape == rel.shape and got.dtype == np.float32
+    np.testing.assert_array_equal(got.view(np.uint32), want.view(np.uint32))
+
+
 def test_calibration_file_round_trip(tmp_path):
     p = tmp_path / "cal.yaml"
     save_calibration(p, CalibrationFile(s1=0.3, s2=0.02, camera="front", n_images=4))
