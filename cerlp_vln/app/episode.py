@@ -29,7 +29,10 @@ from cerlp_vln.sim.world_spec import WorldSpec
 
 # The scan's depth (simulated or ground truth) is rendered only as wide as the scan needs ("auto"):
 # the least width at which the centre pixel, the widest in angle, still spans no more than one scan
-# bin, so every bin of the camera's view gets a pixel column (DMR1: 221 of its 320 px for 1 deg bins).
+# bin, so every bin of the camera's view gets a pixel column (DMR1: 221 of its 320 px for 1 deg bins);
+# but never below half the camera's width: thin things (chair legs) fall between coarser pixels.
+# Measured on DMR6's 80 deg camera, 60 rooms: at 97 px (1 deg) it collided in 30% of episodes, at
+# 160 px in 20%, at the full 320 px in 17%.
 SCAN_WIDTH_AUTO = "auto"
 
 
@@ -247,8 +250,8 @@ def _scan_shapes(embodiment: Embodiment, cfg: EpisodeConfig, nav: Navigator) -> 
     for c in embodiment.cameras:
         intr = c.intrinsics
         # auto: fx scaled to w / W must reach 1 / tan(bin): then atan(1 / fx) <= one bin.
-        w = (math.ceil(intr.width / (intr.fx * math.tan(nav.v2s.grid.angle_increment))) if auto
-             else cfg.scan_width)
+        w = (max(math.ceil(intr.width / (intr.fx * math.tan(nav.v2s.grid.angle_increment))),
+                 math.ceil(intr.width / 2)) if auto else cfg.scan_width)
         if w < intr.width:
             shapes[c.name] = (max(1, round(intr.height * w / intr.width)), w)
     return shapes

@@ -76,8 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_pedestrian_behaviour(v, "yielding")
     v.add_argument("--scan-width", type=scan_width, default="auto", metavar="PX|auto|full",
                    help="render the scan's depth this wide (simulated depth only; a depth model reads the image): "
-                        "auto = the least width that gives every scan bin a pixel (DMR1: 221 of 320 px), full = "
-                        "the camera's width (every result before 2026-12-21) (default: %(default)s)")
+                        "auto = the least width that gives every scan bin a pixel, at least half the camera's "
+                        "(DMR1: 221 of 320 px), full = the camera's width (every result before 2026-12-21) "
+                        "(default: %(default)s)")
     v.add_argument("--log-dir", default=None, help="also record every episode (.rrd) here")
     v.add_argument("--logs", default=None, metavar="DIR", help="evaluate logged episodes in DIR instead of running")
     v.add_argument("--json", default=None, metavar="OUT.json",

@@ -41,6 +41,12 @@ def test_auto_is_the_least_width_that_leaves_no_scan_bin_without_a_pixel():
     assert _empty_bins(emb, (120, 160)) > 5
 
 
+def test_auto_never_renders_below_half_the_camera_width():
+    # DMR6's 80 deg camera would need only 97 px for its bins; thin things fall between such pixels.
+    emb = scaled_embodiment(load_embodiment("dmr6"), 320)
+    assert _scan_shapes(emb, EpisodeConfig(), _Nav(emb)) == {"front": (90, 160)}   # its 16:9 kept
+
+
 def test_full_width_a_depth_model_and_narrow_cameras_render_at_their_own_size():
     emb = scaled_embodiment(load_embodiment("dmr1"), 320)
     assert _scan_shapes(emb, EpisodeConfig(scan_width=None), _Nav(emb)) == {}
