@@ -1,4 +1,4 @@
-"""The per-frame hot loops of perception, jitted with numba: visual-to-scan and simulated depth.
+"""The per-frame hot loops of perception, jitted with numba: visual-to-scan, simulated depth, scale correction.
 
 Visual-to-scan is one pass over the pixels: height test first (most pixels are floor or above
 the robot and stop there), then range, angle and the minimum per bin, with no temporary arrays.
