@@ -149,14 +149,17 @@ def test_fixed_room_look_is_the_one_before_looks_varied():
     # sha256 of the MJCF of room 3 (chair) on main at b721eaa, before looks were varied by seed:
     # `appearance: fixed` must give those rooms back to the byte (tests and logs of that time rely on them).
     # The floor plane's grid spacing changed since (0.1 -> 10 m, a render-speed change that only MuJoCo's
-    # floor tessellation sees), so the comparison uses the old spacing.
+    # floor tessellation sees), so the comparison uses the old spacing; and round shapes are drawn as
+    # 16-gons since (the <quality> tessellation, another render-speed change), taken out here.
     import dataclasses
     import hashlib
+    import re
 
     from cerlp_vln.sim.rooms import generate_room
 
     scene = dataclasses.replace(generate_room(3, "chair", appearance="fixed").scene, floor_grid_m=0.1)
     xml, _ = to_mjcf(scene, 320, 240)
+    xml = re.sub(r"\n *<!-- Round shapes.*?-->", "", xml, flags=re.S).replace(' numslices="16" numstacks="8"', "")
     assert hashlib.sha256(xml.encode()).hexdigest() == FIXED_ROOM3_SHA256
 
 
