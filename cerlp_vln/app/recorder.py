@@ -147,6 +147,7 @@ class EpisodeRecorder:
         rec.log("config", rr.TextDocument(json.dumps(_jsonable(config), indent=2), media_type="text/plain"),
                 static=True)
         rec.log("instruction", rr.TextDocument(instruction or "(point-to-point)"), static=True)
+        self._image_size = {cam.name: (cam.intrinsics.width, cam.intrinsics.height) for cam in emb.cameras}
         c = emb.body.corners_base()
         strip = np.concatenate([c, c[:1]], axis=0)
         rec.log("world/robot/footprint", rr.LineStrips3D([np.c_[strip, np.full(len(strip), 0.02)]],
@@ -220,6 +221,11 @@ class EpisodeRecorder:
                 rec.log(f"world/robot/{cam}/image/rgb", rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg"))
         for cam, depth in (r.depths if frames else {}).items():
             depth = np.nan_to_num(depth, nan=0.0, posinf=0.0)
+            size = self._image_size.get(cam)
+            if size is not None and depth.shape[::-1] != size:
+                # The scan's depth is rendered smaller (--scan-width auto): shown at the camera's size,
+                # pixel for pixel, so that it lines up with the camera's pinhole and RGB.
+                depth = cv2.resize(depth, size, interpolation=cv2.INTER_NEAREST)
             if self.detail == "full":
                 rec.log(f"world/robot/{cam}/image/depth", rr.DepthImage(depth, meter=1.0))
             else:   # PNG of centimetres (0: no return): a camera's depth noise is coarser than 1 cm

@@ -89,3 +89,27 @@ def test_walking_people_are_logged_and_drawn_from_the_log_alone(tmp_path):
     np.testing.assert_allclose(trace.people[7], crowd.circles(0.7), atol=1e-5)   # float32 in the file
     assert rec.picture_path is not None and rec.picture_path.is_file()
     assert rec.trace().people.shape == (20, 2, 3)
+
+
+def test_a_smaller_scan_depth_is_logged_at_the_cameras_size(tmp_path):
+    # With --scan-width auto the depth is rendered smaller than the camera; under the camera's pinhole
+    # the log must hold it at the camera's size, or it would not line up with the RGB in the viewer.
+    import cv2
+
+    from cerlp_vln.app.replay_log import _decode
+
+    path = tmp_path / "ep.rrd"
+    emb = load_embodiment("dmr6")
+    intr = emb.camera("front").intrinsics
+    rec = EpisodeRecorder(path, emb, {"robot": "dmr6"}, "find a chair")
+    depth = np.full((90, 160), 2.0, np.float32)
+    depth[:, :80] = 1.0                                          # near on the left half
+    rec.log_tick(TickRecord(0, 0.0, np.zeros(3), (0.0, 0.0), scan=ScanGrid(360).empty(), goal_world=None,
+                            region_scores=np.array([0.1, 0.2, 0.3]), decision="d", depths={"front": depth}))
+    rec.finish(EpisodeSummary("reached", 1, 0.0, 0.0, "oracle", str(path)))
+    ticked, _ = _decode(path)[0]
+    blob = next(v for col, vals in ticked.items() if col.endswith("front/image/depth:EncodedDepthImage:blob")
+                for v in vals if v)
+    cm = cv2.imdecode(np.frombuffer(bytes(blob[0]), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert cm.shape == (intr.height, intr.width)
+    assert cm[10, 10] == 100 and cm[10, intr.width - 10] == 200
