@@ -179,6 +179,9 @@ def _vln(args: argparse.Namespace) -> int:
     backend = _backend(args)
     if args.logs and (args.resume or args.backend != "local"):
         raise InputError("--logs reads logged episodes: --resume and --backend do not apply")
+    if args.scan_width != "auto" and args.depth not in ("simulated", "ground-truth"):
+        raise InputError(f"--scan-width applies to simulated or ground-truth depth; --depth {args.depth} reads the "
+                         "image, and the scan's depth has its size")
     # Every output is checked before the first episode, not found unwritable after the last.
     if args.json:
         check_output_file(args.json, "--json")

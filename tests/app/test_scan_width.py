@@ -55,6 +55,13 @@ def test_full_width_a_depth_model_and_narrow_cameras_render_at_their_own_size():
     assert _scan_shapes(emb, EpisodeConfig(scan_width=160), _Nav(emb))["left"] == (120, 160)
 
 
+def test_a_scan_width_with_a_depth_model_is_refused_naming_both_options():
+    out = subprocess.run([sys.executable, "-m", "cerlp_vln.cli", "eval", "vln", "--episodes", "1", "--scan-width", "160",
+                          "--depth", "depth-anything-v2-small"], capture_output=True, text=True)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert "--scan-width" in out.stderr and "--depth depth-anything-v2-small" in out.stderr
+
+
 @pytest.mark.parametrize("value", ["0", "wide", "-3"])
 def test_a_bad_scan_width_is_one_line_and_exit_2(value):
     out = subprocess.run([sys.executable, "-m", "cerlp_vln.cli", "eval", "vln", "--episodes", "1", "--scan-width", value],
