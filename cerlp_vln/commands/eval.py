@@ -10,6 +10,7 @@ from pathlib import Path
 from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count,
                                        positive, positive_int, safety_config, scan_width, seed)
 from cerlp_vln.errors import CerlpError, InputError
+from cerlp_vln.perception.depth import RENDERER_DEPTHS
 from cerlp_vln.evaluation.resumable import Interrupted
 
 
@@ -179,7 +180,7 @@ def _vln(args: argparse.Namespace) -> int:
     backend = _backend(args)
     if args.logs and (args.resume or args.backend != "local"):
         raise InputError("--logs reads logged episodes: --resume and --backend do not apply")
-    if args.scan_width != "auto" and args.depth not in ("simulated", "ground-truth"):
+    if args.scan_width != "auto" and args.depth not in RENDERER_DEPTHS:
         raise InputError(f"--scan-width applies to simulated or ground-truth depth; --depth {args.depth} reads the "
                          "image, and the scan's depth has its size")
     # Every output is checked before the first episode, not found unwritable after the last.

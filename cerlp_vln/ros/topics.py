@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from cerlp_vln.perception.depth import RENDERER_DEPTHS
 from cerlp_vln.ros import convert
 from cerlp_vln.ros.params import NodeConfig
 from cerlp_vln.scan import ScanGrid
@@ -39,7 +40,7 @@ class TopicInput:
 
 def uses_depth_topic(cfg: NodeConfig) -> bool:
     """Whether the depth comes from the depth topic (metric: ground-truth; sim-ros relative: simulated)."""
-    return cfg.depth in ("ground-truth", "simulated")
+    return cfg.depth in RENDERER_DEPTHS
 
 
 def input_topics(cfg: NodeConfig, nav: Any) -> list[TopicInput]:

@@ -265,7 +265,7 @@ def to_mjcf(spec: SceneSpec, max_width: int, max_height: int, shadows: bool = Fa
     <!-- No multisampling: the resolved depth of an MSAA buffer is one sub-sample, 0.375 px off the
          pixel centre (measured), and averaged id colours would corrupt segmentation at edges. -->
     <!-- Round shapes as 16-gons (MuJoCo's default 28 x 16 slices and stacks): drawing the triangles
-         was most of a small frame's render time (measured: 1.2 ms of 1.5 ms at 32x24), and a 16-gon
+         was most of a small frame's render time (more than the pixels), and a 16-gon
          lies within 1.9 % of the radius of the circle the 2D world collides with (5 mm at 0.27 m). -->
     <quality shadowsize="2048" offsamples="0" numslices="16" numstacks="8"/>
     <headlight ambient="{amb:g} {amb:g} {amb:g}" diffuse="{dif:g} {dif:g} {dif:g}" specular="0 0 0"/>

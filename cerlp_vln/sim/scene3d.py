@@ -82,10 +82,10 @@ def _shared_context(mujoco, width: int, height: int):
     global _gl_context, _gl_size
     if _gl_context is None:
         _preload_triton()
-        # Mesa's llvmpipe rasterises in the calling thread with 0 helper threads: measured here, three
-        # 320x240 depth passes took 6 ms instead of 10.5 ms with its default threads (small frames
-        # pay more in thread hand-offs than they gain), the same pixels bit for bit, and one
-        # evaluation worker then uses one core. A GPU driver ignores it; a value set by the user wins.
+        # Mesa's llvmpipe rasterises in the calling thread with 0 helper threads: small frames pay
+        # more in thread hand-offs than they gain (its effect is in bench_eval_scale's ratios), the
+        # pixels are the same, and one evaluation worker then uses one core. A GPU driver ignores
+        # it; a value set by the user wins.
         os.environ.setdefault("LP_NUM_THREADS", "0")
         try:
             _gl_context = mujoco.GLContext(max(width, 1), max(height, 1))

@@ -14,6 +14,8 @@ from typing import Any
 from cerlp_vln.errors import CerlpError
 
 DEPTH_MODELS = ("simulated", "depth-anything-v2-small", "depth-anything-v2-base", "depth-anything-v2-large")
+# Depth sources that read a renderer's (or a depth camera's) metric depth, not the RGB image.
+RENDERER_DEPTHS = ("ground-truth", "simulated")
 
 
 def list_depth_models() -> list[str]:
