@@ -27,6 +27,12 @@ recovery:
   spin_speed: 0.8
   time_allowance: 6.0
   blocked_scale: 0.05
+  # Nav2's progress checker (its defaults): a planner asking to move that has kept the robot within
+  # 0.5 m for 10 s recovers too; 0 s turns it off. Measured with and without: README "Safety layer"
+  # (bash benchmarks/eval_progress_checker.sh): better on BARN for DCLP and DWA, static and with
+  # walkers, unchanged in the VLN rooms.
+  required_movement_radius: 0.5
+  movement_time_allowance: 10.0
 # Camera-only robots (DMR1-DMR7: the virtual scan comes from their cameras): a camera pointing ahead
 # cannot see the lower part of an object within ~0.3 m (below its vertical field of view), so a tapered
 # object (a cone) reaches out further than the scan shows; the margin covers that. Measured: DCLP in

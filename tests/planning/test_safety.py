@@ -141,6 +141,25 @@ def test_recovery_backs_out_of_a_dead_end_and_hands_back():
     assert statuses[-1].recoveries >= 1
 
 
+@pytest.mark.parametrize("allowance_s", [0.0, 3.0])
+def test_the_progress_checker_recovers_a_planner_that_dithers_in_open_space(allowance_s):
+    # Nothing near: the monitor never holds the robot, but the "planner" drives back and forth
+    # (0.5 s each way), so the robot stays within the checker's radius.
+    cfg = replace(CFG, recovery=replace(CFG.recovery, movement_time_allowance=allowance_s,
+                                        required_movement_radius=0.3))
+    layer = SafetyLayer(cfg, JACKAL, LIMITS)
+    poses, statuses, hit = drive(WorldSpec(), JACKAL, lambda k: (0.3 if (k // 5) % 2 == 0 else -0.3, 0.0),
+                                 60, layer)
+    assert not hit and all(s.scale > 0.9 for s in statuses if not s.recovering)
+    started = [i for i, s in enumerate(statuses) if s.recovering]
+    if allowance_s == 0:
+        assert not started                                            # off: dithering goes on
+        return
+    assert started and 0.1 * (started[0] + 1) >= allowance_s - 1e-9  # not before the allowance
+    assert 0.1 * started[0] <= allowance_s + 0.2                      # but as soon as it is spent
+    assert np.max(np.hypot(*(poses[: started[0] + 1, :2] - poses[0, :2]).T)) < 0.3
+
+
 def test_config_per_robot_overrides_and_strict_keys(tmp_path):
     p = tmp_path / "s.yaml"
     p.write_text("collision_monitor: {footprint_margin_m: 0.1}\nrobots: {dmr3: {recovery: {backup_dist: 0.5}}}\n")

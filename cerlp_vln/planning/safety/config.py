@@ -48,6 +48,11 @@ class Recovery:
     spin_speed: float = field(default=0.8, metadata=positive())         # rad/s (capped by w_max)
     time_allowance: float = field(default=6.0, metadata=positive())     # s for backup + spin together
     blocked_scale: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})   # below: "held at zero"
+    # Nav2's SimpleProgressChecker: a planner that keeps asking to move but has not taken the robot
+    # required_movement_radius (m) from where it was within movement_time_allowance (s) also recovers,
+    # as a planner dithering in place is never "held at zero". 0 s: off.
+    required_movement_radius: float = field(default=0.5, metadata=positive())
+    movement_time_allowance: float = field(default=10.0, metadata=non_negative())
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,7 @@ class SafetyLayer:
         px, py = scan_points(scan)
         mon = self.cfg.collision_monitor
         rec = self.recovery
+        rec.advance_odometry(velocity, dt_s)
         if rec.active:
             raw = rec.command(time_s, velocity, dt_s, scan, self.limits.w_max)
             res = check_command(raw, px, py, self.body, mon, zones=False)
@@ -80,7 +81,8 @@ class SafetyLayer:
         smoothed = smooth(cmd, velocity, self.limits, dt_s, self.cfg.velocity_smoother)
         res = check_command(smoothed, px, py, self.body, mon)
         wanted = abs(smoothed[0]) > MOVING or abs(smoothed[1]) > MOVING
-        if rec.observe(time_s, wanted, res.scale):
+        asked = abs(cmd[0]) > MOVING or abs(cmd[1]) > MOVING
+        if rec.observe(time_s, wanted, res.scale) | rec.stalled(time_s, asked):   # both keep their clocks
             rec.start(time_s)
         return self._result(smoothed, res, res.action, False, False)
 

@@ -4,7 +4,9 @@ After ``recovery_after_s`` in which the planner asked to move and the monitor le
 ``blocked_scale`` of it through, the robot backs up ``backup_dist`` (as far as the monitor
 allows: reversing checks the rear), then turns in place toward the most open direction of
 the scan, all within ``time_allowance``; then the planner drives again and the caller is told
-(``finished``), so the high level can choose another goal.
+(``finished``), so the high level can choose another goal. With ``movement_time_allowance`` > 0
+it also recovers when the planner asks to move and the robot, on odometry, stays within
+``required_movement_radius`` for that long (Nav2's progress checker).
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ class RecoveryBehaviour:
         self.turn_left_rad = 0.0
         self.finished = False        # set on the tick a recovery ends
         self.count = 0
+        self.odom = np.zeros(3)      # x, y, yaw (m, m, rad) dead-reckoned from the measured velocity
+        self.anchor_xy = np.zeros(2)   # the progress checker's: where the robot last made progress
+        self.anchor_s: float | None = None
 
     @property
     def active(self) -> bool:
@@ -58,9 +63,27 @@ class RecoveryBehaviour:
             self.blocked_since_s = time_s
         return time_s - self.blocked_since_s >= self.cfg.recovery_after_s
 
+    def advance_odometry(self, velocity: tuple[float, float], dt_s: float) -> None:
+        v, w = float(velocity[0]), float(velocity[1])
+        x, y, yaw = self.odom
+        self.odom = np.array([x + v * math.cos(yaw) * dt_s, y + v * math.sin(yaw) * dt_s, yaw + w * dt_s])
+
+    def stalled(self, time_s: float, asked: bool) -> bool:
+        """Whether the planner ``asked`` to move now, and the robot has stayed within
+        ``required_movement_radius`` for ``movement_time_allowance`` (never when that is 0). A
+        dithering planner asks for zero now and then, so only moving on clears it."""
+        if self.cfg.movement_time_allowance <= 0:
+            return False
+        moved = float(np.hypot(*(self.odom[:2] - self.anchor_xy)))
+        if self.anchor_s is None or moved > self.cfg.required_movement_radius:
+            self.anchor_xy, self.anchor_s = self.odom[:2].copy(), time_s
+            return False
+        return asked and time_s - self.anchor_s >= self.cfg.movement_time_allowance
+
     def start(self, time_s: float) -> None:
         self.phase, self.started_s, self.backed_m, self.count = "backup", time_s, 0.0, self.count + 1
         self.blocked_since_s = None
+        self.anchor_s = None         # progress is judged afresh after a recovery
 
     def command(self, time_s: float, velocity: tuple[float, float], dt_s: float, scan: Scan,
                 w_max: float) -> tuple[float, float]:

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The safety layer's progress checker (Nav2's: recover when the robot has not moved 0.5 m in 10 s
+# while the planner asks to move), with and without: BARN 250 worlds x 1 (Jackal, v_max 0.5, safety
+# on), static and with 3 yielding walkers, DCLP v2 and DWA; VLN rooms 0-99 (DMR1, oracle, default).
+# Results go to benchmarks/results/progress_checker/. Run on a quiet machine: about 40 min on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BIN=${BIN:-.venv/bin/cerlp-vln}
+OUT=benchmarks/results/progress_checker
+BARN=${BARN:-../shared/barn}
+mkdir -p "$OUT"
+# "noprog": the shipped safety config with the checker off (movement_time_allowance 0).
+sed 's/^  movement_time_allowance: .*/  movement_time_allowance: 0.0/' configs/safety/default.yaml > "$OUT/safety_noprog.yaml"
+V2="--planner-set weights=benchmarks/results/dclp_v2/policy.pt"
+WALKERS="--pedestrians 3 --pedestrian-behaviour yielding"
+for prog in noprog prog10; do
+  cfg=$([ $prog = prog10 ] && echo default || echo "$OUT/safety_noprog.yaml")
+  common=(eval barn --barn-dir "$BARN" --runs 1 --workers 2 --seed 0 --safety on --safety-config "$cfg")
+  $BIN "${common[@]}" --planner dclp $V2 --json "$OUT/barn250_dclp_v2_safety_$prog.json"
+  $BIN "${common[@]}" --planner dclp $V2 $WALKERS --json "$OUT/barn250_ped3_dclp_v2_safety_$prog.json"
+  $BIN "${common[@]}" --planner dwa --json "$OUT/barn250_dwa_safety_$prog.json"
+  $BIN "${common[@]}" --planner dwa --planner-set global_path.clear_free=true $WALKERS \
+    --json "$OUT/barn250_ped3_dwa_clear_safety_$prog.json"
+  $BIN eval vln --episodes 100 --seed 0 --workers 2 --safety-config "$cfg" --json "$OUT/vln100_dmr1_dclp_$prog.json"
+done
