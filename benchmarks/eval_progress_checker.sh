@@ -2,7 +2,7 @@
 # The safety layer's progress checker (Nav2's: recover when the robot has not moved 0.5 m in 10 s
 # while the planner asks to move), with and without: BARN 250 worlds x 1 (Jackal, v_max 0.5, safety
 # on), static and with 3 yielding walkers, DCLP v2 and DWA; VLN rooms 0-99 (DMR1, oracle, default).
-# Results go to benchmarks/results/progress_checker/. Run on a quiet machine: about 40 min on 2 cores.
+# Results go to benchmarks/results/progress_checker/. Run on a quiet machine: about 45 min on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin/cerlp-vln}
@@ -23,3 +23,10 @@ for prog in noprog prog10; do
     --json "$OUT/barn250_ped3_dwa_clear_safety_$prog.json"
   $BIN eval vln --episodes 100 --seed 0 --workers 2 --safety-config "$cfg" --json "$OUT/vln100_dmr1_dclp_$prog.json"
 done
+# With the checker (as shipped): the shipped DCLP weights, DWA as shipped, and seed 1 of the walker runs.
+common=(eval barn --barn-dir "$BARN" --runs 1 --workers 2 --safety on)
+$BIN "${common[@]}" --seed 0 --planner dclp $WALKERS --json "$OUT/barn250_ped3_dclp_shipped_safety_prog10.json"
+$BIN "${common[@]}" --seed 0 --planner dwa $WALKERS --json "$OUT/barn250_ped3_dwa_safety_prog10.json"
+$BIN "${common[@]}" --seed 1 --planner dclp $V2 $WALKERS --json "$OUT/barn250_ped3_seed1_dclp_v2_safety_prog10.json"
+$BIN "${common[@]}" --seed 1 --planner dwa --planner-set global_path.clear_free=true $WALKERS \
+  --json "$OUT/barn250_ped3_seed1_dwa_clear_safety_prog10.json"
