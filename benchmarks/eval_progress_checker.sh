@@ -22,6 +22,8 @@ for prog in noprog prog10; do
   $BIN "${common[@]}" --planner dwa --planner-set global_path.clear_free=true $WALKERS \
     --json "$OUT/barn250_ped3_dwa_clear_safety_$prog.json"
   $BIN eval vln --episodes 100 --seed 0 --workers 2 --safety-config "$cfg" --json "$OUT/vln100_dmr1_dclp_$prog.json"
+  $BIN eval vln --episodes 30 --seed 0 --workers 2 --safety-config "$cfg" \
+    --robot dmr2 --robot dmr3 --robot dmr4 --robot dmr5 --robot dmr6 --robot dmr7 --json "$OUT/vln30_dmr2-7_$prog.json"
 done
 # With the checker (as shipped): the shipped DCLP weights, DWA as shipped, and seed 1 of the walker runs.
 common=(eval barn --barn-dir "$BARN" --runs 1 --workers 2 --safety on)

@@ -30,7 +30,7 @@ recovery:
   # Nav2's progress checker (its defaults): a planner asking to move that has kept the robot within
   # 0.5 m for 10 s recovers too; 0 s turns it off. Measured with and without: README "Safety layer"
   # (bash benchmarks/eval_progress_checker.sh): better on BARN for DCLP and DWA, static and with
-  # walkers, unchanged in the VLN rooms.
+  # walkers; in the VLN rooms unchanged with DMR1, better with the other bodies.
   required_movement_radius: 0.5
   movement_time_allowance: 10.0
 # Camera-only robots (DMR1-DMR7: the virtual scan comes from their cameras): a camera pointing ahead
