@@ -46,9 +46,8 @@ class RecoveryBehaviour:
         self.turn_left_rad = 0.0
         self.finished = False        # set on the tick a recovery ends
         self.count = 0
-        self.odom = np.zeros(3)      # x, y, yaw (m, m, rad) dead-reckoned from the measured velocity
-        self.anchor_xy = np.zeros(2)   # the progress checker's: where the robot last made progress
-        self.anchor_s: float | None = None
+        self.odom = (0.0, 0.0, 0.0)  # x, y, yaw (m, m, rad) dead-reckoned from the measured velocity
+        self.anchor: tuple[float, float, float] | None = None   # x, y (m), time (s) of the last progress
 
     @property
     def active(self) -> bool:
@@ -66,7 +65,7 @@ class RecoveryBehaviour:
     def advance_odometry(self, velocity: tuple[float, float], dt_s: float) -> None:
         v, w = float(velocity[0]), float(velocity[1])
         x, y, yaw = self.odom
-        self.odom = np.array([x + v * math.cos(yaw) * dt_s, y + v * math.sin(yaw) * dt_s, yaw + w * dt_s])
+        self.odom = (x + v * math.cos(yaw) * dt_s, y + v * math.sin(yaw) * dt_s, yaw + w * dt_s)
 
     def stalled(self, time_s: float, asked: bool) -> bool:
         """Whether the planner ``asked`` to move now, and the robot has stayed within
@@ -74,16 +73,17 @@ class RecoveryBehaviour:
         dithering planner asks for zero now and then, so only moving on clears it."""
         if self.cfg.movement_time_allowance <= 0:
             return False
-        moved = float(np.hypot(*(self.odom[:2] - self.anchor_xy)))
-        if self.anchor_s is None or moved > self.cfg.required_movement_radius:
-            self.anchor_xy, self.anchor_s = self.odom[:2].copy(), time_s
+        x, y, _ = self.odom
+        a = self.anchor
+        if a is None or math.hypot(x - a[0], y - a[1]) > self.cfg.required_movement_radius:
+            self.anchor = (x, y, time_s)
             return False
-        return asked and time_s - self.anchor_s >= self.cfg.movement_time_allowance
+        return asked and time_s - a[2] >= self.cfg.movement_time_allowance
 
     def start(self, time_s: float) -> None:
         self.phase, self.started_s, self.backed_m, self.count = "backup", time_s, 0.0, self.count + 1
         self.blocked_since_s = None
-        self.anchor_s = None         # progress is judged afresh after a recovery
+        self.anchor = None           # progress is judged afresh after a recovery
 
     def command(self, time_s: float, velocity: tuple[float, float], dt_s: float, scan: Scan,
                 w_max: float) -> tuple[float, float]:
