@@ -108,6 +108,7 @@ class Navigator:
         self._next_decision_s = -math.inf
         self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
         self._approach_until_s: float | None = None  # driving on after the stop rule fired (stop.approach_m)
+        self._hold = False      # the last decision said stand still (stop.hold_m)
 
     def reset(self) -> None:
         self.planner.reset()
@@ -115,6 +116,7 @@ class Navigator:
         self.path_world = None
         self.reached = False
         self._approach_until_s = None
+        self._hold = False
         self._vln = False
         self._next_decision_s = -math.inf
         if self.high_level is not None:
@@ -129,6 +131,7 @@ class Navigator:
         self.reached = False
         self._vln = False
         self._approach_until_s = None
+        self._hold = False
 
     def set_instruction(self, instruction: str):
         """VLN mode: a new instruction (needs a high-level planner)."""
@@ -140,6 +143,7 @@ class Navigator:
         self._vln = True
         self._next_decision_s = -math.inf
         self._approach_until_s = None
+        self._hold = False
         return self.high_level.set_instruction(instruction)
 
     def set_camera_intrinsics(self, name: str, intrinsics) -> None:
@@ -241,6 +245,7 @@ class Navigator:
                 hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan)
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
                 self.path_world = hl_step.path_world
+                self._hold = hl_step.hold
                 if self.path_world is None:
                     self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
                 self.reached = hl_step.reached and not self._start_approach(inp, scan)
@@ -257,6 +262,8 @@ class Navigator:
             status = "no goal"
         elif self.reached:
             status = "reached"
+        elif self._hold and self._vln:
+            status = "holding"      # the stop rule confirms a target within reach: stand
         else:
             goal_base = se2_to_base(inp.pose_world, self.goal_world)
             if not self._vln and float(np.hypot(*goal_base)) < self.goal_tolerance_m:
@@ -276,7 +283,7 @@ class Navigator:
                     cmd, safety = self._safe(cmd, scan, inp)
                     timings["safety"] = (time.perf_counter() - t4) * 1e3
                     status = "recovering" if safety.recovering else status
-        if status in ("no goal", "reached") and self.safety is not None:
+        if status in ("no goal", "reached", "holding") and self.safety is not None:
             self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety)

@@ -100,6 +100,7 @@ def describe_vln_config(name_or_path: str | Path, cfg: VlnConfig) -> str:
     extras += [f"center margin {cfg.rules.center_margin:g}"] if cfg.rules.center_margin > 0 else []
     extras += [f"turn on the spot to goals beyond {cfg.rotate_to_goal_deg:g} deg"] if cfg.rotate_to_goal_deg > 0 else []
     extras += [f"stop within {cfg.stop.max_depth_m:g} m"] if cfg.stop.max_depth_m is not None else []
+    extras += [f"stand while the stop confirms within {cfg.stop.hold_m:g} m"] if cfg.stop.hold_m is not None else []
     extras += [f"approach up to {cfg.stop.approach_m:g} m after the stop"] if cfg.stop.approach_m > 0 else []
     paper = cfg.policy == "paper" and not extras
     return (f"vln config {name_or_path} ({path}): policy {cfg.policy}"

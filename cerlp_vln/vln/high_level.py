@@ -39,6 +39,7 @@ class HighLevelStep:
     views: dict[str, RegionScores] = field(default_factory=dict)   # camera -> scores (explore)
     path_world: np.ndarray | None = None    # (k, 2) path to the goal (rule "frontier")
     frontiers: tuple = ()                   # mapping.frontiers.Frontier, reachable ones
+    hold: bool = False                      # stand still until the next decision (stop.hold_m)
 
 
 class HighLevelPlanner:
@@ -104,14 +105,24 @@ class HighLevelPlanner:
         if self.memory is not None:
             self.memory.observe(scan, pose_world)
 
-    def center_range_m(self, scan: Scan | None) -> float | None:
-        """Median scan range over the configured camera's center wedge (None without a scan)."""
+    def center_range_m(self, scan: Scan | None, reduce=np.median) -> float | None:
+        """Scan range over the configured camera's center wedge, its median by default (None
+        without a scan)."""
         if scan is None:
             return None
         e = self._center_wedge.edges_rad
         off = wrap_angle(scan.grid.angles() - 0.5 * (e[1] + e[2]))
         r = scan.ranges[np.abs(off) <= 0.5 * abs(wrap_angle(e[1] - e[2]))]
-        return float(np.median(r)) if r.size else None
+        return float(reduce(r)) if r.size else None
+
+    def _holds(self, reached: bool, scan: Scan | None) -> bool:
+        """``stop.hold_m`` (ours): the stop rule is counting and something in the center region is
+        within ``hold_m``: stand while it confirms instead of driving on for k - 1 more decisions."""
+        hold_m = self.cfg.stop.hold_m
+        if hold_m is None or reached or self.stop_rule.count == 0:
+            return False
+        near = self.center_range_m(scan, np.min)
+        return near is not None and near <= hold_m
 
     def step(self, rgb: np.ndarray, pose_world: np.ndarray, segmentation: np.ndarray | None = None,
              scan: Scan | None = None) -> HighLevelStep:
@@ -136,22 +147,28 @@ class HighLevelPlanner:
         front = views[self.camera.name]
         cmd = self.policy.decide(front.scores, self.headings_rad)
         reached = self.stop_rule.update(cmd, self.center_range_m(scan) if self.cfg.stop.max_depth_m else None)
+        if self.memory is not None and scan is not None:
+            self._remember(views, pose_world, scan)
         if self.memory is None or cmd.rule != "explore":
             # The paper's decision, exactly, whenever its rules see the target (S_max > s_turn).
-            return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, front, self.cfg.policy, views)
+            return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, front, self.cfg.policy, views,
+                                 hold=self._holds(reached, scan))
         return self._explore(cmd, views, pose_world, scan, reached)
+
+    def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan) -> None:
+        """Every decision, whatever decides it: every camera's scores into the value map (VLFM
+        writes each step; a sighting the front camera's rules acted on is then not forgotten)."""
+        if self.memory.grid is None:
+            self.memory.observe(scan, pose_world)
+        for name, sc in views.items():
+            self.memory.write_scores(name, sc.scores, pose_world, scan)
 
     def _explore(self, cmd: HighLevelCommand, views: dict[str, RegionScores], pose_world: np.ndarray,
                  scan: Scan | None, reached: bool) -> HighLevelStep:
         mem = self.memory
-        if mem.grid is None:
-            if scan is None:   # no map without a scan (a bare image stream): the paper's step
-                return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, views[self.camera.name],
-                                     self.cfg.policy, views)
-            mem.observe(scan, pose_world)
-        for name, sc in views.items():
-            if scan is not None:
-                mem.write_scores(name, sc.scores, pose_world, scan)
+        if mem.grid is None:   # no map without a scan (a bare image stream): the paper's step
+            return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, views[self.camera.name],
+                                 self.cfg.policy, views)
         front = views[self.camera.name]
         if mem.cfg.side_cameras:
             sides = [(views[n].scores.max(), n) for n in views if n != self.camera.name]

@@ -90,8 +90,8 @@ def test_run_rejects_what_the_rooms_cannot_hold(capsys):
 
 @pytest.mark.slow
 def test_explore_episode_logs_its_maps_and_rescores_to_the_same_decisions(tmp_path, capsys):
-    # Room seed 7, DMR1, the explore policy: 25 s of simulated time hold frontier decisions (the map
-    # is rebuilt from the logged scans) and, in most rooms, the paper's near the target.
+    # Room seed 7, DMR1, the explore policy: frontier decisions (the map is rebuilt from the logged
+    # scans), then the paper's near the chair and the stop (8 decisions since stop.hold_m).
     rc = main(["run", "find a chair", "--scene", "7", "--robot", "dmr1", "--scorer", "oracle", "--planner", "dwa",
                "--vln-config", "explore", "--max-time", "25", "--out", str(tmp_path), "--json"])
     assert rc == 0
@@ -106,7 +106,7 @@ def test_explore_episode_logs_its_maps_and_rescores_to_the_same_decisions(tmp_pa
     # (3 m straight ahead where explore chose a frontier) would not.
     assert main(["replay", log, "--rescore", "--json"]) == 0
     same = json.loads(capsys.readouterr().out)
-    assert same["decisions"] >= 10 and same["changed"] == 0
+    assert same["decisions"] >= 6 and same["changed"] == 0
     assert main(["replay", log, "--rescore", "--json", "--vln-config", "paper"]) == 0
     assert json.loads(capsys.readouterr().out)["changed"] >= 1
 
@@ -133,7 +133,7 @@ def test_quick_start_scene_succeeds_with_a_lean_log_and_a_picture(tmp_path, caps
     assert mb_per_s <= 0.3, f"lean log: {mb_per_s:.3f} MB per simulated second"
     assert main(["replay", str(log), "--rescore", "--json"]) == 0
     same = json.loads(capsys.readouterr().out)
-    assert same["decisions"] >= 10 and same["changed"] == 0
+    assert same["decisions"] >= 6 and same["changed"] == 0
 
     # The picture `run` wrote is the one the log alone redraws; on it, the path where the robot was.
     assert out["picture"] == str(log.with_suffix(".png"))

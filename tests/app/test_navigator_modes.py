@@ -122,3 +122,38 @@ def test_the_paper_stops_where_the_rule_fires_and_approach_drives_on_to_the_targ
     nav, emb = _stopping_nav(1.0)                # room to spare: it drives approach_m on
     t, x = _drive(nav, emb, 3.0, 120)
     assert t is not None and abs(x - 1.0) <= 0.1
+
+
+def test_hold_stands_while_the_stop_rule_confirms_a_target_within_reach():
+    """``stop.hold_m``: the sofa fills the front camera from the first decision (the stop rule
+    counts 1, 2, 3 at t = 0, 1, 2 s). Within hold_m the robot stands until the rule fires; farther,
+    it drives on towards the target as the paper does."""
+    emb = load_embodiment("dmr1")
+
+    def drive(wall_x: float, hold_m: str):
+        cfg = load_vln_config("explore", ["scorer=oracle", f"stop.hold_m={hold_m}"])
+        hl = HighLevelPlanner(cfg, emb.cameras[0], make_scorer("oracle", segment_classes={1: "sofa"}),
+                              cameras=emb.cameras, body_width_m=emb.body.width)
+        nav = Navigator(emb, make_planner("dwa", overrides=["global_path.enabled=false"]), None, None, hl, 1.0, 0.1)
+        nav.set_instruction("find a sofa")
+        pose, statuses = np.zeros(3), []
+        for t in range(40):
+            depth, seg = {}, {}
+            for c in emb.cameras:
+                h, w = c.intrinsics.height, c.intrinsics.width
+                depth[c.name] = np.full((h, w), wall_x - pose[0] - c.mount.x if c.name == "front" else 8.0, np.float32)
+                seg[c.name] = np.full((h, w), 1 if c.name == "front" else -1, np.int32)
+            out = nav.tick(TickInput(t * 0.1, pose.copy(), out.cmd if t else (0.0, 0.0), depth_m=depth,
+                                     segmentation=seg))
+            statuses.append(out.status)
+            if out.reached:
+                return t, pose[0], statuses
+            pose[0] += out.cmd[0] * 0.1
+        return None, pose[0], statuses
+
+    t, x, statuses = drive(0.7, "0.8")
+    assert t == 20 and x == 0.0 and statuses[:20] == ["holding"] * 20
+    t, x, statuses = drive(0.7, "null")          # the paper: the same stop, the robot moving meanwhile
+    assert t == 20 and abs(x) > 0.05 and "holding" not in statuses
+    t, x, statuses = drive(3.0, "0.8")           # beyond hold_m: it drives on as the paper does
+    assert t == 20 and x > 0.3 and "holding" not in statuses
