@@ -105,7 +105,9 @@ def object_distances(world: WorldSpec, pose_world: np.ndarray) -> tuple[np.ndarr
 def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: EpisodeConfig) -> str:
     d, bearing = object_distances(world, pose_world)
     labels = np.asarray(world.labels)
-    ok = (labels == target) & (d <= cfg.reach_m) & (np.abs(bearing) <= math.radians(cfg.facing_deg))
+    # Inside the object's footprint (a short robot under a table) the object is all around: no
+    # facing to judge (the nearest point is the robot's own position, its bearing meaningless).
+    ok = (labels == target) & ((d <= 0.0) | ((d <= cfg.reach_m) & (np.abs(bearing) <= math.radians(cfg.facing_deg))))
     return "reached" if ok.any() else "wrong_object"
 
 

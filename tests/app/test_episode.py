@@ -26,6 +26,9 @@ def test_judge_stop_needs_the_right_class_near_and_in_front():
     assert judge_stop(world, "potted plant", np.array([1.0, 0.0, math.pi]), cfg) == "wrong_object"
     # Near the plant when the chair was asked for.
     assert judge_stop(world, "chair", np.array([1.0, 0.0, 0.0]), cfg) == "wrong_object"
+    # Under the chair (inside its footprint, as a short robot under a table), whatever the heading.
+    for yaw in (0.0, 2.0, -2.5):
+        assert judge_stop(world, "chair", np.array([0.1, 2.9, yaw]), cfg) == "reached"
     d, bearing = object_distances(world, np.array([0.0, 2.0, 0.0]))
     # The chair's box spans y 2.7..3.3: 0.7 m straight left (bearing +90 deg).
     assert d[1] == pytest.approx(0.7) and bearing[1] == pytest.approx(math.pi / 2)
