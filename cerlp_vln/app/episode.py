@@ -2,8 +2,8 @@
 ``sim/scenes.py``), a 2D world for motion and collisions, the Navigator in the loop at 10 Hz of
 simulated time, everything recorded.
 
-Outcomes: ``reached`` (the stop rule fired within ``reach_m`` of an object of the named
-class, facing it), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
+Outcomes: ``reached`` (the stop rule fired with some part of an object of the named class
+within ``reach_m`` and ``facing_deg`` of the heading: ``judge_stop``), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
 With ``pedestrians``, people of the paper's "pedestrians who suddenly appear" scenarios walk the
 room (``sim/pedestrians.py``): the 2D world collides with them and the cameras see them, at the
 same place every tick; a collision says whether it was with a person (``extra["hit"]``).
@@ -102,13 +102,40 @@ def object_distances(world: WorldSpec, pose_world: np.ndarray) -> tuple[np.ndarr
     return np.asarray(d), wrap_angle(bearing)
 
 
+def object_outline(world: WorldSpec, k: int, spacing_m: float = 0.02) -> np.ndarray:
+    """(n, 2) points along object ``k``'s outline (circles first, then boxes: WorldSpec order),
+    about ``spacing_m`` apart."""
+    nc = len(world.circles)
+    if k < nc:
+        cx, cy, r = world.circles[k]
+        t = np.linspace(0.0, 2 * math.pi, max(8, int(math.ceil(2 * math.pi * r / spacing_m))), endpoint=False)
+        return np.stack([cx + r * np.cos(t), cy + r * np.sin(t)], axis=1)
+    cx, cy, hx, hy, byaw = world.boxes[k - nc]
+    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]])
+    pts = np.concatenate([np.linspace(a, b, max(2, int(math.ceil(np.hypot(*(b - a)) / spacing_m))), endpoint=False)
+                          for a, b in zip(corners[:-1], corners[1:])])
+    c, s = math.cos(byaw), math.sin(byaw)
+    return pts @ np.array([[c, s], [-s, c]]) + (cx, cy)
+
+
 def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: EpisodeConfig) -> str:
-    d, bearing = object_distances(world, pose_world)
-    labels = np.asarray(world.labels)
-    # Inside the object's footprint (a short robot under a table) the object is all around: no
-    # facing to judge (the nearest point is the robot's own position, its bearing meaningless).
-    ok = (labels == target) & ((d <= 0.0) | ((d <= cfg.reach_m) & (np.abs(bearing) <= math.radians(cfg.facing_deg))))
-    return "reached" if ok.any() else "wrong_object"
+    """``reached`` when some part of an object of the target class lies within ``reach_m`` of the
+    drive centre and within ``facing_deg`` of the heading, or the robot stands inside its footprint
+    (a short robot under a table: the object is all around); else ``wrong_object``.
+
+    Any part, not only the nearest point: a robot 0.7 m from a long sofa and looking at it has it
+    in reach, though the sofa's nearest point may lie 50 deg to the side. The nearest part within
+    the sector lies on the outline, so the outline is what is tested."""
+    d, _ = object_distances(world, pose_world)
+    x, y, yaw = (float(v) for v in pose_world)
+    for k in np.flatnonzero(np.asarray(world.labels) == target):
+        if d[k] <= 0.0:
+            return "reached"
+        v = object_outline(world, int(k)) - (x, y)
+        bearing = wrap_angle(np.arctan2(v[:, 1], v[:, 0]) - yaw)
+        if np.any((np.hypot(v[:, 0], v[:, 1]) <= cfg.reach_m) & (np.abs(bearing) <= math.radians(cfg.facing_deg))):
+            return "reached"
+    return "wrong_object"
 
 
 def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Navigator,

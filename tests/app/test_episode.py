@@ -26,6 +26,13 @@ def test_judge_stop_needs_the_right_class_near_and_in_front():
     assert judge_stop(world, "potted plant", np.array([1.0, 0.0, math.pi]), cfg) == "wrong_object"
     # Near the plant when the chair was asked for.
     assert judge_stop(world, "chair", np.array([1.0, 0.0, 0.0]), cfg) == "wrong_object"
+    # Beside a long sofa (a box 2.0 x 0.6 m), 0.7 m from its long side, heading 50 deg off the side's
+    # normal: its nearest point lies 50 deg to the side, but the part 44 deg off is 0.70 m away.
+    sofa = WorldSpec(circles=np.zeros((0, 3)), boxes=np.array([[0.0, 0.0, 1.0, 0.3, 0.0]]), labels=("sofa",))
+    facing = np.array([-0.5, 1.0, -math.radians(40.0)])
+    assert judge_stop(sofa, "sofa", facing, cfg) == "reached"
+    assert judge_stop(sofa, "sofa", facing + (0, 0, math.radians(60)), cfg) == "wrong_object"   # looking away
+    assert judge_stop(sofa, "sofa", facing + (0, 0.5, 0), cfg) == "wrong_object"               # 1.2 m off
     # Under the chair (inside its footprint, as a short robot under a table), whatever the heading.
     for yaw in (0.0, 2.0, -2.5):
         assert judge_stop(world, "chair", np.array([0.1, 2.9, yaw]), cfg) == "reached"
