@@ -1,8 +1,9 @@
 """YAML -> frozen dataclasses, strictly: unknown keys, missing fields and bad values are
 errors that name the file and the dotted key.
 
-A dataclass field may carry ``metadata={"min": x, "max": y, "exclusive_min": bool}``; nested
-dataclass fields are built recursively, ``tuple[...]`` of dataclasses from YAML lists.
+A dataclass field may carry ``metadata={"min": x, "max": y, "exclusive_min": bool}`` or
+``{"choices": (...)}``; nested dataclass fields are built recursively, ``tuple[...]`` of
+dataclasses from YAML lists.
 """
 
 from __future__ import annotations
@@ -246,6 +247,9 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
 
 
 def _check_range(f: dataclasses.Field, value: Any, source: str, key: str) -> None:
+    choices = f.metadata.get("choices")
+    if choices is not None and value not in choices:
+        raise ConfigError(source, key, f"must be one of {', '.join(map(str, choices))}, got {value!r}")
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         return
     lo, hi = f.metadata.get("min"), f.metadata.get("max")

@@ -86,19 +86,27 @@ def frontier_cells(grid: OccupancyGrid) -> np.ndarray:
     return grid.free() & near_unknown & ~unknown
 
 
-def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: float,
-                   cfg: FrontierConfig = FrontierConfig()) -> tuple[list[Frontier], np.ndarray]:
-    """Reachable frontier clusters no narrower than the body, nearest (by path) first, and the
-    traversal cost grid they were judged on."""
-    from scipy import ndimage
+def reachability(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: float,
+                 cfg: FrontierConfig = FrontierConfig()) -> tuple[np.ndarray, np.ndarray]:
+    """The traversal cost grid for the body and the path cost from the robot to every cell on it
+    (inf where unreachable, everywhere when the robot is off the grid)."""
     cost = traversal_cost(grid, 0.5 * body_width_m, cfg, robot_xy)
     start = grid.cell(robot_xy)
     if not grid.inside(start):
-        return [], cost
+        return cost, np.full(grid.shape, np.inf)
+    return cost, cost_to_go(np.where(np.isfinite(cost), cost, np.inf), start, grid.resolution_m)
+
+
+def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: float,
+                   cfg: FrontierConfig = FrontierConfig(),
+                   reach: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[list[Frontier], np.ndarray]:
+    """Reachable frontier clusters no narrower than the body, nearest (by path) first, and the
+    traversal cost grid they were judged on (``reach``: ``reachability``'s, when already computed)."""
+    from scipy import ndimage
+    cost, dist = reach if reach is not None else reachability(grid, robot_xy, body_width_m, cfg)
     labels, n = ndimage.label(frontier_cells(grid), structure=np.ones((3, 3), dtype=bool))
     if n == 0:
         return [], cost
-    dist = cost_to_go(np.where(np.isfinite(cost), cost, np.inf), start, grid.resolution_m)
     res = grid.resolution_m
     out = []
     for lab, sl in enumerate(ndimage.find_objects(labels), start=1):

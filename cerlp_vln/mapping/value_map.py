@@ -32,6 +32,7 @@ class CameraWedges:
 @dataclass(frozen=True)
 class ValueMapConfig:
     max_range_m: float = field(default=6.0, metadata=positive())   # scores are not written farther than this
+    inspect_m: float = field(default=1.0, metadata=positive())     # a cell some camera saw from this near is inspected
 
 
 class ValueMap:
@@ -42,6 +43,7 @@ class ValueMap:
         self.cfg = cfg
         self.value = np.zeros(grid.shape)
         self.confidence = np.zeros(grid.shape)
+        self.inspected = np.zeros(grid.shape, dtype=bool)   # seen by some camera from within inspect_m
         self._view_key, self._view_scan, self._view_cache = None, None, None
 
     def update(self, scores: np.ndarray, wedges: CameraWedges, pose_world: np.ndarray, scan: Scan) -> None:
@@ -49,10 +51,11 @@ class ValueMap:
         view = self._view(pose_world, scan)
         if view is None:
             return
-        (j0, j1, i0, i1), bearing, visible = view
+        (j0, j1, i0, i1), bearing, visible, dist = view
         off_axis = _wrap(bearing - wedges.axis_yaw_rad)
         e = _wrap(wedges.edges_rad - wedges.axis_yaw_rad)          # relative to the axis, decreasing
         in_fov = visible & (off_axis <= e[0]) & (off_axis >= e[3])
+        self.inspected[j0:j1, i0:i1] |= in_fov & (dist <= self.cfg.inspect_m)
         region = np.where(off_axis > e[1], 0, np.where(off_axis > e[2], 1, 2))
         new_v = np.asarray(scores, dtype=float)[region]
         new_c = np.where(in_fov, np.cos(off_axis) ** 2, 0.0)
@@ -64,8 +67,8 @@ class ValueMap:
         c_old[upd] = (c_old[upd] ** 2 + new_c[upd] ** 2) / total[upd]
 
     def _view(self, pose_world: np.ndarray, scan: Scan):
-        """The window of cells around the robot, each cell's bearing (base frame) and whether the scan
-        saw that far: the same for every camera of one decision, so computed once per pose and scan."""
+        """The window of cells around the robot, each cell's bearing (base frame), whether the scan
+        saw that far and its distance from the robot: the same for every camera of one decision, so computed once per pose and scan."""
         key = tuple(float(v) for v in pose_world)
         if self._view_scan is scan and self._view_key == key:
             return self._view_cache
@@ -87,7 +90,7 @@ class ValueMap:
             k = scan.grid.bin_index(bearing)
             seen_m = np.where(k >= 0, scan.ranges[np.clip(k, 0, None)].astype(float), 0.0)
             visible = (dist <= np.minimum(seen_m + res, self.cfg.max_range_m)) & (dist > 0)
-            view = ((j0, j1, i0, i1), bearing, visible)
+            view = ((j0, j1, i0, i1), bearing, visible, dist)
         self._view_key, self._view_scan, self._view_cache = key, scan, view
         return view
 

@@ -8,11 +8,14 @@ The paper leaves search open ("otherwise d_cmd = 3 m straight ahead"). Here, as 
    the paper's, unchanged (and the stop rule is the paper's, on the same scores);
 2. else, when another camera (DMR1 has three) sees the target above s_turn, head for that
    region with the paper's distance rules (rule ``side``);
-3. else, the goal is the reachable frontier of largest ``value_weight * value - distance_weight
+3. else, for ``recall_decisions`` decisions after the last sighting, its goal (rule ``recall``);
+4. else, the goal is the reachable frontier of largest ``value_weight * value - distance_weight
    * path_m`` (value: the value map's best cell on the frontier), reached along an A* path on
    the occupancy grid inflated by half the body width (rule ``frontier``); the navigator hands
-   the local planner a point ``lookahead_m`` along that path, refreshed every tick;
-4. with no reachable frontier left, the paper's exploring step (rule ``explore``).
+   the local planner a point ``lookahead_m`` along that path, refreshed every tick; with
+   ``candidates.min_value`` > 0, the value map's candidates (``mapping/candidates.py``: surfaces of
+   some value no camera has seen from close by) compete on the same utility (rule ``inspect``);
+5. with no reachable frontier left, the paper's exploring step (rule ``explore``).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ import numpy as np
 
 from cerlp_vln.embodiment import Camera
 from cerlp_vln.geometry import se2_to_base
-from cerlp_vln.mapping.frontiers import Frontier, FrontierConfig, find_frontiers, plan_path
+from cerlp_vln.mapping.candidates import CandidateConfig, find_candidates
+from cerlp_vln.mapping.frontiers import Frontier, FrontierConfig, find_frontiers, plan_path, reachability
 from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
 from cerlp_vln.mapping.value_map import CameraWedges, ValueMap, ValueMapConfig
 from cerlp_vln.scan import Scan
@@ -40,8 +44,13 @@ class ExploreConfig:
     min_goal_m: float = field(default=0.6, metadata={"min": 0.0})         # nearer frontiers count as visited
     lookahead_m: float = field(default=1.0, metadata={"min": 0.0, "exclusive_min": True})
     side_cameras: bool = True       # head for a side camera's sighting above s_turn
+    # Keep heading for the last sighting's goal for up to this many decisions in which no camera sees
+    # the target (0 = off): turning towards a side camera's sighting takes the target out of that
+    # camera before the front one has it, and a frontier decision in between turns the robot back.
+    recall_decisions: int = field(default=0, metadata={"min": 0})
     occupancy: OccupancyConfig = OccupancyConfig()
     frontiers: FrontierConfig = FrontierConfig()
+    candidates: CandidateConfig = CandidateConfig()   # places of some value not yet seen from close by
     value: ValueMapConfig = ValueMapConfig()
 
 
@@ -72,7 +81,7 @@ class ExploreChoice:
 
     command: HighLevelCommand
     goal_world: np.ndarray
-    path_world: np.ndarray | None      # (k, 2) A* path to the frontier (rule "frontier" only)
+    path_world: np.ndarray | None      # (k, 2) A* path to the goal (rules "frontier", "inspect")
     frontiers: tuple[Frontier, ...]
 
 
@@ -89,10 +98,31 @@ class EpisodeMemory:
         self.grid: OccupancyGrid | None = None
         self.values: ValueMap | None = None
         self._mask: np.ndarray | None = None
+        self._sighting: np.ndarray | None = None   # world goal of the last decision that saw the target
+        self._unseen = 0                           # decisions since, in which nothing saw it
 
     def reset(self) -> None:
         self.grid = None
         self.values = None
+        self._sighting, self._unseen = None, 0
+
+    def sighted(self, goal_world: np.ndarray) -> None:
+        """A decision saw the target (the paper's rules or a side camera) and set this goal."""
+        self._sighting, self._unseen = np.asarray(goal_world, dtype=float).copy(), 0
+
+    def recall(self, pose_world: np.ndarray, front: HighLevelCommand) -> HighLevelCommand | None:
+        """Nothing sees the target now: the last sighting's goal while ``recall_decisions`` allows
+        and the robot is not there yet (rule ``recall``), else None."""
+        if self._sighting is None:
+            return None
+        self._unseen += 1
+        goal_base = se2_to_base(np.asarray(pose_world, dtype=float), self._sighting)
+        d = float(np.hypot(*goal_base))
+        if self._unseen > self.cfg.recall_decisions or d < self.cfg.min_goal_m:
+            self._sighting = None
+            return None
+        return HighLevelCommand(math.atan2(goal_base[1], goal_base[0]), d, front.s_max, front.best_region,
+                                front.scores, "recall")
 
     def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
         """Ray cast one fused scan (every tick); the first one centres the grid on the robot."""
@@ -110,22 +140,25 @@ class EpisodeMemory:
     def choose(self, pose_world: np.ndarray, front: HighLevelCommand, rules: RulesConfig) -> ExploreChoice:
         """The frontier decision (step 3), or the paper's exploring step when none is left."""
         xy = np.asarray(pose_world, dtype=float)[:2]
-        frontiers, cost = find_frontiers(self.grid, xy, self.body_width_m, self.cfg.frontiers)
-        best, best_u = None, -math.inf
-        for f in frontiers:
-            if f.path_m < self.cfg.min_goal_m:
+        cost, dist = reach = reachability(self.grid, xy, self.body_width_m, self.cfg.frontiers)
+        frontiers, _ = find_frontiers(self.grid, xy, self.body_width_m, self.cfg.frontiers, reach)
+        goals = [(f, float(self.values.value[f.cells[:, 1], f.cells[:, 0]].max()), "frontier") for f in frontiers]
+        goals += [(c, c.value, "inspect") for c in find_candidates(self.grid, self.values.value, self.values.inspected,
+                                                                  dist, self.cfg.candidates)]
+        best, best_u, rule = None, -math.inf, "frontier"
+        for g, value, kind in goals:
+            if g.path_m < self.cfg.min_goal_m:
                 continue
-            value = float(self.values.value[f.cells[:, 1], f.cells[:, 0]].max())
-            u = self.cfg.value_weight * value - self.cfg.distance_weight * f.path_m
+            u = self.cfg.value_weight * value - self.cfg.distance_weight * g.path_m
             if u > best_u:
-                best, best_u = f, u
+                best, best_u, rule = g, u, kind
         path = None if best is None else plan_path(self.grid, cost, xy, best.goal_xy)
         if path is None:
             cmd = paper_command(np.asarray(front.scores), np.zeros(3), rules)   # straight ahead
             return ExploreChoice(cmd, cmd.goal_world(pose_world), None, tuple(frontiers))
         goal_base = se2_to_base(np.asarray(pose_world, dtype=float), best.goal_xy)
         cmd = HighLevelCommand(math.atan2(goal_base[1], goal_base[0]), float(np.hypot(*goal_base)), front.s_max,
-                               front.best_region, front.scores, "frontier")
+                               front.best_region, front.scores, rule)
         return ExploreChoice(cmd, best.goal_xy.copy(), path, tuple(frontiers))
 
 

@@ -37,7 +37,7 @@ class HighLevelStep:
     scores: RegionScores     # the front (configured) camera's
     policy: str
     views: dict[str, RegionScores] = field(default_factory=dict)   # camera -> scores (explore)
-    path_world: np.ndarray | None = None    # (k, 2) path to the goal (rule "frontier")
+    path_world: np.ndarray | None = None    # (k, 2) path to the goal (rules "frontier", "inspect")
     frontiers: tuple = ()                   # mapping.frontiers.Frontier, reachable ones
     hold: bool = False                      # stand still until the next decision (stop.hold_m)
 
@@ -97,7 +97,7 @@ class HighLevelPlanner:
         from cerlp_vln.mapping.view import map_view
 
         fr = np.array([f.goal_xy for f in step.frontiers]).reshape(-1, 2)
-        goal = step.goal_world if step.command.rule == "frontier" else None
+        goal = step.goal_world if step.command.rule in ("frontier", "inspect") else None
         return map_view(self.memory.grid, self.memory.values.value, fr, goal, step.path_world)
 
     def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
@@ -146,13 +146,17 @@ class HighLevelPlanner:
         views = dict(zip(names, scored))
         front = views[self.camera.name]
         cmd = self.policy.decide(front.scores, self.headings_rad)
-        reached = self.stop_rule.update(cmd, self.center_range_m(scan) if self.cfg.stop.max_depth_m else None)
+        stop = self.cfg.stop
+        reached = self.stop_rule.update(cmd, None if stop.max_depth_m is None else
+                                        self.center_range_m(scan, getattr(np, stop.depth_statistic)))
         if self.memory is not None and scan is not None:
             self._remember(views, pose_world, scan)
         if self.memory is None or cmd.rule != "explore":
             # The paper's decision, exactly, whenever its rules see the target (S_max > s_turn).
-            return HighLevelStep(cmd, cmd.goal_world(pose_world), reached, front, self.cfg.policy, views,
-                                 hold=self._holds(reached, scan))
+            goal = cmd.goal_world(pose_world)
+            if self.memory is not None:
+                self.memory.sighted(goal)
+            return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views, hold=self._holds(reached, scan))
         return self._explore(cmd, views, pose_world, scan, reached)
 
     def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan) -> None:
@@ -175,7 +179,12 @@ class HighLevelPlanner:
             for _, name in sorted(sides, reverse=True):
                 side = side_command(views[name].scores, self._headings[name], self.cfg.rules)
                 if side is not None:
-                    return HighLevelStep(side, side.goal_world(pose_world), reached, front, "explore", views)
+                    goal = side.goal_world(pose_world)
+                    mem.sighted(goal)
+                    return HighLevelStep(side, goal, reached, front, "explore", views)
+        recall = mem.recall(pose_world, cmd)
+        if recall is not None:
+            return HighLevelStep(recall, recall.goal_world(pose_world), reached, front, "explore", views)
         choice = mem.choose(pose_world, cmd, self.cfg.rules)
         return HighLevelStep(choice.command, choice.goal_world, reached, front, "explore", views,
                              choice.path_world, choice.frontiers)

@@ -62,10 +62,12 @@ class StopConfig:
 
     k: int = field(default=3, metadata={"min": 1})
     threshold: float = field(default=0.80, metadata={"min": 0.0, "max": 1.0})
-    # Ours (None = the paper): also require the range measured in the center region (the median
-    # of the scan over its wedge) within this, so a large target filling the view from afar does
-    # not end the episode.
+    # Ours (None = the paper): also require the range measured in the center region (the scan over
+    # its wedge, reduced by ``depth_statistic``) within this, so a large target filling the view
+    # from afar does not end the episode. The median misses what fills little of the wedge (a table's
+    # legs, a cone); ``min`` is the nearest return.
     max_depth_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
+    depth_statistic: str = field(default="median", metadata={"choices": ("median", "min")})
     # Ours (0 = the paper): once the rule fires, drive on straight ahead (the robot faces the center
     # region) up to approach_m, stopping approach_clearance_m before the first obstacle ahead, and only
     # then count the target reached; a large target (a sofa) fires the rule from afar.

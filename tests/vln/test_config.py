@@ -88,3 +88,9 @@ def test_overrides_and_errors():
         assert (err.value.source, err.value.key) == (src, key)
     with pytest.raises(ConfigError, match="look_around"):
         load_vln_config(overrides=["policy=wander"])
+
+
+def test_a_choice_outside_its_list_names_the_key():
+    with pytest.raises(ConfigError, match=r"stop\.depth_statistic.*median, min.*'mean'"):
+        load_vln_config("default", ["stop.depth_statistic=mean"])
+    assert load_vln_config("default", ["stop.depth_statistic=min"]).stop.depth_statistic == "min"

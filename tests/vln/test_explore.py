@@ -10,6 +10,8 @@ import numpy as np
 from cerlp_vln.app.assembly import build_high_level
 from cerlp_vln.app.episode import scaled_embodiment
 from cerlp_vln.embodiment import load_embodiment
+from cerlp_vln.mapping.candidates import find_candidates
+from cerlp_vln.mapping.frontiers import reachability
 from cerlp_vln.scan import Scan, ScanGrid
 from cerlp_vln.vln.config import load_vln_config
 from cerlp_vln.vln.oracle import OracleScorer
@@ -67,7 +69,7 @@ def test_explore_and_paper_agree_whenever_the_rules_see_the_target():
             assert b.command == a.command and np.array_equal(a.goal_world, b.goal_world)
             assert b.path_world is None
         else:
-            assert b.command.rule in ("side", "frontier", "explore")
+            assert b.command.rule in ("side", "recall", "frontier", "explore")
     assert 10 < n_seen < 60
 
 
@@ -86,6 +88,62 @@ def test_explore_scores_every_camera_and_heads_for_a_side_sighting():
     vm, g = hl.memory.values, hl.memory.grid
     left, front = g.cell([-0.5, 1.5]), g.cell([1.5, 0.0])
     assert vm.value[left[1], left[0]] > 0.99 and vm.value[front[1], front[0]] == 0.0
+
+
+def test_recall_keeps_the_last_sighting_for_a_few_decisions_in_which_nothing_sees_it():
+    scan, pose = room_scan(), np.array([0.0, 0.0, 0.0])
+    seen = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    seen["left"][:, :] = 1                                   # the chair fills the left camera
+    unseen = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    rgb = {n: np.zeros((H, W, 3), np.uint8) for n in seen}
+
+    def rules(recall: int) -> list[str]:
+        hl = planner("explore", **{"explore.recall_decisions": recall})
+        hl.observe(scan, pose)
+        first = hl.step_views(rgb, pose, seen, scan)
+        steps = [hl.step_views(rgb, pose, unseen, scan) for _ in range(3)]
+        assert all(np.allclose(s.goal_world, first.goal_world) for s in steps if s.command.rule == "recall")
+        return [first.command.rule] + [s.command.rule for s in steps]
+
+    # A closed room, all seen: no frontier is left, so without recall the paper's exploring step.
+    assert rules(0) == ["side", "explore", "explore", "explore"]
+    assert rules(2) == ["side", "recall", "recall", "explore"]
+
+
+def test_a_faint_sighting_is_inspected_from_close_by_once():
+    # A closed room, all explored (no frontier): the front camera's center region holds a little
+    # chair (S ~0.36, below s_turn) against the wall 2.5 m ahead.
+    scan = room_scan()
+    seg = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    seg["front"][H // 2, W // 3:2 * W // 3] = 1
+    rgb = {n: np.zeros((H, W, 3), np.uint8) for n in seg}
+    rules = []
+    for min_value in (0.0, 0.3):
+        hl = planner("explore", **{"explore.candidates.min_value": min_value})
+        pose = np.zeros(3)
+        hl.observe(scan, pose)
+        step = hl.step_views(rgb, pose, seg, scan)
+        assert 0.3 < step.command.s_max < hl.cfg.rules.s_turn
+        rules.append(step.command.rule)
+    assert rules == ["explore", "inspect"]
+    # The goal: within view_m (0.7 m) of the wall ahead, inside the center wedge, along an A* path.
+    assert 1.7 < step.goal_world[0] < 2.3 and abs(step.goal_world[1]) < 1.0 and step.path_world is not None
+    # Looked at from there, what lay within 1 m (inspect_m) is inspected: no candidate keeps it.
+    near = np.array([step.goal_world[0], step.goal_world[1], 0.0])
+    a = GRID.angles()
+    c, s_ = np.cos(a), np.sin(a)
+    with np.errstate(divide="ignore"):
+        walls = [np.where(c > 0, (2.5 - near[0]) / c, np.inf), np.where(c < 0, (-2.5 - near[0]) / c, np.inf),
+                 np.where(s_ > 0, (2.5 - near[1]) / s_, np.inf), np.where(s_ < 0, (-2.5 - near[1]) / s_, np.inf)]
+    near_scan = Scan(GRID, np.min(walls, axis=0).astype(np.float32))
+    hl.observe(near_scan, near)
+    blank = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    hl.step_views(rgb, near, blank, near_scan)
+    mem = hl.memory
+    _, dist = reachability(mem.grid, near[:2], EMB.body.width, mem.cfg.frontiers)
+    left = find_candidates(mem.grid, mem.values.value, mem.values.inspected, dist, mem.cfg.candidates)
+    cells = np.concatenate([c.cells for c in left]) if left else np.zeros((0, 2), int)
+    assert np.linalg.norm(mem.grid.center_world(cells) - near[:2], axis=1).min(initial=np.inf) > 0.95
 
 
 def test_explore_goes_to_a_reachable_frontier_when_nothing_is_seen():
@@ -118,3 +176,19 @@ def test_stop_max_depth_needs_the_target_near():
     b = [far.step(rgb, pose, seg, room_scan(2.5)).reached for _ in range(4)]
     c = [far.step(rgb, pose, seg, room_scan(0.8)).reached for _ in range(4)]
     assert a == c == [False, False, True, True] and b == [False] * 4
+
+
+def test_stop_max_depth_by_the_nearest_return_sees_a_thin_target():
+    # The room 2.5 m away but for a table leg, 0.8 m straight ahead (three bins of the center
+    # wedge): its median is far, its nearest return near.
+    scan = room_scan(2.5)
+    ranges = scan.ranges.copy()
+    ranges[scan.grid.bin_index(np.radians([-1.0, 0.0, 1.0]))] = 0.8
+    scan = Scan(GRID, ranges)
+    seg = np.zeros((H, W), np.int32)
+    seg[:, :] = 1
+    rgb, pose = np.zeros((H, W, 3), np.uint8), np.zeros(3)
+    median = planner("paper", **{"stop.max_depth_m": 1.0})
+    nearest = planner("paper", **{"stop.max_depth_m": 1.0, "stop.depth_statistic": "min"})
+    assert [median.step(rgb, pose, seg, scan).reached for _ in range(3)] == [False] * 3
+    assert [nearest.step(rgb, pose, seg, scan).reached for _ in range(3)] == [False, False, True]
