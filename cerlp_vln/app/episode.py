@@ -3,7 +3,8 @@
 simulated time, everything recorded.
 
 Outcomes: ``reached`` (the stop rule fired with some part of an object of the named class
-within ``reach_m`` and ``facing_deg`` of the heading: ``judge_stop``), ``wrong_object`` (it fired anywhere else), ``collision``, ``timeout``.
+within ``reach_m`` and ``facing_deg`` of the heading: ``judge_stop``), ``wrong_object`` (it
+fired anywhere else), ``collision``, ``timeout``.
 With ``pedestrians``, people of the paper's "pedestrians who suddenly appear" scenarios walk the
 room (``sim/pedestrians.py``): the 2D world collides with them and the cameras see them, at the
 same place every tick; a collision says whether it was with a person (``extra["hit"]``).

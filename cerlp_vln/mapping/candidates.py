@@ -43,7 +43,7 @@ def find_candidates(grid: OccupancyGrid, value: np.ndarray, inspected: np.ndarra
     if cfg.min_value <= 0:
         return []
     mask = grid.occupied() & (value >= cfg.min_value) & ~inspected
-    labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     out = []
     r = int(np.ceil(cfg.view_m / grid.resolution_m))
     for lab, sl in enumerate(ndimage.find_objects(labels), start=1):

@@ -68,7 +68,8 @@ class ValueMap:
 
     def _view(self, pose_world: np.ndarray, scan: Scan):
         """The window of cells around the robot, each cell's bearing (base frame), whether the scan
-        saw that far and its distance from the robot: the same for every camera of one decision, so computed once per pose and scan."""
+        saw that far and its distance from the robot: the same for every camera of one decision,
+        so computed once per pose and scan."""
         key = tuple(float(v) for v in pose_world)
         if self._view_scan is scan and self._view_key == key:
             return self._view_cache

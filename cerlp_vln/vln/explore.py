@@ -138,7 +138,7 @@ class EpisodeMemory:
         self.values.update(scores, self.wedges[camera], pose_world, scan)
 
     def choose(self, pose_world: np.ndarray, front: HighLevelCommand, rules: RulesConfig) -> ExploreChoice:
-        """The frontier decision (step 3), or the paper's exploring step when none is left."""
+        """The frontier or candidate decision (step 4), or the paper's exploring step when none is left."""
         xy = np.asarray(pose_world, dtype=float)[:2]
         cost, dist = reach = reachability(self.grid, xy, self.body_width_m, self.cfg.frontiers)
         frontiers, _ = find_frontiers(self.grid, xy, self.body_width_m, self.cfg.frontiers, reach)

@@ -54,7 +54,7 @@ def test_paper_yaml_stop_rule_is_the_papers():
     # "center for several consecutive frames and exceeds the threshold": the count (k) and the
     # threshold are not given in the paper; here: several (k >= 2), strict, center only.
     cfg = load_vln_config("paper")
-    assert cfg.stop.max_depth_m is None
+    assert cfg.stop.max_depth_m is None and cfg.stop.hold_m is None and cfg.stop.approach_m == 0
     k, thr = cfg.stop.k, cfg.stop.threshold
     assert k >= 2 and cfg.rules.s_turn <= thr < 1.0
     rule = StopRule(cfg.stop)
