@@ -12,7 +12,10 @@ scorer: clip:ViT-B-32
 policy: explore
 rules: {center_margin: 0.05}   # ours (as look_around): the center wins near-ties (a target filling the view)
 goal_clearance_m: 0.6          # ours: the rules' goals stop 0.6 m short of the first obstacle on their heading
-stop: {hold_m: 0.8}            # ours: stand while the paper's stop rule confirms a target within 0.8 m (scan, center region)
+stop:                          # ours (the paper: k 3, threshold 0.8, nothing else)
+  hold_m: 0.8                  # stand while the stop rule confirms a target within 0.8 m (scan, center region)
+  max_depth_m: 1.0             # a stop counts only with the scan's nearest return in the center region within 1 m
+  depth_statistic: min
 rotate_to_goal_deg: 45.0       # ours: turn on the spot to a goal more than 45 deg off the heading (Nav2's rotation shim default)
 explore:
   value_weight: 4.0            # frontier utility = value_weight * value - distance_weight * path_m
@@ -20,4 +23,6 @@ explore:
   min_goal_m: 0.6              # frontiers nearer than this (by path) count as visited
   lookahead_m: 1.0             # the local planner's goal: this far along the A* path, refreshed every tick
   side_cameras: true           # a side camera seeing the target above s_turn: head there
+  recall_decisions: 4          # keep the last sighting's goal for 4 decisions in which nothing sees the target
+  candidates: {min_value: 0.15}   # value-map surfaces of value >= 0.15 not seen from within 1 m compete with frontiers
   occupancy: {resolution_m: 0.05, size_m: 24.0}
