@@ -236,7 +236,7 @@ class Navigator:
         timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         hl_step = None
         if self.high_level is not None and self._vln and not self.reached:
-            self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
+            scan = self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
         if self.decision_due(inp.time_s):
             cam = self.high_level.camera.name
             # The views to score: the images, or for a scorer that reads none (the oracle) the segmentations.

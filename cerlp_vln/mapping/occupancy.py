@@ -110,6 +110,18 @@ class OccupancyGrid:
                    np.ascontiguousarray(scan.ranges, dtype=np.float64), use, float(scan.range_max),
                    c.no_return_free_m, c.l_free, c.l_occ, c.l_min, c.l_max)
 
+    def raycast(self, pose_world: np.ndarray, angles_rad: np.ndarray, max_m: float) -> np.ndarray:
+        """(n,) distance from ``pose_world`` along each base-frame bearing to the first occupied
+        cell, sampled every half cell (``max_m`` where there is none within it)."""
+        x, y, yaw = (float(v) for v in pose_world)
+        steps = np.arange(0.5 * self.resolution_m, max_m, 0.5 * self.resolution_m)
+        a = yaw + np.asarray(angles_rad, dtype=float)[:, None]
+        ij = self.cell(np.stack([x + np.cos(a) * steps, y + np.sin(a) * steps], axis=-1))
+        inside = self.inside(ij)
+        hit = np.zeros(inside.shape, dtype=bool)
+        hit[inside] = self.occupied()[ij[..., 1][inside], ij[..., 0][inside]]
+        return np.where(hit.any(axis=1), steps[np.argmax(hit, axis=1)], max_m)
+
     def free(self) -> np.ndarray:
         return self.logodds < self.cfg.free_below
 

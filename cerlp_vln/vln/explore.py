@@ -51,6 +51,10 @@ class ExploreConfig:
     occupancy: OccupancyConfig = OccupancyConfig()
     frontiers: FrontierConfig = FrontierConfig()
     candidates: CandidateConfig = CandidateConfig()   # places of some value not yet seen from close by
+    # Ours (0 = off): the scan's bearings no camera covers (range_max: "free") get the episode map's
+    # obstacles out to this far, for the local planner and the safety layer; a robot with one
+    # narrow camera otherwise turns blind into what it passed a moment ago.
+    blind_fill_m: float = field(default=0.0, metadata={"min": 0.0})
     value: ValueMapConfig = ValueMapConfig()
 
 
@@ -133,6 +137,17 @@ class EpisodeMemory:
             angles = scan.grid.angles()
             self._mask = np.ones(len(angles), bool) if self.all_beams_seen else coverage_mask(angles, self.cameras)
         self.grid.integrate(scan, pose_world, self._mask)
+
+    def fill_blind(self, scan: Scan, pose_world: np.ndarray) -> Scan:
+        """``scan`` with its uncovered bins set to the map's obstacles (``blind_fill_m``; as is when
+        off, before the first scan, or when the cameras or a lidar cover every bin)."""
+        if self.cfg.blind_fill_m <= 0 or self.grid is None or self._mask is None or self._mask.all():
+            return scan
+        blind = ~self._mask
+        ranges = scan.ranges.copy()
+        seen = self.grid.raycast(pose_world, scan.grid.angles()[blind], min(self.cfg.blind_fill_m, scan.range_max))
+        ranges[blind] = np.minimum(ranges[blind], np.where(seen < self.cfg.blind_fill_m, seen, scan.range_max))
+        return Scan(scan.grid, ranges.astype(np.float32))
 
     def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan) -> None:
         self.values.update(scores, self.wedges[camera], pose_world, scan)

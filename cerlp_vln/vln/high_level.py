@@ -100,10 +100,13 @@ class HighLevelPlanner:
         goal = step.goal_world if step.command.rule in ("frontier", "inspect") else None
         return map_view(self.memory.grid, self.memory.values.value, fr, goal, step.path_world)
 
-    def observe(self, scan: Scan, pose_world: np.ndarray) -> None:
-        """Every tick: the fused scan into the episode map (a no-op without one)."""
-        if self.memory is not None:
-            self.memory.observe(scan, pose_world)
+    def observe(self, scan: Scan, pose_world: np.ndarray) -> Scan:
+        """Every tick: the fused scan into the episode map (a no-op without one); returns the scan
+        for the local planner, its blind bearings filled from the map (``explore.blind_fill_m``)."""
+        if self.memory is None:
+            return scan
+        self.memory.observe(scan, pose_world)
+        return self.memory.fill_blind(scan, pose_world)
 
     def center_range_m(self, scan: Scan | None, reduce=np.median) -> float | None:
         """Scan range over the configured camera's center wedge, its median by default (None

@@ -65,3 +65,14 @@ def test_corridor_frontier_is_at_the_open_end():
         assert 3.0 < f.goal_xy[0] < 3.7 and abs(f.goal_xy[1]) < HALF_WIDTH_M
     # The path to it is about its straight distance (1.5 -> ~3.5 m along the axis).
     assert 1.6 < frontiers[0].path_m < 2.6
+
+
+def test_raycast_finds_the_walls_the_corridor_scans_left():
+    grid = corridor_grid()
+    angles = np.radians([90.0, -90.0, 180.0, 0.0])
+    # From x = 1 on the axis: both side walls ~0.5 m, the back wall 1.5 m, nothing within 2 m ahead.
+    r = grid.raycast(np.array([1.0, 0.0, 0.0]), angles, 2.0)
+    assert abs(r[0] - 0.5) < 0.06 and abs(r[1] - 0.5) < 0.06 and abs(r[2] - 1.5) < 0.06 and r[3] == 2.0
+    # Turned to face the open end (yaw pi), the bearings turn with the robot.
+    r = grid.raycast(np.array([1.0, 0.0, math.pi]), angles, 2.0)
+    assert abs(r[3] - 1.5) < 0.06 and r[2] == 2.0

@@ -192,3 +192,25 @@ def test_stop_max_depth_by_the_nearest_return_sees_a_thin_target():
     nearest = planner("paper", **{"stop.max_depth_m": 1.0, "stop.depth_statistic": "min"})
     assert [median.step(rgb, pose, seg, scan).reached for _ in range(3)] == [False] * 3
     assert [nearest.step(rgb, pose, seg, scan).reached for _ in range(3)] == [False, False, True]
+
+
+def test_blind_bearings_of_a_one_camera_robot_get_the_obstacles_the_map_holds():
+    emb = scaled_embodiment(load_embodiment("dmr6"), 60)        # one narrow front camera
+    cfg = load_vln_config("paper", ["policy=explore", "scorer=oracle", "explore.blind_fill_m=3.0"])
+    hl = build_high_level(emb, cfg, OracleScorer({1: "chair"}))
+    hl.set_instruction("find a chair")
+    a = GRID.angles()
+    covered = np.abs(a) < np.radians(30)
+    # Facing +x, the camera sees a wall 1 m ahead; the rest of the scan is blind (range_max).
+    wall = Scan(GRID, np.where(covered, 1.0 / np.maximum(np.cos(a), 1e-6), GRID.range_max).astype(np.float32))
+    hl.observe(wall, np.zeros(3))
+    # Turned to face -x (a wall 2 m ahead now): the bins behind it get the wall seen before, ~1 m.
+    ahead = Scan(GRID, np.where(covered, 2.0 / np.maximum(np.cos(a), 1e-6), GRID.range_max).astype(np.float32))
+    filled = hl.observe(ahead, np.array([0.0, 0.0, math.pi]))
+    back = GRID.bin_index(np.array([math.pi]))[0]
+    assert abs(float(filled.ranges[back]) - 1.0) < 0.1
+    assert np.array_equal(filled.ranges[covered], ahead.ranges[covered])        # what a camera sees stands
+    off = build_high_level(emb, load_vln_config("paper", ["policy=explore", "scorer=oracle"]), OracleScorer({}))
+    off.set_instruction("find a chair")
+    off.observe(wall, np.zeros(3))
+    assert off.observe(ahead, np.array([0.0, 0.0, math.pi])).ranges[back] == GRID.range_max
