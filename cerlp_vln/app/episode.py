@@ -111,12 +111,9 @@ def object_outline(world: WorldSpec, k: int, spacing_m: float = 0.02) -> np.ndar
         cx, cy, r = world.circles[k]
         t = np.linspace(0.0, 2 * math.pi, max(8, int(math.ceil(2 * math.pi * r / spacing_m))), endpoint=False)
         return np.stack([cx + r * np.cos(t), cy + r * np.sin(t)], axis=1)
-    cx, cy, hx, hy, byaw = world.boxes[k - nc]
-    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]])
-    pts = np.concatenate([np.linspace(a, b, max(2, int(math.ceil(np.hypot(*(b - a)) / spacing_m))), endpoint=False)
-                          for a, b in zip(corners[:-1], corners[1:])])
-    c, s = math.cos(byaw), math.sin(byaw)
-    return pts @ np.array([[c, s], [-s, c]]) + (cx, cy)
+    corners = world.box_corners()[k - nc]
+    return np.concatenate([np.linspace(a, b, max(2, int(math.ceil(np.hypot(*(b - a)) / spacing_m))), endpoint=False)
+                           for a, b in zip(corners, np.roll(corners, -1, axis=0))])
 
 
 def judge_stop(world: WorldSpec, target: str, pose_world: np.ndarray, cfg: EpisodeConfig) -> str:

@@ -118,8 +118,8 @@ class OccupancyGrid:
         a = yaw + np.asarray(angles_rad, dtype=float)[:, None]
         ij = self.cell(np.stack([x + np.cos(a) * steps, y + np.sin(a) * steps], axis=-1))
         inside = self.inside(ij)
-        hit = np.zeros(inside.shape, dtype=bool)
-        hit[inside] = self.occupied()[ij[..., 1][inside], ij[..., 0][inside]]
+        hit = np.zeros(inside.shape, dtype=bool)   # only the sampled cells: no full-grid mask per tick
+        hit[inside] = self.logodds[ij[..., 1][inside], ij[..., 0][inside]] > self.cfg.occ_above
         return np.where(hit.any(axis=1), steps[np.argmax(hit, axis=1)], max_m)
 
     def free(self) -> np.ndarray:
