@@ -88,7 +88,8 @@ def build_high_level(emb: Embodiment, vln_cfg, scorer):
     from cerlp_vln.vln.prompts import load_prompts
 
     return HighLevelPlanner(vln_cfg, high_level_camera(emb, vln_cfg), scorer, load_prompts(vln_cfg.prompts),
-                            cameras=emb.cameras, body_width_m=emb.body.width, all_beams_seen=emb.lidar is not None)
+                            cameras=emb.cameras, body_width_m=emb.body.width, all_beams_seen=emb.lidar is not None,
+                            floor_h_m=emb.scan.h_min)
 
 
 # -- depth ----------------------------------------------------------------------------------------

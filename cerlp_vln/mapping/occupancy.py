@@ -36,12 +36,13 @@ class OccupancyConfig:
 
 
 @numba.njit(cache=True)
-def _integrate(logodds, touched, ox, oy, res, x, y, yaw, angles, ranges, use, range_max, no_return_m,
+def _integrate(logodds, touched, ox, oy, res, x, y, yaw, angles, ranges, seen_from, range_max, no_return_m,
                l_free, l_occ, l_min, l_max):
-    """Ray cast one scan into the grid (cell walk of Amanatides & Woo, exact for a segment)."""
+    """Ray cast one scan into the grid (cell walk of Amanatides & Woo, exact for a segment); a
+    beam frees only the cells it crosses beyond ``seen_from[k]`` (m; inf: the beam is unused)."""
     ny, nx = logodds.shape
     for k in range(angles.shape[0]):
-        if not use[k]:
+        if not seen_from[k] < math.inf:
             continue
         r = ranges[k]
         hit = r < range_max
@@ -66,8 +67,9 @@ def _integrate(logodds, touched, ox, oy, res, x, y, yaw, angles, ranges, use, ra
         tmx = ((i + 1 - fx) if dx > 0 else (fx - i)) * tdx if dx != 0.0 else 1e30
         tmy = ((j + 1 - fy) if dy > 0 else (fy - j)) * tdy if dy != 0.0 else 1e30
         n_steps = abs(ei - i) + abs(ej - j)
+        unseen_cells = seen_from[k] / res     # the near part no sensor sees: left as it is
         for _ in range(n_steps):
-            if 0 <= i < nx and 0 <= j < ny:
+            if 0 <= i < nx and 0 <= j < ny and min(tmx, tmy) > unseen_cells:
                 v = logodds[j, i] + l_free
                 logodds[j, i] = v if v > l_min else l_min
                 touched[j, i] = True
@@ -99,15 +101,16 @@ class OccupancyGrid:
     def resolution_m(self) -> float:
         return self.cfg.resolution_m
 
-    def integrate(self, scan: Scan, pose_world: np.ndarray, beam_mask: np.ndarray | None = None) -> None:
-        """Ray cast ``scan`` (base frame) taken at ``pose_world`` (x, y, yaw); ``beam_mask`` (bins,)
-        says which bins a sensor covers (None: all)."""
+    def integrate(self, scan: Scan, pose_world: np.ndarray, seen_from_m: np.ndarray | None = None) -> None:
+        """Ray cast ``scan`` (base frame) taken at ``pose_world`` (x, y, yaw); ``seen_from_m`` (bins,)
+        the range along each bin beyond which a sensor sees (inf: none does; None: all of every bin)."""
         c = self.cfg
-        use = np.ones(scan.grid.bins, dtype=np.bool_) if beam_mask is None else np.asarray(beam_mask, dtype=np.bool_)
+        seen_from = (np.zeros(scan.grid.bins) if seen_from_m is None else
+                     np.ascontiguousarray(seen_from_m, dtype=np.float64))
         x, y, yaw = (float(v) for v in pose_world)
         _integrate(self.logodds, self.touched, float(self.origin[0]), float(self.origin[1]), c.resolution_m,
                    x, y, yaw, np.ascontiguousarray(scan.grid.angles(), dtype=np.float64),
-                   np.ascontiguousarray(scan.ranges, dtype=np.float64), use, float(scan.range_max),
+                   np.ascontiguousarray(scan.ranges, dtype=np.float64), seen_from, float(scan.range_max),
                    c.no_return_free_m, c.l_free, c.l_occ, c.l_min, c.l_max)
 
     def raycast(self, pose_world: np.ndarray, angles_rad: np.ndarray, max_m: float) -> np.ndarray:

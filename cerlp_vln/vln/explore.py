@@ -51,9 +51,10 @@ class ExploreConfig:
     occupancy: OccupancyConfig = OccupancyConfig()
     frontiers: FrontierConfig = FrontierConfig()
     candidates: CandidateConfig = CandidateConfig()   # places of some value not yet seen from close by
-    # Ours (0 = off): the scan's bearings no camera covers (range_max: "free") get the episode map's
-    # obstacles out to this far, for the local planner and the safety layer; a robot with one
-    # narrow camera otherwise turns blind into what it passed a moment ago.
+    # Ours (0 = off): what no camera sees now (the bearings none covers, range_max: "free", and the
+    # near part of the others, before ``seen_from_m``) gets the episode map's obstacles out to this
+    # far, for the local planner and the safety layer; a robot with one narrow camera otherwise turns
+    # blind into what it passed a moment ago.
     blind_fill_m: float = field(default=0.0, metadata={"min": 0.0})
     value: ValueMapConfig = ValueMapConfig()
 
@@ -68,15 +69,31 @@ def camera_wedges(camera: Camera) -> CameraWedges:
     return CameraWedges(math.atan2(axis[1], axis[0]), np.arctan2(rays[:, 1], rays[:, 0]))
 
 
-def coverage_mask(angles_rad: np.ndarray, cameras: tuple[Camera, ...]) -> np.ndarray:
-    """(bins,) whether some camera's horizontal field of view holds each scan bearing."""
-    out = np.zeros(len(angles_rad), dtype=bool)
+def seen_from_m(angles_rad: np.ndarray, cameras: tuple[Camera, ...], floor_h_m: float, range_max_m: float,
+                step_m: float = 0.02) -> np.ndarray:
+    """(bins,) range along each scan bearing (from the drive centre) beyond which some camera's
+    image holds the point at height ``floor_h_m`` (the lowest the scan counts, so an obstacle there
+    is in view); ``inf`` where the bearing's far end is out of every view.
+
+    A bearing inside a camera's field of view as seen from the drive centre is not seen near the
+    body: a camera ahead of the centre (DMR6: 0.15 m) does not see the first metre of a bearing at
+    its field's edge, nor the floor below its image (0.3 m ahead of DMR6's camera, 0.2 m high)."""
+    rho = np.arange(step_m, range_max_m + 0.5 * step_m, step_m)
+    a = np.asarray(angles_rad, dtype=float)[:, None]
+    pts = np.stack([rho * np.cos(a), rho * np.sin(a), np.full((len(a), len(rho)), floor_h_m)], axis=-1)
+    seen = np.zeros(pts.shape[:2], dtype=bool)
     for cam in cameras:
-        w = camera_wedges(cam)
-        off = (np.asarray(angles_rad) - w.axis_yaw_rad + np.pi) % (2 * np.pi) - np.pi
-        e = (w.edges_rad - w.axis_yaw_rad + np.pi) % (2 * np.pi) - np.pi
-        out |= (off <= e[0]) & (off >= e[3])
-    return out
+        t = np.linalg.inv(cam.base_from_optical)
+        p = pts @ t[:3, :3].T + t[:3, 3]
+        k = cam.intrinsics
+        z = np.where(p[..., 2] > 1e-6, p[..., 2], np.nan)
+        u, v = k.fx * p[..., 0] / z + k.cx, k.fy * p[..., 1] / z + k.cy
+        with np.errstate(invalid="ignore"):
+            seen |= (u >= -0.5) & (u <= k.width - 0.5) & (v >= -0.5) & (v <= k.height - 0.5)
+    # The last sample out of view: everything beyond it is seen.
+    last_unseen = len(rho) - 1 - np.argmax(~seen[:, ::-1], axis=1)
+    out = np.where(seen[:, -1], rho[np.minimum(last_unseen + 1, len(rho) - 1)], np.inf)
+    return np.where(seen.all(axis=1), 0.0, out)
 
 
 @dataclass(frozen=True)
@@ -93,15 +110,16 @@ class EpisodeMemory:
     """The episode's occupancy grid and value map, and the frontier choice on them."""
 
     def __init__(self, cfg: ExploreConfig, body_width_m: float, cameras: tuple[Camera, ...],
-                 all_beams_seen: bool = False):
+                 all_beams_seen: bool = False, floor_h_m: float = 0.0):
         self.cfg = cfg
+        self.floor_h_m = floor_h_m               # the scan's lowest height (the embodiment's scan.h_min)
         self.body_width_m = body_width_m
         self.cameras = cameras
         self.wedges = {c.name: camera_wedges(c) for c in cameras}
         self.all_beams_seen = all_beams_seen     # a lidar covers every bin
         self.grid: OccupancyGrid | None = None
         self.values: ValueMap | None = None
-        self._mask: np.ndarray | None = None
+        self._seen_from: np.ndarray | None = None   # per bin, where the cameras' view begins (seen_from_m)
         self._sighting: np.ndarray | None = None   # world goal of the last decision that saw the target
         self._unseen = 0                           # decisions since, in which nothing saw it
 
@@ -133,20 +151,24 @@ class EpisodeMemory:
         if self.grid is None:
             self.grid = OccupancyGrid(self.cfg.occupancy, np.asarray(pose_world)[:2])
             self.values = ValueMap(self.grid, self.cfg.value)
-        if self._mask is None or len(self._mask) != scan.grid.bins:
-            angles = scan.grid.angles()
-            self._mask = np.ones(len(angles), bool) if self.all_beams_seen else coverage_mask(angles, self.cameras)
-        self.grid.integrate(scan, pose_world, self._mask)
+        if self._seen_from is None or len(self._seen_from) != scan.grid.bins:
+            self._seen_from = (np.zeros(scan.grid.bins) if self.all_beams_seen else
+                               seen_from_m(scan.grid.angles(), self.cameras, self.floor_h_m, scan.range_max))
+        self.grid.integrate(scan, pose_world, self._seen_from)
 
     def fill_blind(self, scan: Scan, pose_world: np.ndarray) -> Scan:
-        """``scan`` with its uncovered bins set to the map's obstacles (``blind_fill_m``; as is when
-        off, before the first scan, or when the cameras or a lidar cover every bin)."""
-        if self.cfg.blind_fill_m <= 0 or self.grid is None or self._mask is None or self._mask.all():
+        """``scan`` with what no camera sees now (a bearing's near part before ``seen_from_m``, all of
+        an uncovered one) set to the map's obstacles there, out to ``blind_fill_m`` (as is when off,
+        before the first scan, or when a lidar covers every bin)."""
+        if self.cfg.blind_fill_m <= 0 or self.grid is None or self._seen_from is None:
             return scan
-        blind = ~self._mask
+        blind = self._seen_from > 0
+        if not blind.any():
+            return scan
         ranges = scan.ranges.copy()
-        seen = self.grid.raycast(pose_world, scan.grid.angles()[blind], min(self.cfg.blind_fill_m, scan.range_max))
-        ranges[blind] = np.minimum(ranges[blind], np.where(seen < self.cfg.blind_fill_m, seen, scan.range_max))
+        limit = np.minimum(self._seen_from[blind], self.cfg.blind_fill_m)
+        held = self.grid.raycast(pose_world, scan.grid.angles()[blind], min(self.cfg.blind_fill_m, scan.range_max))
+        ranges[blind] = np.where(held < limit, np.minimum(ranges[blind], held), ranges[blind])
         return Scan(scan.grid, ranges.astype(np.float32))
 
     def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan) -> None:

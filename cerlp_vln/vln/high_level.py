@@ -47,7 +47,8 @@ class HighLevelPlanner:
     in ``cameras`` (the configured one first) and keeps the episode's map (``observe``)."""
 
     def __init__(self, cfg: VlnConfig, camera: Camera, scorer: RegionScorer, prompts: PromptSet | None = None,
-                 cameras: tuple[Camera, ...] = (), body_width_m: float = 0.5, all_beams_seen: bool = False):
+                 cameras: tuple[Camera, ...] = (), body_width_m: float = 0.5, all_beams_seen: bool = False,
+                 floor_h_m: float = 0.0):
         self.cfg = cfg
         self.camera = camera
         self.scorer = scorer
@@ -61,7 +62,7 @@ class HighLevelPlanner:
         self.cameras = (camera, *others) if cfg.policy == "explore" else (camera,)
         self._headings = {c.name: region_headings_rad(c) for c in self.cameras}
         self._center_wedge = camera_wedges(camera)
-        self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen)
+        self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen, floor_h_m)
                        if cfg.policy == "explore" else None)
 
     @property

@@ -76,3 +76,24 @@ def test_raycast_finds_the_walls_the_corridor_scans_left():
     # Turned to face the open end (yaw pi), the bearings turn with the robot.
     r = grid.raycast(np.array([1.0, 0.0, math.pi]), angles, 2.0)
     assert abs(r[3] - 1.5) < 0.06 and r[2] == 2.0
+
+
+def test_a_beam_frees_only_the_part_a_sensor_sees():
+    """Cells before a bin's ``seen_from_m`` (the near part no camera sees) keep what the map holds:
+    an obstacle seen there earlier is not cleared by a later beam that passes over it."""
+    grid = OccupancyGrid(OccupancyConfig(resolution_m=0.05, size_m=8.0), np.zeros(2))
+    ahead = np.zeros(GRID.bins, dtype=bool)
+    ahead[GRID.bin_index(np.radians([-0.5, 0.5]))] = True
+    seen = np.where(ahead, 0.0, np.inf)              # a sensor that covers the two bins ahead only
+    obstacle = Scan(GRID, np.where(ahead, 0.62, GRID.range_max).astype(np.float32))
+    for _ in range(3):
+        grid.integrate(obstacle, np.zeros(3), seen)
+    assert at(grid, grid.occupied(), 0.62, 0.0)
+    wall = Scan(GRID, np.where(ahead, 2.0, GRID.range_max).astype(np.float32))   # the obstacle seemingly gone
+    near_blind = np.where(ahead, 1.0, np.inf)        # ... but the sensor sees these bins from 1 m on only
+    for _ in range(10):
+        grid.integrate(wall, np.zeros(3), near_blind)
+    assert at(grid, grid.occupied(), 0.62, 0.0) and at(grid, grid.free(), 1.5, 0.0)
+    for _ in range(10):
+        grid.integrate(wall, np.zeros(3), seen)       # seen all along the beam: cleared
+    assert at(grid, grid.free(), 0.62, 0.0)

@@ -14,6 +14,7 @@ from cerlp_vln.mapping.candidates import find_candidates
 from cerlp_vln.mapping.frontiers import reachability
 from cerlp_vln.scan import Scan, ScanGrid
 from cerlp_vln.vln.config import load_vln_config
+from cerlp_vln.vln.explore import seen_from_m
 from cerlp_vln.vln.oracle import OracleScorer
 
 EMB = scaled_embodiment(load_embodiment("dmr1"), 60)     # three cameras (front, left, right), 60 x 45 px
@@ -214,3 +215,44 @@ def test_blind_bearings_of_a_one_camera_robot_get_the_obstacles_the_map_holds():
     off.set_instruction("find a chair")
     off.observe(wall, np.zeros(3))
     assert off.observe(ahead, np.array([0.0, 0.0, math.pi])).ranges[back] == GRID.range_max
+
+
+def test_a_camera_ahead_of_the_centre_sees_its_fields_edge_only_far_out():
+    """DMR6's camera sits 0.15 m ahead of the drive centre with an 80 deg field: the bearing 35 deg
+    off the axis (inside the field as seen from the centre) is in view only from about a metre on,
+    the axis from where the floor enters the image; bearings outside the field never."""
+    emb = scaled_embodiment(load_embodiment("dmr6"), 320)
+    cam = emb.cameras[0]
+    a = np.radians([0.0, 35.0, -35.0, 90.0, 180.0])
+    s = seen_from_m(a, emb.cameras, emb.scan.h_min, 10.0)
+    k = cam.intrinsics
+    floor_m = cam.mount.x + (cam.mount.z - emb.scan.h_min) * k.fy / (k.height - 0.5 - k.cy)
+    assert abs(s[0] - floor_m) < 0.03
+    assert 0.9 < s[1] < 2.0 and abs(s[1] - s[2]) < 0.03
+    assert np.isinf(s[3]) and np.isinf(s[4])
+    no_camera = seen_from_m(a, (), 0.05, 10.0)
+    assert np.isinf(no_camera).all()
+
+
+def test_the_near_part_of_a_bearing_the_camera_misses_gets_the_obstacle_the_map_holds():
+    """A post seen 0.9 m ahead; the robot turns so that it lies 36 deg off the heading, where the
+    camera (0.15 m ahead of the centre) no longer sees it though the bearing is inside its field:
+    the map keeps the post (the beam past it does not clear it) and the scan gets it back."""
+    emb = scaled_embodiment(load_embodiment("dmr6"), 60)
+    cfg = load_vln_config("paper", ["policy=explore", "scorer=oracle", "explore.blind_fill_m=3.0"])
+    hl = build_high_level(emb, cfg, OracleScorer({1: "chair"}))
+    hl.set_instruction("find a chair")
+    a = GRID.angles()
+    post = np.zeros(GRID.bins, dtype=bool)
+    post[GRID.bin_index(np.radians(np.arange(-4.0, 5.0)))] = True     # 0.14 m wide
+    seen = Scan(GRID, np.where(post, 0.9, 4.0).astype(np.float32))
+    for _ in range(3):
+        hl.observe(seen, np.zeros(3))
+    yaw = math.radians(36.0)                       # the post now at bearing -36 deg
+    beyond = Scan(GRID, np.full(GRID.bins, 4.0, np.float32))   # the camera looks past it
+    for _ in range(5):
+        filled = hl.observe(beyond, np.array([0.0, 0.0, yaw]))
+    b = GRID.bin_index(np.radians([-36.0]))[0]
+    assert abs(float(filled.ranges[b]) - 0.9) < 0.1
+    ahead = GRID.bin_index(np.radians([0.0]))[0]
+    assert filled.ranges[ahead] == beyond.ranges[ahead]     # what the camera sees stands
