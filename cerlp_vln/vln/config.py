@@ -99,7 +99,8 @@ def describe_vln_config(name_or_path: str | Path, cfg: VlnConfig) -> str:
     extras = [f"goal clearance {cfg.goal_clearance_m:g} m"] if cfg.goal_clearance_m > 0 else []
     extras += [f"center margin {cfg.rules.center_margin:g}"] if cfg.rules.center_margin > 0 else []
     extras += [f"turn on the spot to goals beyond {cfg.rotate_to_goal_deg:g} deg"] if cfg.rotate_to_goal_deg > 0 else []
-    extras += ([f"stop within {cfg.stop.max_depth_m:g} m ({cfg.stop.depth_statistic} of the center region's scan)"]
+    where = "center region's best third" if cfg.stop.depth_where == "best_third" else "center region"
+    extras += ([f"stop within {cfg.stop.max_depth_m:g} m ({cfg.stop.depth_statistic} of the {where}'s scan)"]
                if cfg.stop.max_depth_m is not None else [])
     extras += [f"stand while the stop confirms within {cfg.stop.hold_m:g} m"] if cfg.stop.hold_m is not None else []
     extras += [f"approach up to {cfg.stop.approach_m:g} m after the stop"] if cfg.stop.approach_m > 0 else []

@@ -59,11 +59,13 @@ class ExploreConfig:
     value: ValueMapConfig = ValueMapConfig()
 
 
-def camera_wedges(camera: Camera) -> CameraWedges:
+def camera_wedges(camera: Camera, columns: tuple[int, int] | None = None) -> CameraWedges:
     """The camera's optical-axis yaw and its three regions' bearing edges, in the base frame (the
-    rays through the principal row at the image's column edges 0, W/3, 2W/3, W)."""
+    rays through the principal row at the image's column edges 0, W/3, 2W/3, W); with ``columns``
+    (u0, u1), the thirds of that crop instead (as ``rules.region_columns`` splits it)."""
     k = camera.intrinsics
-    x = np.array([round(n * k.width / 3) for n in range(4)], dtype=float) - 0.5
+    u0, u1 = columns if columns is not None else (0, k.width)
+    x = np.array([u0 + round(n * (u1 - u0) / 3) for n in range(4)], dtype=float) - 0.5
     rays = np.stack([(x - k.cx) / k.fx, np.zeros(4), np.ones(4)], axis=1) @ camera.base_from_optical[:3, :3].T
     axis = np.array([0.0, 0.0, 1.0]) @ camera.base_from_optical[:3, :3].T
     return CameraWedges(math.atan2(axis[1], axis[0]), np.arctan2(rays[:, 1], rays[:, 0]))

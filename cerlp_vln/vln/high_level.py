@@ -19,7 +19,8 @@ from cerlp_vln.vln.config import VlnConfig
 from cerlp_vln.vln.explore import EpisodeMemory, camera_wedges, side_command
 from cerlp_vln.vln.instruction import Target, parse_instruction
 from cerlp_vln.vln.prompts import PromptSet, load_prompts
-from cerlp_vln.vln.rules import HighLevelCommand, StopRule, make_policy, region_headings_rad
+from cerlp_vln.vln.rules import (HighLevelCommand, StopRule, best_region, make_policy, region_columns,
+                                 region_headings_rad)
 from cerlp_vln.vln.scorer import RegionScorer, RegionScores, make_scorer
 
 
@@ -62,6 +63,8 @@ class HighLevelPlanner:
         self.cameras = (camera, *others) if cfg.policy == "explore" else (camera,)
         self._headings = {c.name: region_headings_rad(c) for c in self.cameras}
         self._center_wedge = camera_wedges(camera)
+        self._center_columns = region_columns(camera.intrinsics.width)[1]
+        self._center_thirds = camera_wedges(camera, self._center_columns)   # stop.depth_where best_third
         self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen, floor_h_m)
                        if cfg.policy == "explore" else None)
 
@@ -109,23 +112,24 @@ class HighLevelPlanner:
         self.memory.observe(scan, pose_world)
         return self.memory.fill_blind(scan, pose_world)
 
-    def center_range_m(self, scan: Scan | None, reduce=np.median) -> float | None:
-        """Scan range over the configured camera's center wedge, its median by default (None
-        without a scan)."""
+    def center_range_m(self, scan: Scan | None, reduce=np.median, third: int | None = None) -> float | None:
+        """Scan range over the configured camera's center wedge, or over ``third`` (0 left, 1
+        center, 2 right) of it, reduced by its median by default (None without a scan)."""
         if scan is None:
             return None
-        e = self._center_wedge.edges_rad
-        off = wrap_angle(scan.grid.angles() - 0.5 * (e[1] + e[2]))
-        r = scan.ranges[np.abs(off) <= 0.5 * abs(wrap_angle(e[1] - e[2]))]
+        e = self._center_wedge.edges_rad[1:3] if third is None else self._center_thirds.edges_rad[third:third + 2]
+        off = wrap_angle(scan.grid.angles() - 0.5 * (e[0] + e[1]))
+        r = scan.ranges[np.abs(off) <= 0.5 * abs(wrap_angle(e[0] - e[1]))]
         return float(reduce(r)) if r.size else None
 
-    def _holds(self, reached: bool, scan: Scan | None) -> bool:
-        """``stop.hold_m`` (ours): the stop rule is counting and something in the center region is
-        within ``hold_m``: stand while it confirms instead of driving on for k - 1 more decisions."""
+    def _holds(self, reached: bool, scan: Scan | None, third: int | None) -> bool:
+        """``stop.hold_m`` (ours): the stop rule is counting and something in the center region (its
+        best third) is within ``hold_m``: stand while it confirms instead of driving on for k - 1
+        more decisions."""
         hold_m = self.cfg.stop.hold_m
         if hold_m is None or reached or self.stop_rule.count == 0:
             return False
-        near = self.center_range_m(scan, np.min)
+        near = self.center_range_m(scan, np.min, third)
         return near is not None and near <= hold_m
 
     def step(self, rgb: np.ndarray, pose_world: np.ndarray, segmentation: np.ndarray | None = None,
@@ -145,14 +149,20 @@ class HighLevelPlanner:
         names = [c.name for c in self.cameras if c.name in rgb]
         if self.camera.name not in names:
             raise InputError(f"no image of the high-level camera {self.camera.name!r} (have: {sorted(rgb)})")
-        scored = self.scorer.score_batch([rgb[n] for n in names], self.target,
-                                         [segmentation.get(n) for n in names])
+        stop = self.cfg.stop
+        images, segs = [rgb[n] for n in names], [segmentation.get(n) for n in names]
+        locate = stop.max_depth_m is not None and stop.depth_where == "best_third"
+        if locate:   # the center region's crop (names[0] is the configured camera) scored as an image of its own
+            u0, u1 = self._center_columns
+            images.append(None if images[0] is None else images[0][:, u0:u1])
+            segs.append(None if segs[0] is None else segs[0][:, u0:u1])
+        scored = self.scorer.score_batch(images, self.target, segs)
+        third = best_region(scored.pop().scores) if locate else None
         views = dict(zip(names, scored))
         front = views[self.camera.name]
         cmd = self.policy.decide(front.scores, self.headings_rad)
-        stop = self.cfg.stop
         reached = self.stop_rule.update(cmd, None if stop.max_depth_m is None else
-                                        self.center_range_m(scan, getattr(np, stop.depth_statistic)))
+                                        self.center_range_m(scan, getattr(np, stop.depth_statistic), third))
         if self.memory is not None and scan is not None:
             self._remember(views, pose_world, scan)
         if self.memory is None or cmd.rule != "explore":
@@ -160,7 +170,8 @@ class HighLevelPlanner:
             goal = cmd.goal_world(pose_world)
             if self.memory is not None:
                 self.memory.sighted(goal)
-            return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views, hold=self._holds(reached, scan))
+            return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views,
+                                 hold=self._holds(reached, scan, third))
         return self._explore(cmd, views, pose_world, scan, reached)
 
     def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan) -> None:

@@ -68,14 +68,20 @@ class StopConfig:
     # legs, a cone); ``min`` is the nearest return.
     max_depth_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
     depth_statistic: str = field(default="median", metadata={"choices": ("median", "min")})
+    # Ours ("center" = the whole center region): where in the center region that range is read.
+    # "best_third": the center region's crop is scored as an image of its own (3 more crops in the
+    # same scorer call) and the range is read over its best-scoring third, so a small thing in front
+    # of the target (a box before a sofa 1.5 m off) is not taken for the target in reach.
+    depth_where: str = field(default="center", metadata={"choices": ("center", "best_third")})
+    # Ours (None = the paper): while the rule is counting (center best over the threshold, not yet k
+    # decisions in a row) and the scan's nearest return in the center region (its best third with
+    # depth_where best_third) is within hold_m, the robot stands: the paper's rule confirms from where
+    # the target is in reach instead of driving on towards it (up to a metre of path at 0.5 m/s over
+    # k - 1 = 2 decisions).
+    hold_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
     # Ours (0 = the paper): once the rule fires, drive on straight ahead (the robot faces the center
     # region) up to approach_m, stopping approach_clearance_m before the first obstacle ahead, and only
     # then count the target reached; a large target (a sofa) fires the rule from afar.
-    # Ours (None = the paper): while the rule is counting (center best over the threshold, not yet k
-    # decisions in a row) and the scan's nearest return in the center region is within hold_m, the
-    # robot stands: the paper's rule confirms from where the target is in reach instead of driving
-    # on towards it (up to a metre of path at 0.5 m/s over k - 1 = 2 decisions).
-    hold_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
     approach_m: float = field(default=0.0, metadata={"min": 0.0})
     approach_clearance_m: float = field(default=0.35, metadata={"min": 0.0})   # beyond the body's front
     approach_max_s: float = field(default=8.0, metadata={"min": 0.0, "exclusive_min": True})

@@ -14,8 +14,9 @@ from cerlp_vln.mapping.candidates import find_candidates
 from cerlp_vln.mapping.frontiers import reachability
 from cerlp_vln.scan import Scan, ScanGrid
 from cerlp_vln.vln.config import load_vln_config
-from cerlp_vln.vln.explore import seen_from_m
+from cerlp_vln.vln.explore import camera_wedges, seen_from_m
 from cerlp_vln.vln.oracle import OracleScorer
+from cerlp_vln.vln.rules import region_columns
 
 EMB = scaled_embodiment(load_embodiment("dmr1"), 60)     # three cameras (front, left, right), 60 x 45 px
 H, W = EMB.cameras[0].intrinsics.height, EMB.cameras[0].intrinsics.width
@@ -256,3 +257,30 @@ def test_the_near_part_of_a_bearing_the_camera_misses_gets_the_obstacle_the_map_
     assert abs(float(filled.ranges[b]) - 0.9) < 0.1
     ahead = GRID.bin_index(np.radians([0.0]))[0]
     assert filled.ranges[ahead] == beyond.ranges[ahead]     # what the camera sees stands
+
+
+def test_stop_range_in_the_best_third_is_not_fooled_by_a_thing_in_front_of_the_target():
+    """The chair fills the center region but its right third, where a box stands 0.5 m off; the
+    chair itself is 1.6 m away. The nearest return of the whole center region (the box) counts the
+    stop; read in the best-scoring third of the region, it does not, and nor does the robot hold.
+    With the chair 0.8 m off in that third, the stop counts as before."""
+    over = {"rules.center_margin": 0.05, "stop.max_depth_m": 1.0, "stop.depth_statistic": "min", "stop.hold_m": 0.8}
+    hl = planner("paper", **over)
+    cam = EMB.cameras[0]
+    thirds = camera_wedges(cam, region_columns(W)[1]).edges_rad
+    a = GRID.angles()
+    right = (a <= thirds[2]) & (a >= thirds[3])
+    u0, u1 = region_columns(W)[1]
+    seg = np.ones((H, W), np.int32)
+    seg[:, u0 + 2 * (u1 - u0) // 3:u1] = 0          # the box hides the chair in the right third
+    rgb, pose = np.zeros((H, W, 3), np.uint8), np.zeros(3)
+
+    def scan_with(chair_m: float) -> Scan:
+        return Scan(GRID, np.where(right, 0.5, np.minimum(room_scan(2.5).ranges, chair_m)).astype(np.float32))
+
+    whole = [hl.step(rgb, pose, seg, scan_with(1.6)) for _ in range(3)]
+    assert [s.reached for s in whole] == [False, False, True] and whole[0].hold
+    best = planner("paper", **over, **{"stop.depth_where": "best_third"})
+    far = [best.step(rgb, pose, seg, scan_with(1.6)) for _ in range(3)]
+    assert [s.reached for s in far] == [False] * 3 and not any(s.hold for s in far)
+    assert [best.step(rgb, pose, seg, scan_with(0.8)).reached for _ in range(3)] == [False, False, True]
