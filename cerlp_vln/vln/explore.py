@@ -51,10 +51,10 @@ class ExploreConfig:
     occupancy: OccupancyConfig = OccupancyConfig()
     frontiers: FrontierConfig = FrontierConfig()
     candidates: CandidateConfig = CandidateConfig()   # places of some value not yet seen from close by
-    # Ours (0 = off): what no camera sees now (the bearings none covers, range_max: "free", and the
-    # near part of the others, before ``seen_from_m``) gets the episode map's obstacles out to this
-    # far, for the local planner and the safety layer; a robot with one narrow camera otherwise turns
-    # blind into what it passed a moment ago.
+    # Ours (0 = off): what no camera's horizontal field holds now (the bearings none covers, range_max:
+    # "free", and the near part of those at a field's edge, before ``seen_from_m(..., None, ...)``)
+    # gets the episode map's obstacles out to this far, for the local planner and the safety layer; a
+    # robot with one narrow camera otherwise turns blind into what it passed a moment ago.
     blind_fill_m: float = field(default=0.0, metadata={"min": 0.0})
     value: ValueMapConfig = ValueMapConfig()
 
@@ -71,20 +71,22 @@ def camera_wedges(camera: Camera, columns: tuple[int, int] | None = None) -> Cam
     return CameraWedges(math.atan2(axis[1], axis[0]), np.arctan2(rays[:, 1], rays[:, 0]))
 
 
-def seen_from_m(angles_rad: np.ndarray, cameras: tuple[Camera, ...], floor_h_m: float, range_max_m: float,
+def seen_from_m(angles_rad: np.ndarray, cameras: tuple[Camera, ...], floor_h_m: float | None, range_max_m: float,
                 step_m: float = 0.02) -> np.ndarray:
     """(bins,) range along each scan bearing (from the drive centre) beyond which some camera's
     image holds the point at height ``floor_h_m`` (the lowest the scan counts, so an obstacle there
-    is in view); ``inf`` where the bearing's far end is out of every view.
+    is in view; None: at each camera's own height, so its horizontal field of view only); ``inf``
+    where the bearing's far end is out of every view.
 
     A bearing inside a camera's field of view as seen from the drive centre is not seen near the
     body: a camera ahead of the centre (DMR6: 0.15 m) does not see the first metre of a bearing at
     its field's edge, nor the floor below its image (0.3 m ahead of DMR6's camera, 0.2 m high)."""
     rho = np.arange(step_m, range_max_m + 0.5 * step_m, step_m)
     a = np.asarray(angles_rad, dtype=float)[:, None]
-    pts = np.stack([rho * np.cos(a), rho * np.sin(a), np.full((len(a), len(rho)), floor_h_m)], axis=-1)
-    seen = np.zeros(pts.shape[:2], dtype=bool)
+    ground = np.stack([rho * np.cos(a), rho * np.sin(a), np.zeros((len(a), len(rho)))], axis=-1)
+    seen = np.zeros(ground.shape[:2], dtype=bool)
     for cam in cameras:
+        pts = ground + (0.0, 0.0, cam.mount.z if floor_h_m is None else floor_h_m)
         t = np.linalg.inv(cam.base_from_optical)
         p = pts @ t[:3, :3].T + t[:3, 3]
         k = cam.intrinsics
@@ -121,7 +123,8 @@ class EpisodeMemory:
         self.all_beams_seen = all_beams_seen     # a lidar covers every bin
         self.grid: OccupancyGrid | None = None
         self.values: ValueMap | None = None
-        self._seen_from: np.ndarray | None = None   # per bin, where the cameras' view begins (seen_from_m)
+        self._seen_from: np.ndarray | None = None   # per bin, where the cameras see the floor (seen_from_m)
+        self._fill_from: np.ndarray | None = None   # ... where a camera's horizontal field holds the bearing
         self._sighting: np.ndarray | None = None   # world goal of the last decision that saw the target
         self._unseen = 0                           # decisions since, in which nothing saw it
 
@@ -154,21 +157,24 @@ class EpisodeMemory:
             self.grid = OccupancyGrid(self.cfg.occupancy, np.asarray(pose_world)[:2])
             self.values = ValueMap(self.grid, self.cfg.value)
         if self._seen_from is None or len(self._seen_from) != scan.grid.bins:
-            self._seen_from = (np.zeros(scan.grid.bins) if self.all_beams_seen else
-                               seen_from_m(scan.grid.angles(), self.cameras, self.floor_h_m, scan.range_max))
+            a, zero = scan.grid.angles(), np.zeros(scan.grid.bins)
+            self._seen_from = zero if self.all_beams_seen else seen_from_m(a, self.cameras, self.floor_h_m, scan.range_max)
+            self._fill_from = zero if self.all_beams_seen else seen_from_m(a, self.cameras, None, scan.range_max)
         self.grid.integrate(scan, pose_world, self._seen_from)
 
     def fill_blind(self, scan: Scan, pose_world: np.ndarray) -> Scan:
-        """``scan`` with what no camera sees now (a bearing's near part before ``seen_from_m``, all of
-        an uncovered one) set to the map's obstacles there, out to ``blind_fill_m`` (as is when off,
-        before the first scan, or when a lidar covers every bin)."""
-        if self.cfg.blind_fill_m <= 0 or self.grid is None or self._seen_from is None:
+        """``scan`` with what no camera's horizontal field holds now (all of an uncovered bearing, the
+        near part of one at a field's edge) set to the map's obstacles there, out to ``blind_fill_m``
+        (as is when off, before the first scan, or when a lidar or a camera ring covers every bin).
+        The floor just before the body, below the images, is not filled: measured, the map's stale
+        cells there made DMR1 stand stuck more often than they saved it."""
+        if self.cfg.blind_fill_m <= 0 or self.grid is None or self._fill_from is None:
             return scan
-        blind = self._seen_from > 0
+        blind = self._fill_from > 0
         if not blind.any():
             return scan
         ranges = scan.ranges.copy()
-        limit = np.minimum(self._seen_from[blind], self.cfg.blind_fill_m)
+        limit = np.minimum(self._fill_from[blind], self.cfg.blind_fill_m)
         held = self.grid.raycast(pose_world, scan.grid.angles()[blind], min(self.cfg.blind_fill_m, scan.range_max))
         ranges[blind] = np.where(held < limit, np.minimum(ranges[blind], held), ranges[blind])
         return Scan(scan.grid, ranges.astype(np.float32))

@@ -221,7 +221,9 @@ def test_blind_bearings_of_a_one_camera_robot_get_the_obstacles_the_map_holds():
 def test_a_camera_ahead_of_the_centre_sees_its_fields_edge_only_far_out():
     """DMR6's camera sits 0.15 m ahead of the drive centre with an 80 deg field: the bearing 35 deg
     off the axis (inside the field as seen from the centre) is in view only from about a metre on,
-    the axis from where the floor enters the image; bearings outside the field never."""
+    the axis from where the floor enters the image; bearings outside the field never. By the
+    horizontal field alone, the axis is seen from the camera on, and DMR1's ring of three cameras at
+    one point leaves no bearing unseen."""
     emb = scaled_embodiment(load_embodiment("dmr6"), 320)
     cam = emb.cameras[0]
     a = np.radians([0.0, 35.0, -35.0, 90.0, 180.0])
@@ -231,6 +233,10 @@ def test_a_camera_ahead_of_the_centre_sees_its_fields_edge_only_far_out():
     assert abs(s[0] - floor_m) < 0.03
     assert 0.9 < s[1] < 2.0 and abs(s[1] - s[2]) < 0.03
     assert np.isinf(s[3]) and np.isinf(s[4])
+    level = seen_from_m(a, emb.cameras, None, 10.0)   # at the camera's height: its horizontal field only
+    assert level[0] <= cam.mount.x + 0.02 and abs(level[1] - s[1]) < 0.05 and np.isinf(level[3])
+    ring = scaled_embodiment(load_embodiment("dmr1"), 320)  # three cameras at one point, fields overlapping
+    assert not seen_from_m(GRID.angles(), ring.cameras, None, 10.0).any()
     no_camera = seen_from_m(a, (), 0.05, 10.0)
     assert np.isinf(no_camera).all()
 
