@@ -22,4 +22,5 @@ explore:
   recall_decisions: 4          # keep the last sighting's goal for 4 decisions in which nothing sees the target
   candidates: {min_value: 0.15}   # value-map surfaces of value >= 0.15 not seen from within 1 m compete with frontiers
   occupancy: {resolution_m: 0.05, size_m: 24.0}
+  frontiers: {clearance_m: 0.15}   # A* paths and frontiers keep 0.15 m beyond half the body width off mapped obstacles
   blind_fill_m: 1.0              # bearings no camera's field holds now (a one-camera robot's sides, a field's near edge): the map's obstacles, to 1 m
