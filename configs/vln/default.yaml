@@ -16,6 +16,7 @@ stop:                          # ours (the paper: k 3, threshold 0.8, nothing el
   hold_m: 0.8                  # stand while the stop rule confirms a target within 0.8 m (scan, center region)
   max_depth_m: 1.0             # a stop counts only with the scan's nearest return in the center region within 1 m
   depth_statistic: min
+  depth_where: best_third      # ... read over the best-scoring third of the center region (its crop scored too)
 rotate_to_goal_deg: 45.0       # ours: turn on the spot to a goal more than 45 deg off the heading (Nav2's rotation shim default)
 explore:
   value_weight: 4.0            # frontier utility = value_weight * value - distance_weight * path_m
