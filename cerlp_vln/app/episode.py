@@ -216,7 +216,7 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                 if recorder is not None:
                     hl = out.high_level
                     recorder.log_tick(TickRecord(
-                        tick, t, pose.copy(), out.cmd, (float(vel[0]), float(vel[1])), out.scan, out.goal_world,
+                        tick, t, pose.copy(), out.cmd, (float(vel[0]), float(vel[1])), out.sensor_scan, out.goal_world,
                         None if hl is None else hl.scores.scores,
                         None if hl is None else _decision_text(hl),
                         None if hl is None else (hl.command.theta_cmd_rad, hl.command.d_cmd_m,

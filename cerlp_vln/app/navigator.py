@@ -69,6 +69,10 @@ class TickOutput:
     timings_ms: dict[str, float]
     status: str = "ok"
     safety: "SafetyStatus | None" = None        # what the safety layer did to the planner's command
+    # The virtual scan as the sensors gave it, before the episode map filled its blind part in
+    # (``scan`` is what the planner got): logs keep this one, so ``replay --rescore`` rebuilds the map
+    # the navigator built. None: the same as ``scan``.
+    sensor_scan: Scan | None = None
 
 
 class Navigator:
@@ -235,6 +239,7 @@ class Navigator:
         t2 = time.perf_counter()
         timings["depth"], timings["visual_to_scan"] = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         hl_step = None
+        sensor_scan = scan
         if self.high_level is not None and self._vln and not self.reached:
             scan = self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
         if self.decision_due(inp.time_s):
@@ -242,7 +247,7 @@ class Navigator:
             # The views to score: the images, or for a scorer that reads none (the oracle) the segmentations.
             views = inp.rgb if self.high_level.scorer.reads_rgb else {n: inp.rgb.get(n) for n in inp.segmentation}
             if cam in views:
-                hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan)
+                hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan, depths)
                 self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
                 self.path_world = hl_step.path_world
                 self._hold = hl_step.hold
@@ -286,7 +291,8 @@ class Navigator:
         if status in ("no goal", "reached", "holding") and self.safety is not None:
             self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
-        return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety)
+        return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety,
+                          sensor_scan)
 
     def _turn_to_goal(self, goal_base: np.ndarray) -> tuple[float, float] | None:
         """(0, w) towards a VLN goal more than ``rotate_to_goal_deg`` off the heading, else None (the

@@ -30,6 +30,7 @@ class EpisodeLog:
     decisions: list[tuple[int, str]]
     images_jpeg: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
     segmentation: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # camera -> tick -> ids
+    depth_m: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # camera -> tick -> (H, W) m, 0: none
     decision_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # (n, 4) theta, d, best, stop
     scan_ranges: list[np.ndarray | None] = field(default_factory=list)  # per tick float32 (bins,), None: not logged
     config: dict = field(default_factory=dict)
@@ -251,6 +252,29 @@ def _json_dict(text: str | None) -> dict:
     return value
 
 
+def _depths(ticked: dict, n: int) -> dict[str, dict[int, np.ndarray]]:
+    """camera -> tick -> logged depth (m): the lean log's PNG of centimetres, or the full log's floats."""
+    out: dict[str, dict[int, np.ndarray]] = {}
+    for col, vals in ticked.items():
+        if not col.startswith("/world/robot/"):
+            continue
+        cam = col.split("/")[3]
+        if col.endswith("/image/depth:EncodedDepthImage:blob"):
+            for i, v in enumerate(vals):
+                if v:
+                    cm = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
+                    out.setdefault(cam, {})[int(ticked["tick"][i])] = cm.astype(np.float32) / 100.0
+        elif col.endswith("/image/depth:DepthImage:buffer"):
+            fmt = ticked.get(col.replace(":buffer", ":format"), [None] * n)
+            for i, v in enumerate(vals):
+                if v and fmt[i]:
+                    h, w = fmt[i][0]["height"], fmt[i][0]["width"]
+                    raw = np.asarray(v[0], dtype=np.uint8)
+                    dtype = np.float32 if raw.size == 4 * h * w else np.float64
+                    out.setdefault(cam, {})[int(ticked["tick"][i])] = raw.view(dtype).reshape(h, w).astype(np.float32)
+    return out
+
+
 def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
     n = len(ticked.get("tick", []))
     sim = ticked.get("sim_time", [None] * n)
@@ -275,6 +299,7 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
                 if v:
                     ids = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
                     segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = ids.astype(np.int32) - 1
+    depth_m = _depths(ticked, n)
     scans = [np.asarray(v[0]["buffer"], dtype=np.float32) if v else None
              for v in ticked.get("/scan/ranges:Tensor:data", [None] * n)]
     decisions = [(int(ticked["tick"][i]), v[0]) for i, v in enumerate(ticked.get("/decisions:TextLog:text", []))
@@ -296,6 +321,7 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
         decisions=decisions,
         images_jpeg=images,
         segmentation=segmentation,
+        depth_m=depth_m,
         decision_values=np.c_[tuple(_column(ticked, f"/vln/{k}:Scalars:scalars", n, 1)
                                     for k in ("theta_cmd_rad", "d_cmd_m", "best_region", "stop"))],
         scan_ranges=scans,

@@ -36,9 +36,9 @@ def _describe(best: int, d_m: float, stop: bool) -> str:
     return f"{REGIONS[best]}, d {d_m:.2f} m" + (", STOP" if stop else "")
 
 
-def _frames(log: EpisodeLog, cameras: list[str], tick: int) -> tuple[dict, dict]:
-    """The logged RGB (decoded JPEG) and segmentation of each camera at ``tick``."""
-    rgb, seg = {}, {}
+def _frames(log: EpisodeLog, cameras: list[str], tick: int) -> tuple[dict, dict, dict]:
+    """The logged RGB (decoded JPEG), segmentation and depth of each camera at ``tick``."""
+    rgb, seg, depth = {}, {}, {}
     for cam in cameras:
         jpeg = dict(log.images_jpeg.get(cam, [])).get(tick)
         if jpeg is not None:
@@ -47,7 +47,10 @@ def _frames(log: EpisodeLog, cameras: list[str], tick: int) -> tuple[dict, dict]
         s = log.segmentation.get(cam, {}).get(int(tick))
         if s is not None:
             seg[cam] = s
-    return rgb, seg
+        d = log.depth_m.get(cam, {}).get(int(tick))
+        if d is not None:
+            depth[cam] = d
+    return rgb, seg, depth
 
 
 def rescore(log: EpisodeLog, high_level, camera: str, scan_grid: ScanGrid | None = None) -> list[DecisionDiff]:
@@ -82,8 +85,8 @@ def rescore(log: EpisodeLog, high_level, camera: str, scan_grid: ScanGrid | None
         dv = log.decision_values[i]
         if not np.isfinite(dv).all() or tick not in frames:
             continue
-        rgb, seg = _frames(log, cameras, int(tick))
-        step = high_level.step_views(rgb, log.poses_world[i], seg, scan)
+        rgb, seg, depth = _frames(log, cameras, int(tick))
+        step = high_level.step_views(rgb, log.poses_world[i], seg, scan, depth)
         old = _describe(int(dv[2]), float(dv[1]), bool(dv[3]))
         new = _describe(REGIONS.index(step.command.best_region), step.command.d_cmd_m, step.reached)
         out.append(DecisionDiff(int(tick), tuple(float(v) for v in log.region_scores[i]),

@@ -189,7 +189,7 @@ def _tick_record(index: int, t_s: float, pose: np.ndarray, cmd: tuple[float, flo
     hl = out.high_level if out is not None else None
     return TickRecord(
         index, t_s, pose, cmd, vel,
-        out.scan if out is not None else None, out.goal_world if out is not None else None,
+        out.sensor_scan if out is not None else None, out.goal_world if out is not None else None,
         None if hl is None else hl.scores.scores,
         None if hl is None else f"{hl.command.best_region} -> goal {np.round(hl.goal_world, 2).tolist()}"
                                 + (" -> STOP (reached)" if hl.reached else ""),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from cerlp_vln.embodiment import Camera
@@ -139,7 +140,8 @@ class HighLevelPlanner:
                                {} if segmentation is None else {self.camera.name: segmentation}, scan)
 
     def step_views(self, rgb: dict[str, np.ndarray], pose_world: np.ndarray,
-                   segmentation: dict[str, np.ndarray] | None = None, scan: Scan | None = None) -> HighLevelStep:
+                   segmentation: dict[str, np.ndarray] | None = None, scan: Scan | None = None,
+                   depth_m: dict[str, np.ndarray] | None = None) -> HighLevelStep:
         """One decision from the images of ``self.cameras`` (those present; the configured one
         must be), all scored in one scorer call. An image may be None for a scorer that reads
         none (``reads_rgb`` False: the oracle scores the segmentation)."""
@@ -156,12 +158,17 @@ class HighLevelPlanner:
             u0, u1 = self._center_columns
             images.append(None if images[0] is None else images[0][:, u0:u1])
             segs.append(None if segs[0] is None else segs[0][:, u0:u1])
+        near_view = self._near_pixels_view(images[0], segs[0], (depth_m or {}).get(self.camera.name))
+        if near_view is not None:
+            images.append(near_view[0])
+            segs.append(near_view[1])
         scored = self.scorer.score_batch(images, self.target, segs)
+        near_ok = near_view is None or scored.pop().scores.max() > self.cfg.rules.s_turn
         third = best_region(scored.pop().scores) if locate else None
         views = dict(zip(names, scored))
         front = views[self.camera.name]
         cmd = self.policy.decide(front.scores, self.headings_rad)
-        reached = self.stop_rule.update(cmd, None if stop.max_depth_m is None else
+        reached = self.stop_rule.update(cmd, None if stop.max_depth_m is None or not near_ok else
                                         self.center_range_m(scan, getattr(np, stop.depth_statistic), third))
         if self.memory is not None and scan is not None:
             self._remember(views, pose_world, scan)
@@ -173,6 +180,28 @@ class HighLevelPlanner:
             return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views,
                                  hold=self._holds(reached, scan, third))
         return self._explore(cmd, views, pose_world, scan, reached)
+
+    def _near_pixels_view(self, rgb: np.ndarray | None, seg: np.ndarray | None, depth_m: np.ndarray | None):
+        """``stop.near_pixels_m``: the center region's crop (RGB, segmentation) with every pixel the
+        depth image puts beyond near_pixels_m (or gives no return) masked: grey, and a segment id
+        no object has. None when off or without a depth image. Depth is compared in whole
+        centimetres, as logs store it, so ``replay --rescore`` decides the same."""
+        near_m = self.cfg.stop.near_pixels_m
+        shape = (rgb if rgb is not None else seg).shape[:2] if rgb is not None or seg is not None else None
+        if near_m is None or depth_m is None or shape is None:
+            return None
+        d = np.nan_to_num(np.asarray(depth_m, dtype=np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+        if d.shape != shape:
+            d = cv2.resize(d, shape[::-1], interpolation=cv2.INTER_NEAREST)
+        cm = np.round(d * 100.0)
+        u0, u1 = self._center_columns
+        far = ~((cm[:, u0:u1] > 0) & (cm[:, u0:u1] <= round(near_m * 100.0)))
+        crop_rgb = None if rgb is None else np.where(far[..., None], np.uint8(127), rgb[:, u0:u1])
+        if seg is None:
+            return crop_rgb, None
+        s = seg[:, u0:u1]
+        nobody = -1 if np.issubdtype(s.dtype, np.signedinteger) else np.iinfo(s.dtype).max
+        return crop_rgb, np.where(far, np.asarray(nobody, dtype=s.dtype), s)
 
     def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan) -> None:
         """Every decision, whatever decides it: every camera's scores into the value map (VLFM

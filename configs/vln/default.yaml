@@ -17,6 +17,7 @@ stop:                          # ours (the paper: k 3, threshold 0.8, nothing el
   max_depth_m: 1.0             # a stop counts only with the scan's nearest return in the center region within 1 m
   depth_statistic: min
   depth_where: best_third      # ... read over the best-scoring third of the center region (its crop scored too)
+  near_pixels_m: 1.0           # ... and only if the center region still scores over s_turn with its pixels beyond 1 m masked
 rotate_to_goal_deg: 45.0       # ours: turn on the spot to a goal more than 45 deg off the heading (Nav2's rotation shim default)
 explore:
   value_weight: 4.0            # frontier utility = value_weight * value - distance_weight * path_m

@@ -121,6 +121,20 @@ def test_explore_episode_logs_its_maps_and_rescores_to_the_same_decisions(tmp_pa
     assert json.loads(capsys.readouterr().out)["changed"] >= 1
 
 
+@pytest.mark.slow
+def test_a_one_camera_robots_episode_rescores_to_the_same_decisions(tmp_path, capsys):
+    # DMR6 (one camera 0.15 m ahead of the centre): the map fills the scan's blind part in for the
+    # planner, and the log keeps the sensors' scan, from which replay rebuilds the same map; the
+    # stop's near-pixel check reads the logged depth. Room 3: a post stands before the plant.
+    rc = main(["run", "find a potted plant", "--scene", "3", "--robot", "dmr6", "--scorer", "oracle",
+               "--max-time", "25", "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    log = json.loads(capsys.readouterr().out)["log"]
+    assert main(["replay", log, "--rescore", "--json"]) == 0
+    same = json.loads(capsys.readouterr().out)
+    assert same["decisions"] >= 20 and same["changed"] == 0
+
+
 QUICK_START = ["run", "find a chair", "--scene", "72"]   # the Makefile's `make run`
 
 

@@ -290,3 +290,32 @@ def test_stop_range_in_the_best_third_is_not_fooled_by_a_thing_in_front_of_the_t
     far = [best.step(rgb, pose, seg, scan_with(1.6)) for _ in range(3)]
     assert [s.reached for s in far] == [False] * 3 and not any(s.hold for s in far)
     assert [best.step(rgb, pose, seg, scan_with(0.8)).reached for _ in range(3)] == [False, False, True]
+
+
+def test_a_stop_needs_the_targets_own_pixels_within_near_pixels_m():
+    """A post 0.5 m ahead stands in front of a chair 1.6 m off that fills the center region around
+    it: the scan's nearest return (the post's) is in reach and the paper's rule would stop. With
+    stop.near_pixels_m 1.0 the center crop is scored again with the pixels beyond 1 m masked, only
+    the post is left in it and the stop does not count; with the chair itself 0.8 m off it does.
+    The same decisions come from a step_views call without depth as from one with near_pixels_m off."""
+    over = {"rules.center_margin": 0.05, "stop.max_depth_m": 1.0, "stop.depth_statistic": "min"}
+    u0, u1 = region_columns(W)[1]
+    post = slice(u0 + (u1 - u0) // 3, u0 + 2 * (u1 - u0) // 3)
+    seg = np.ones((H, W), np.int32)
+    seg[:, post] = 0                                  # the post: not the chair
+    rgb, pose = np.zeros((H, W, 3), np.uint8), np.zeros(3)
+    scan = Scan(GRID, np.minimum(room_scan(2.5).ranges, 0.5).astype(np.float32))   # the post in reach
+
+    def depth_with(chair_m: float) -> dict:
+        d = np.full((H, W), chair_m, np.float32)
+        d[:, post] = 0.5
+        return {EMB.cameras[0].name: d}
+
+    def stops(hl, depth) -> list[bool]:
+        return [hl.step_views({"front": rgb}, pose, {"front": seg}, scan, depth).reached for _ in range(3)]
+
+    assert stops(planner("paper", **over), depth_with(1.6)) == [False, False, True]
+    near = {**over, "stop.near_pixels_m": 1.0}
+    assert stops(planner("paper", **near), depth_with(1.6)) == [False] * 3
+    assert stops(planner("paper", **near), depth_with(0.8)) == [False, False, True]
+    assert stops(planner("paper", **near), None) == [False, False, True]   # no depth image: as without it
