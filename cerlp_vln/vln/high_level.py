@@ -184,12 +184,14 @@ class HighLevelPlanner:
     def _near_pixels_view(self, rgb: np.ndarray | None, seg: np.ndarray | None, depth_m: np.ndarray | None):
         """``stop.near_pixels_m``: the center region's crop (RGB, segmentation) with every pixel the
         depth image puts beyond near_pixels_m (or gives no return) masked: grey, and a segment id
-        no object has. None when off or without a depth image. Depth is compared in whole
+        no object has. None when off (it refines ``max_depth_m``, so off without it too) or
+        without a depth image. Depth is compared in whole
         centimetres, as logs store it, so ``replay --rescore`` decides the same."""
         near_m = self.cfg.stop.near_pixels_m
-        shape = (rgb if rgb is not None else seg).shape[:2] if rgb is not None or seg is not None else None
-        if near_m is None or depth_m is None or shape is None:
+        image = rgb if rgb is not None else seg
+        if near_m is None or self.cfg.stop.max_depth_m is None or depth_m is None or image is None:
             return None
+        shape = image.shape[:2]
         d = np.nan_to_num(np.asarray(depth_m, dtype=np.float32), nan=0.0, posinf=0.0, neginf=0.0)
         if d.shape != shape:
             d = cv2.resize(d, shape[::-1], interpolation=cv2.INTER_NEAREST)

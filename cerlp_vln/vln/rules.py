@@ -73,9 +73,10 @@ class StopConfig:
     # same scorer call) and the range is read over its best-scoring third, so a small thing in front
     # of the target (a box before a sofa 1.5 m off) is not taken for the target in reach.
     depth_where: str = field(default="center", metadata={"choices": ("center", "best_third")})
-    # Ours (None = off): a decision counts towards the stop only if the center region, scored again
-    # with every pixel its camera's depth image puts farther than near_pixels_m masked out, still
-    # scores above s_turn: the target's own pixels are in reach, not only a thing in front of it.
+    # Ours (None = off; with max_depth_m set): a decision counts towards the stop only if the center
+    # region, scored again with every pixel its camera's depth image puts farther than near_pixels_m
+    # masked out, still scores above s_turn: the target's own pixels are in reach, not only a thing
+    # in front of it.
     near_pixels_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
     # Ours (None = the paper): while the rule is counting (center best over the threshold, not yet k
     # decisions in a row) and the scan's nearest return in the center region (its best third with
