@@ -253,7 +253,10 @@ def _json_dict(text: str | None) -> dict:
 
 
 def _depths(ticked: dict, n: int) -> dict[str, dict[int, np.ndarray]]:
-    """camera -> tick -> logged depth (m): the lean log's PNG of centimetres, or the full log's floats."""
+    """camera -> tick -> logged depth (m) on decision ticks (what ``replay --rescore`` reads; a full
+    log has depth every tick, decoded here only where a decision was taken): the lean log's PNG of
+    centimetres, or the full log's floats."""
+    decided = [v is not None for v in ticked.get("/vln/stop:Scalars:scalars", [None] * n)]
     out: dict[str, dict[int, np.ndarray]] = {}
     for col, vals in ticked.items():
         if not col.startswith("/world/robot/"):
@@ -261,13 +264,13 @@ def _depths(ticked: dict, n: int) -> dict[str, dict[int, np.ndarray]]:
         cam = col.split("/")[3]
         if col.endswith("/image/depth:EncodedDepthImage:blob"):
             for i, v in enumerate(vals):
-                if v:
+                if v and decided[i]:
                     cm = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
                     out.setdefault(cam, {})[int(ticked["tick"][i])] = cm.astype(np.float32) / 100.0
         elif col.endswith("/image/depth:DepthImage:buffer"):
             fmt = ticked.get(col.replace(":buffer", ":format"), [None] * n)
             for i, v in enumerate(vals):
-                if v and fmt[i]:
+                if v and fmt[i] and decided[i]:
                     h, w = fmt[i][0]["height"], fmt[i][0]["width"]
                     raw = np.asarray(v[0], dtype=np.uint8)
                     dtype = np.float32 if raw.size == 4 * h * w else np.float64
