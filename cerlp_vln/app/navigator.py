@@ -253,12 +253,13 @@ class Navigator:
                 self._hold = hl_step.hold
                 if self.path_world is None:
                     self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
+                    self.path_world = self.high_level.route(inp.pose_world, self.goal_world)
                 self.reached = hl_step.reached and not self._start_approach(inp, scan)
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
         if self._approach_until_s is not None and not self.reached and self._approach_done(inp, scan):
             self.reached = True           # the approach after the stop is over: now it counts
         if self.path_world is not None and self._vln:
-            # Follow the A* path to the frontier: the local planner gets a reachable point on it.
+            # Follow the A* path (to a frontier, or a routed goal): the local planner gets a reachable point on it.
             self.goal_world = lookahead_point(self.path_world, inp.pose_world,
                                               self.high_level.cfg.explore.lookahead_m)
         t3 = time.perf_counter()

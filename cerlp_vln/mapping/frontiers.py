@@ -127,6 +127,23 @@ def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: floa
     return out, cost
 
 
+def nearest_open_cell(grid: OccupancyGrid, cost: np.ndarray, xy: np.ndarray, radius_m: float) -> np.ndarray | None:
+    """The world centre of the cell of finite ``cost`` nearest ``xy``, within ``radius_m`` of it (None: none)."""
+    c = grid.cell(xy)
+    r = int(np.ceil(radius_m / grid.resolution_m))
+    j0, j1 = max(c[1] - r, 0), min(c[1] + r + 1, grid.shape[0])
+    i0, i1 = max(c[0] - r, 0), min(c[0] + r + 1, grid.shape[1])
+    if j0 >= j1 or i0 >= i1:
+        return None
+    jj, ii = np.mgrid[j0:j1, i0:i1]
+    d2 = (ii - c[0]) ** 2 + (jj - c[1]) ** 2
+    d2 = np.where(np.isfinite(cost[j0:j1, i0:i1]) & (d2 <= r * r), d2, np.iinfo(d2.dtype).max)
+    k = np.unravel_index(int(np.argmin(d2)), d2.shape)
+    if d2[k] > r * r:
+        return None
+    return grid.center_world(np.array([ii[k], jj[k]]))
+
+
 def plan_path(grid: OccupancyGrid, cost: np.ndarray, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray | None:
     """(k, 2) world path of cell centres from start to goal by A* on ``cost``, or None."""
     s, g = grid.cell(start_xy), grid.cell(goal_xy)

@@ -104,6 +104,7 @@ def describe_vln_config(name_or_path: str | Path, cfg: VlnConfig) -> str:
                if cfg.stop.max_depth_m is not None else [])
     extras += ([f"the target's own pixels within {cfg.stop.near_pixels_m:g} m"]
                if cfg.stop.near_pixels_m is not None and cfg.stop.max_depth_m is not None else [])
+    extras += ["the rules' goals reached along A* paths"] if cfg.policy == "explore" and cfg.explore.route_goals else []
     extras += [f"stand while the stop confirms within {cfg.stop.hold_m:g} m"] if cfg.stop.hold_m is not None else []
     extras += [f"approach up to {cfg.stop.approach_m:g} m after the stop"] if cfg.stop.approach_m > 0 else []
     paper = cfg.policy == "paper" and not extras

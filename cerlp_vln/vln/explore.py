@@ -28,11 +28,15 @@ import numpy as np
 from cerlp_vln.embodiment import Camera
 from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.mapping.candidates import CandidateConfig, find_candidates
-from cerlp_vln.mapping.frontiers import Frontier, FrontierConfig, find_frontiers, plan_path, reachability
+from cerlp_vln.mapping.frontiers import (Frontier, FrontierConfig, find_frontiers, nearest_open_cell, plan_path,
+                                         reachability, traversal_cost)
 from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
 from cerlp_vln.mapping.value_map import CameraWedges, ValueMap, ValueMapConfig
 from cerlp_vln.scan import Scan
 from cerlp_vln.vln.rules import HighLevelCommand, RulesConfig, paper_command
+
+
+ROUTE_SNAP_MARGIN_M = 0.25   # ExploreConfig.route_goals: how much farther than the inflation a goal may move
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,10 @@ class ExploreConfig:
     # gets the episode map's obstacles out to this far, for the local planner and the safety layer; a
     # robot with one narrow camera otherwise turns blind into what it passed a moment ago.
     blind_fill_m: float = field(default=0.0, metadata={"min": 0.0})
+    # Ours (off: the local planner gets the goal itself): a goal the rules set on a sighting (rules
+    # near/mid/far, side, recall) is reached along an A* path on the episode map, as a frontier is;
+    # the straight line to it can pass through a gap narrower than the body (DMR4 is 1 m wide).
+    route_goals: bool = False
     value: ValueMapConfig = ValueMapConfig()
 
 
@@ -181,6 +189,23 @@ class EpisodeMemory:
 
     def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan) -> None:
         self.values.update(scores, self.wedges[camera], pose_world, scan)
+
+    def route(self, pose_world: np.ndarray, goal_world: np.ndarray) -> np.ndarray | None:
+        """``route_goals``: the A* path from the robot to the open cell nearest ``goal_world`` (within
+        the body's inflation, plus a margin for cells not yet mapped free) on the cost grid frontiers
+        are reached on, then the goal itself; None (drive to the goal itself) when off, before the
+        first scan, or with no path."""
+        if not self.cfg.route_goals or self.grid is None:
+            return None
+        xy = np.asarray(pose_world, dtype=float)[:2]
+        half = 0.5 * self.body_width_m
+        goal = np.asarray(goal_world, dtype=float)[:2]
+        cost = traversal_cost(self.grid, half, self.cfg.frontiers, xy)
+        end = nearest_open_cell(self.grid, cost, goal, half + self.cfg.frontiers.clearance_m + ROUTE_SNAP_MARGIN_M)
+        path = None if end is None else plan_path(self.grid, cost, xy, end)
+        # The last step, from the open cell into the inflated zone to the goal itself, is the local
+        # planner's: ending at the open cell left DWA standing short of targets.
+        return None if path is None else np.vstack([path, goal])
 
     def choose(self, pose_world: np.ndarray, front: HighLevelCommand, rules: RulesConfig) -> ExploreChoice:
         """The frontier or candidate decision (step 4), or the paper's exploring step when none is left."""

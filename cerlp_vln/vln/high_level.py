@@ -113,6 +113,10 @@ class HighLevelPlanner:
         self.memory.observe(scan, pose_world)
         return self.memory.fill_blind(scan, pose_world)
 
+    def route(self, pose_world: np.ndarray, goal_world: np.ndarray) -> np.ndarray | None:
+        """The A* path to a goal the rules set (``explore.route_goals``), or None: drive to the goal itself."""
+        return None if self.memory is None else self.memory.route(pose_world, goal_world)
+
     def center_range_m(self, scan: Scan | None, reduce=np.median, third: int | None = None) -> float | None:
         """Scan range over the configured camera's center wedge, or over ``third`` (0 left, 1
         center, 2 right) of it, reduced by its median by default (None without a scan)."""

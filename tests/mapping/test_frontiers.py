@@ -65,3 +65,14 @@ def test_distance_cells_is_scipys_euclidean_transform_bit_for_bit(seed, ny, nx, 
         np.testing.assert_array_equal(got, ndimage.distance_transform_edt(~occupied))
     else:
         assert np.isinf(got).all()   # no obstacle anywhere: every cell is infinitely clear
+
+
+def test_nearest_open_cell_is_the_nearest_finite_cost_within_the_radius():
+    from cerlp_vln.mapping.frontiers import nearest_open_cell
+
+    g = room_with_gap(0.8)
+    cost = np.full(g.shape, np.inf)
+    cost[tuple(g.cell(np.array([[1.0, 0.5], [1.0, 0.8]])).T[::-1])] = 1.0
+    assert np.allclose(nearest_open_cell(g, cost, np.array([1.0, 0.2]), 0.5), g.center_world(g.cell([1.0, 0.5])))
+    assert nearest_open_cell(g, cost, np.array([1.0, 0.2]), 0.2) is None
+    assert nearest_open_cell(g, cost, np.array([-40.0, 0.0]), 1.0) is None     # off the grid

@@ -319,3 +319,50 @@ def test_a_stop_needs_the_targets_own_pixels_within_near_pixels_m():
     assert stops(planner("paper", **near), depth_with(1.6)) == [False] * 3
     assert stops(planner("paper", **near), depth_with(0.8)) == [False, False, True]
     assert stops(planner("paper", **near), None) == [False, False, True]   # no depth image: as without it
+
+
+def wall_with_a_narrow_gap() -> "OccupancyGrid":
+    """A free room x in [-1, 4], y in [-3, 3], walled, with a wall across it at x = 1.5 from y = -1.2
+    to 1.2 but for a 0.6 m gap around y = 0: the way round (1.8 m wide) is open beyond |y| = 1.2."""
+    from cerlp_vln.mapping.occupancy import OccupancyConfig, OccupancyGrid
+
+    cfg = OccupancyConfig(resolution_m=0.05, size_m=10.0)
+    g = OccupancyGrid(cfg, np.array([1.5, 0.0]))
+    xy = g.center_world(np.stack(np.meshgrid(np.arange(g.shape[1]), np.arange(g.shape[0])), axis=-1))
+    x, y = xy[..., 0], xy[..., 1]
+    inside = (x > -1.0) & (x < 4.0) & (np.abs(y) < 3.0)
+    walls = ((x > -1.1) & (x < 4.1) & (np.abs(y) < 3.1) & ~inside) | (
+        (np.abs(x - 1.5) < 0.05) & (np.abs(y) < 1.2) & (np.abs(y) > 0.3))
+    g.logodds[inside] = cfg.l_min
+    g.logodds[walls] = cfg.l_max
+    g.touched[:] = inside | walls
+    return g
+
+
+def test_route_goals_takes_a_wide_body_round_a_gap_it_cannot_pass():
+    from cerlp_vln.mapping.frontiers import distance_cells
+    from cerlp_vln.vln.explore import EpisodeMemory, ExploreConfig
+
+    grid, robot = wall_with_a_narrow_gap(), np.array([0.0, 0.0, 0.0])
+    off = EpisodeMemory(ExploreConfig(), 1.0, EMB.cameras)
+    on = EpisodeMemory(ExploreConfig(route_goals=True), 1.0, EMB.cameras)
+    off.grid = on.grid = grid
+    assert off.route(robot, np.array([3.0, 0.0])) is None          # off: the local planner gets the goal itself
+    path = on.route(robot, np.array([3.0, 0.0]))
+    # The straight line goes through the 0.6 m gap; the 1 m body's path goes round the wall's end,
+    # every cell of it at least half the body's width (plus the clearance) from an obstacle.
+    assert path is not None and np.allclose(path[-1], [3.0, 0.0])
+    assert np.abs(path[:, 1]).max() > 1.2
+    clear_m = distance_cells(~grid.occupied()) * grid.resolution_m
+    assert clear_m[tuple(grid.cell(path[5:]).T[::-1])].min() > 0.5 + ExploreConfig().frontiers.clearance_m
+    # A goal too near the wall for the body: the path leads to the nearest cell the body can hold,
+    # then to the goal itself (the local planner's last step).
+    near_wall = on.route(robot, np.array([3.0, 2.8]))
+    assert np.allclose(near_wall[-1], [3.0, 2.8])
+    inflation_m = 0.5 + ExploreConfig().frontiers.clearance_m           # the wall's face is at y = 3
+    assert abs(near_wall[-2, 1] - (3.0 - inflation_m)) < 0.1 and abs(near_wall[-2, 0] - 3.0) < 0.1
+    # A goal walled off from the robot (a wall across the room at x = 2.5): no path, the goal itself.
+    g2 = wall_with_a_narrow_gap()
+    g2.logodds[:, g2.cell(np.array([2.5, 0.0]))[0]] = g2.cfg.l_max
+    on.grid = g2
+    assert on.route(robot, np.array([3.0, 0.0])) is None
