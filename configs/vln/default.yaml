@@ -6,7 +6,8 @@
 # an episode map (occupancy grid from the fused scans, frontiers, a value map of every camera's region
 # scores); whenever the paper's rules see the target (S_max > s_turn on the front camera) the decision is
 # the paper's, the stop rule is the paper's (the robot standing while it confirms a target in reach);
-# otherwise the robot goes to the best reachable frontier along an A* path (cerlp_vln/vln/explore.py).
+# otherwise the robot goes to the best reachable frontier; either goal is reached along an A* path on the
+# map (cerlp_vln/vln/explore.py).
 # Everything not set here as paper.yaml.
 scorer: clip:ViT-B-32
 policy: explore
@@ -30,3 +31,4 @@ explore:
   occupancy: {resolution_m: 0.05, size_m: 24.0}
   frontiers: {clearance_m: 0.15}   # A* paths and frontiers keep 0.15 m beyond half the body width off mapped obstacles
   blind_fill_m: 1.0              # bearings no camera's field holds now (a one-camera robot's sides, a field's near edge): the map's obstacles, to 1 m
+  route_goals: true              # the rules' goals (a sighting) too are reached along an A* path on the map, then the last step
