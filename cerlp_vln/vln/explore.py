@@ -60,9 +60,9 @@ class ExploreConfig:
     # gets the episode map's obstacles out to this far, for the local planner and the safety layer; a
     # robot with one narrow camera otherwise turns blind into what it passed a moment ago.
     blind_fill_m: float = field(default=0.0, metadata={"min": 0.0})
-    # Ours (off: the local planner gets the goal itself): a goal the rules set on a sighting (rules
-    # near/mid/far, side, recall) is reached along an A* path on the episode map, as a frontier is;
-    # the straight line to it can pass through a gap narrower than the body (DMR4 is 1 m wide).
+    # Ours (off: the local planner gets the goal itself): a goal with no path of its own (the rules'
+    # near/mid/far, side, recall, the paper's exploring step) is reached along an A* path on the
+    # episode map, as a frontier is; the straight line to it can pass a gap narrower than the body.
     route_goals: bool = False
     value: ValueMapConfig = ValueMapConfig()
 
