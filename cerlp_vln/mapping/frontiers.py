@@ -55,15 +55,22 @@ def traversal_cost(grid: OccupancyGrid, half_width_m: float, cfg: FrontierConfig
     cost[dist_m <= inflate_m] = np.inf
     rc = grid.cell(robot_xy)
     r = int(np.ceil(half_width_m / res))
-    j0, j1 = max(rc[1] - r, 0), min(rc[1] + r + 1, grid.shape[0])
-    i0, i1 = max(rc[0] - r, 0), min(rc[0] + r + 1, grid.shape[1])
-    jj, ii = np.mgrid[j0:j1, i0:i1]
-    disk = (ii - rc[0]) ** 2 + (jj - rc[1]) ** 2 <= r * r
-    block = cost[j0:j1, i0:i1]
-    block[disk & ~grid.occupied()[j0:j1, i0:i1]] = 1.0
+    window, d2, _ = _window(grid.shape, rc, r)
+    block = cost[window]
+    block[(d2 <= r * r) & ~grid.occupied()[window]] = 1.0
     if grid.inside(rc):
         cost[rc[1], rc[0]] = 1.0
     return cost
+
+
+def _window(shape: tuple[int, int], cell: np.ndarray, r: int) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
+    """The square of cells within ``r`` of ``cell`` (i, j) along each axis, clipped to the grid:
+    its (rows, columns) slices, each cell's squared distance from ``cell`` (cells^2) and the
+    cells (..., 2) as (i, j)."""
+    j0, i0 = min(max(cell[1] - r, 0), shape[0]), min(max(cell[0] - r, 0), shape[1])
+    j1, i1 = max(min(cell[1] + r + 1, shape[0]), j0), max(min(cell[0] + r + 1, shape[1]), i0)
+    jj, ii = np.mgrid[j0:j1, i0:i1]
+    return (slice(j0, j1), slice(i0, i1)), (ii - cell[0]) ** 2 + (jj - cell[1]) ** 2, np.stack([ii, jj], axis=-1)
 
 
 def distance_cells(free: np.ndarray) -> np.ndarray:
@@ -129,19 +136,13 @@ def find_frontiers(grid: OccupancyGrid, robot_xy: np.ndarray, body_width_m: floa
 
 def nearest_open_cell(grid: OccupancyGrid, cost: np.ndarray, xy: np.ndarray, radius_m: float) -> np.ndarray | None:
     """The world centre of the cell of finite ``cost`` nearest ``xy``, within ``radius_m`` of it (None: none)."""
-    c = grid.cell(xy)
     r = int(np.ceil(radius_m / grid.resolution_m))
-    j0, j1 = max(c[1] - r, 0), min(c[1] + r + 1, grid.shape[0])
-    i0, i1 = max(c[0] - r, 0), min(c[0] + r + 1, grid.shape[1])
-    if j0 >= j1 or i0 >= i1:
+    window, d2, cells = _window(grid.shape, grid.cell(xy), r)
+    if d2.size == 0:
         return None
-    jj, ii = np.mgrid[j0:j1, i0:i1]
-    d2 = (ii - c[0]) ** 2 + (jj - c[1]) ** 2
-    d2 = np.where(np.isfinite(cost[j0:j1, i0:i1]) & (d2 <= r * r), d2, np.iinfo(d2.dtype).max)
+    d2 = np.where(np.isfinite(cost[window]) & (d2 <= r * r), d2, np.iinfo(d2.dtype).max)
     k = np.unravel_index(int(np.argmin(d2)), d2.shape)
-    if d2[k] > r * r:
-        return None
-    return grid.center_world(np.array([ii[k], jj[k]]))
+    return None if d2[k] > r * r else grid.center_world(cells[k])
 
 
 def plan_path(grid: OccupancyGrid, cost: np.ndarray, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray | None:
