@@ -28,9 +28,21 @@ T = TypeVar("T")
 CONFIG_ROOT = Path(os.environ.get("CERLP_VLN_CONFIGS", Path(__file__).resolve().parents[1] / "configs"))
 
 
+class _AliasError(yaml.composer.ComposerError):
+    """An anchor or alias: refused, as a billion-laughs file expands to gigabytes once copied."""
+
+
 class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, with YAML 1.2's floats (``1e-3``, not only ``1.0e-3``) and
-    duplicate keys refused (PyYAML keeps the last one silently)."""
+    """PyYAML's safe loader, with YAML 1.2's floats (``1e-3``, not only ``1.0e-3``), duplicate
+    keys refused (PyYAML keeps the last one silently) and anchors and aliases refused."""
+
+    def compose_node(self, parent, index):
+        # Refused while composing, before any node is constructed or copied: a file of nested
+        # aliases costs one event, not the exponential tree it stands for. No config needs them.
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            raise _AliasError(None, None, "anchors and aliases are not allowed", event.start_mark)
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -56,6 +68,8 @@ def parse_yaml(text: str, source: str) -> Any:
     """Parse YAML text; a syntax error is one ConfigError line: ``source:LINE: ...``."""
     try:
         return yaml.load(text, Loader=_Loader)  # noqa: S506 (_Loader is a SafeLoader)
+    except _AliasError as exc:
+        raise ConfigError(f"{source}:{exc.problem_mark.line + 1}", None, exc.problem) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"{source}:{mark.line + 1}" if mark is not None else source
@@ -146,6 +160,8 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "-
             node = nxt
         try:
             node[parts[-1]] = yaml.load(raw, Loader=_Loader)  # noqa: S506 (a SafeLoader)
+        except _AliasError as exc:
+            raise ConfigError(source, key.strip(), f"value {raw!r}: {exc.problem}") from None
         except (yaml.YAMLError, RecursionError):
             raise ConfigError(source, key.strip(), f"value {raw!r} is not valid YAML") from None
     return out

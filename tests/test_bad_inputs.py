@@ -447,8 +447,8 @@ def test_yaml_reads_exponent_floats_and_refuses_duplicates(tmp_path):
     assert load_embodiment("jackal", ["limits.v_max=5e-1"]).limits.v_max == 0.5
     with pytest.raises(ConfigError, match=r"x:2: .*duplicate key 'a'"):
         parse_yaml("a: 1\na: 2\n", "x")
-    # Merge keys are not duplicates.
-    assert parse_yaml("b: &b {q: 1}\nc:\n  <<: *b\n  q: 2\n", "x")["c"] == {"q": 2}
+    # Merge keys are not duplicates (anchors and aliases are refused: tests/test_hostile_configs.py).
+    assert parse_yaml("c:\n  <<: {q: 1}\n  q: 2\n", "x")["c"] == {"q": 2}
 
 
 @pytest.mark.parametrize("content, message", [

@@ -37,11 +37,12 @@ recovery:
 # cannot see the lower part of an object within ~0.3 m (below its vertical field of view), so a tapered
 # object (a cone) reaches out further than the scan shows; the margin covers that. Measured: DCLP in
 # room 222 with DMR1 touched a cone with 0.0 and did not with 0.05 (benchmarks/results/safety/).
+# (Written out per robot: anchors and aliases are refused in every YAML file we read.)
 robots:
-  dmr1: &camera_only {collision_monitor: {footprint_margin_m: 0.05}}
-  dmr2: *camera_only
-  dmr3: *camera_only
-  dmr4: *camera_only
-  dmr5: *camera_only
-  dmr6: *camera_only
-  dmr7: *camera_only
+  dmr1: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr2: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr3: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr4: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr5: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr6: {collision_monitor: {footprint_margin_m: 0.05}}
+  dmr7: {collision_monitor: {footprint_margin_m: 0.05}}
