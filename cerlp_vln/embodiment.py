@@ -52,7 +52,7 @@ class Mount:
 
     x: float = 0.0
     y: float = 0.0
-    z: float = 0.0
+    z: float = field(default=0.0, metadata=non_negative())   # the base frame's z = 0 is the floor
     roll: float = 0.0
     pitch: float = 0.0  # positive looks down
     yaw: float = 0.0    # positive looks left
@@ -124,7 +124,10 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-MAX_IMAGE_SIDE = 16384   # px: larger than any camera's, small enough to allocate a frame of
+# px: a 16 x 16 image is already useless to a depth model or CLIP (below it MuJoCo's framebuffer
+# fails: image_width 1 crashed it); 4096 is past a 4K camera and a frame MuJoCo allocates quickly.
+MIN_IMAGE_SIDE = 16
+MAX_IMAGE_SIDE = 4096
 
 
 def intrinsics_from_camera_info(data: dict[str, Any], source: str) -> Intrinsics:
@@ -137,8 +140,9 @@ def intrinsics_from_camera_info(data: dict[str, Any], source: str) -> Intrinsics
             raise ConfigError(source, key, "missing required key")
     w, h = data["image_width"], data["image_height"]
     for key, val in (("image_width", w), ("image_height", h)):
-        if not _is_int(val) or not 0 < val <= MAX_IMAGE_SIDE:
-            raise ConfigError(source, key, f"must be a positive integer up to {MAX_IMAGE_SIDE}, got {val!r}")
+        if not _is_int(val) or not MIN_IMAGE_SIDE <= val <= MAX_IMAGE_SIDE:
+            raise ConfigError(source, key, f"must be a positive integer from {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} "
+                                           f"(pixels), got {val!r}")
     k = _matrix(data, "camera_matrix", (3, 3), source)
     if k[0, 0] <= 0 or k[1, 1] <= 0 or k[0, 1] != 0 or np.any(k[1:, 0] != 0) or k[2, 1] != 0 or k[2, 2] != 1:
         raise ConfigError(source, "camera_matrix",
@@ -199,7 +203,7 @@ class ScanConfig:
     fov_deg: float = field(default=360.0, metadata={"min": 1.0, "max": 360.0})
     range_min: float = field(default=0.05, metadata=non_negative())
     range_max: float = field(default=10.0, metadata=positive())
-    h_min: float = 0.05             # points at or below are floor (m, base frame)
+    h_min: float = field(default=0.05, metadata=non_negative())   # points at or below are floor (m, base frame)
     h_max: float | None = None      # points at or above pass over the robot; default: body height
 
 
@@ -208,6 +212,15 @@ class _CameraSpec:
     name: str
     camera_info: str   # a shipped name in configs/cameras, or a path relative to the robot file
     mount: Mount = Mount()
+
+    def __post_init__(self) -> None:
+        if not self.name.strip():   # --set camera=NAME, logs and ROS topics pick a camera by its name
+            raise ValueError("name must not be empty")
+
+
+# Each camera is rendered and run through the depth model every tick: 16 is more than any robot
+# carries (the shipped ones have 1-3) and still a bounded amount of work a tick.
+MAX_CAMERAS = 16
 
 
 @dataclass(frozen=True)
@@ -251,21 +264,28 @@ def load_embodiment(name_or_path: str | Path, overrides: list[str] | None = None
     if overrides:
         data = apply_overrides(data, overrides)
     spec = from_dict(_RobotSpec, data, str(path))
-    if spec.scan.h_max is not None and spec.scan.h_max <= spec.scan.h_min:
-        raise ConfigError(str(path), "scan.h_max", f"must be above scan.h_min ({spec.scan.h_min})")
-    if spec.body.height <= spec.scan.h_min:
-        raise ConfigError(str(path), "body.height", f"must be above scan.h_min ({spec.scan.h_min})")
-    if spec.scan.range_max <= spec.scan.range_min:
-        raise ConfigError(str(path), "scan.range_max", "must be above scan.range_min")
-    if spec.lidar is not None and spec.lidar.range_max <= spec.lidar.range_min:
-        raise ConfigError(str(path), "lidar.range_max", "must be above lidar.range_min")
-    names = [c.name for c in spec.cameras]
-    if len(set(names)) != len(names):
-        raise ConfigError(str(path), "cameras", f"camera names must be unique, got {names}")
+    _check_robot_spec(spec, str(path))
     cameras = tuple(
         Camera(c.name, load_camera_info(_camera_info_path(c.camera_info, path, i)), c.mount)
         for i, c in enumerate(spec.cameras))
     return Embodiment(spec.name, spec.body, spec.limits, cameras, spec.lidar, spec.scan, spec.description)
+
+
+def _check_robot_spec(spec: _RobotSpec, source: str) -> None:
+    """The checks across fields of a robot config (each names the key it blames)."""
+    if spec.scan.h_max is not None and spec.scan.h_max <= spec.scan.h_min:
+        raise ConfigError(source, "scan.h_max", f"must be above scan.h_min ({spec.scan.h_min})")
+    if spec.body.height <= spec.scan.h_min:
+        raise ConfigError(source, "body.height", f"must be above scan.h_min ({spec.scan.h_min})")
+    if spec.scan.range_max <= spec.scan.range_min:
+        raise ConfigError(source, "scan.range_max", "must be above scan.range_min")
+    if spec.lidar is not None and spec.lidar.range_max <= spec.lidar.range_min:
+        raise ConfigError(source, "lidar.range_max", "must be above lidar.range_min")
+    if len(spec.cameras) > MAX_CAMERAS:   # before any camera_info file is read
+        raise ConfigError(source, "cameras", f"at most {MAX_CAMERAS} cameras, got {len(spec.cameras)}")
+    names = [c.name for c in spec.cameras]
+    if len(set(names)) != len(names):
+        raise ConfigError(source, "cameras", f"camera names must be unique, got {names}")
 
 
 def _camera_info_path(ref: str, robot_file: Path, index: int) -> Path:

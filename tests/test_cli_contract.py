@@ -103,6 +103,40 @@ CASES = [
     (["ros", "--params-file", "{d}/bad.yaml"], ["bad.yaml:3"]),
     (["sim-ros", "--seed", "-1"], ["--seed"]),
     (["sim-ros", "--real-time-factor", "0"], ["--real-time-factor"]),
+    # hostile input: loading never runs code (weights, checkpoints, CLIP checkpoints)
+    # hostile input: configs (YAML aliases, ranges, physically impossible values)
+    (["run", "find a chair", "--vln-config", "{d}/laughs.yaml", "--set", "stop.k=4", "--out", "{out}"],
+     ["laughs.yaml:1", "anchors and aliases"]),
+    (["train", "--config", "{d}/laughs.yaml", "--set", "seed=1", "--out", "{out}/t"], ["laughs.yaml:1", "aliases"]),
+    (["ros", "--params-file", "{d}/laughs.yaml"], ["laughs.yaml:1", "aliases"]),
+    (["run", "find a chair", "--set", "stop.k=*a", "--out", "{out}"], ["--set", "stop.k", "aliases"]),
+    (["run", "find a chair", "--robot", "{d}/robot_w1.yaml", "--out", "{out}"], ["cam_w1.yaml", "image_width"]),
+    (["run", "find a chair", "--planner", "dwa", "--planner-set", "global_path.resolution_m=0", "--out", "{out}"],
+     ["--planner-set", "global_path.resolution_m"]),
+    (["run", "find a chair", "--safety-config", "{d}/safety_robots.yaml", "--out", "{out}"],
+     ["safety_robots.yaml", "robots.dmr1"]),
+    # hostile input: evaluations, rows files, reports, replay, calibrate (outputs, counts, resume)
+    # hostile input: run, ros, sim-ros, prompts (culprits named, nothing ignored, validation before work)
+    (["run", "find a unicorn", "--out", "{out}"], ["instruction", "unicorn"]),
+    (["run", os.fsdecode(b"find a \xff chair"), "--out", "{out}"], ["instruction", "UTF-8"]),
+    (["run", "find a chair", "--set", "camera=nosuchcam", "--out", "{out}"], ["--set camera=nosuchcam", "front"]),
+    (["run", "find a chair", "--set", "scorer=nosuch", "--out", "{out}"], ["--set scorer=nosuch", "scorer"]),
+    (["run", "find a chair", "--set", "=5", "--out", "{out}"], ["--set =5"]),
+    (["run", "find a chair", "--set", "policy=PAPER", "--out", "{out}"], ["--set policy=PAPER", "policy"]),
+    (["run", "find a chair", "--depth", "nosuch", "--out", "{out}"], ["--depth", "nosuch"]),
+    (["run", "find a chair", "--planner-set", "weights={d}/junk.pt", "--out", "{out}"], ["--planner-set", "junk.pt"]),
+    (["run", "find a chair", "--vln-config", "{d}/vln_prompts.yaml", "--out", "{out}"], ["badprompts.yaml", "templates"]),
+    (["run", "find a chair", "--safety-config", "{d}/badsafety.yaml", "--out", "{out}"], ["badsafety.yaml"]),
+    (["run", "find a chair", "--out", "{out}/" + "x" * 300], ["--out", "255"]),
+    (["eval", "vln", "--vln-config", "{d}/vln_prompts.yaml", "--json", "{out}/x.json"], ["badprompts.yaml"]),
+    (["ros", "--params-file", "{d}/robto.yaml"], ["robto.yaml", "robto"]),
+    (["ros", "--params-file", "{d}/othernode.yaml"], ["othernode.yaml", "cerlp_vln"]),
+    (["ros", "--params-file", "{d}/camtopic.yaml"], ["camtopic.yaml", "image_topic", "{cam}"]),
+    (["ros", "--params-file", "{d}/rate.yaml"], ["rate.yaml", "rate_hz"]),
+    (["ros", "--depth", "nosuch"], ["parameter depth", "nosuch"]),
+    (["ros", "--robot", "nosuch"], ["parameter robot", "nosuch"]),
+    (["sim-ros", "--params-file", "{d}/simwidth.yaml"], ["simwidth.yaml", "render_width"]),
+    (["sim-ros", "--real-time-factor", "1e9"], ["--real-time-factor"]),
 ]
 
 
@@ -127,6 +161,23 @@ def _inputs(d: Path) -> None:
     (d / "text.npy").write_text("hello\n")
     (d / "text.rrd").write_text("hello\n")
     (d / "garbage.rrd").write_bytes(b"RRF2\x00\x29\x00\x00\x01\x02\x00\x00" + bytes(range(256)) * 8)
+    (d / "junk.pt").write_bytes(b"not a checkpoint")
+    (d / "badprompts.yaml").write_text("templates: [a photo]\nbackground: [a wall]\nclasses: {chair: []}\n")
+    (d / "vln_prompts.yaml").write_text(f"prompts: {d / 'badprompts.yaml'}\n")
+    (d / "badsafety.yaml").write_text("collision_monitor: {nosuch: 1}\n")
+    (d / "robto.yaml").write_text("cerlp_vln:\n  ros__parameters:\n    robto: dmr2\n")
+    (d / "othernode.yaml").write_text("other_node:\n  ros__parameters:\n    robot: dmr2\n")
+    (d / "camtopic.yaml").write_text("cerlp_vln:\n  ros__parameters:\n    image_topic: '{cam}/image_raw'\n")
+    (d / "rate.yaml").write_text("cerlp_vln:\n  ros__parameters:\n    rate_hz: 1.0e9\n")
+    (d / "simwidth.yaml").write_text("sim_ros:\n  ros__parameters:\n    render_width: 0\n")
+    # Billion laughs: 9 levels of nine aliases each, 9^9 strings once expanded.
+    laughs = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    laughs += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 10)]
+    (d / "laughs.yaml").write_text("\n".join(laughs) + "\n")
+    (d / "cam_w1.yaml").write_text(CAMERA.read_text().replace("image_width: 640", "image_width: 1"))
+    (d / "robot_w1.yaml").write_text((CONFIG_ROOT / "robots" / "dmr6.yaml").read_text()
+                                     .replace("camera_info: orbbec_femto_bolt_rgb", "camera_info: cam_w1.yaml"))
+    (d / "safety_robots.yaml").write_text("robots: {dmr1: 5}\n")
 
 
 def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:

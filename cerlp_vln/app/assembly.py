@@ -180,7 +180,7 @@ def build_safety(emb: Embodiment, safety: str | None):
         return None
     from cerlp_vln.planning.safety import SafetyLayer, load_safety_config
 
-    return SafetyLayer(load_safety_config(safety, emb.name), emb.body, emb.limits)
+    return SafetyLayer(load_safety_config(safety, emb.name, limits=emb.limits), emb.body, emb.limits)
 
 
 def build_navigator(emb: Embodiment, planner_name: str, depth: DepthSource, high_level=None,

@@ -106,7 +106,7 @@ def bench_safety(repeats: int = 300, barn_dir: str | None = None) -> list[dict]:
     sim = BatchedWorld([spec.world], 1, emb.lidar)
     res = sim.reset([0], 0, spec.start[None], spec.goal[None], emb.body, emb.limits)
     planner = make_planner("dwa")
-    layer = SafetyLayer(load_safety_config("default", emb.name), emb.body, emb.limits)
+    layer = SafetyLayer(load_safety_config("default", emb.name, limits=emb.limits), emb.body, emb.limits)
     cases = []
     for _ in range(40):   # the first 4 s of the drive: scans and commands as the layer meets them
         pose = res.pose[0].copy()

@@ -20,11 +20,17 @@ from cerlp_vln.config import positive
 from cerlp_vln.scan import Scan
 
 
+# The episode map and its layers (value, inspected, distances) are allocated at its size: 4 million
+# cells (2000 x 2000, 100 m across at 5 cm, a few hundred MB in all) is beyond any building's floor.
+MAX_MAP_CELLS = 4_000_000
+
+
 @dataclass(frozen=True)
 class OccupancyConfig:
     """Grid geometry and log-odds increments (values ours; the resolution is the issue's 0.05 m)."""
 
-    resolution_m: float = field(default=0.05, metadata=positive())
+    # 1 cm is finer than any depth camera resolves at range, 1 m coarser than any doorway.
+    resolution_m: float = field(default=0.05, metadata={"min": 0.01, "max": 1.0})
     size_m: float = field(default=24.0, metadata=positive())        # square grid centred on the episode's start
     l_free: float = -0.4              # log-odds added to a cell a beam crosses
     l_occ: float = 0.85               # ... to the cell of a return
@@ -33,6 +39,12 @@ class OccupancyConfig:
     free_below: float = -0.3          # a cell is free when its log-odds is below this, occupied above occ_above
     occ_above: float = 0.5
     no_return_free_m: float = field(default=3.0, metadata={"min": 0.0})  # beams without a return free this far
+
+    def __post_init__(self) -> None:
+        cells = math.ceil(self.size_m / self.resolution_m) ** 2
+        if cells > MAX_MAP_CELLS:
+            raise ValueError(f"size_m {self.size_m} at resolution_m {self.resolution_m} makes a map of "
+                             f"{cells:.3g} cells (at most {MAX_MAP_CELLS:.0e}: {self.resolution_m * 2000:g} m across)")
 
 
 @numba.njit(cache=True)

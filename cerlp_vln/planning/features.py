@@ -33,7 +33,7 @@ from functools import lru_cache
 import numpy as np
 
 from cerlp_vln.config import positive
-from cerlp_vln.embodiment import Body, Limits
+from cerlp_vln.embodiment import MAX_SCAN_BINS, Body, Limits
 from cerlp_vln.scan import Scan, ScanGrid
 
 POINT_DIM = 6   # sin phi, cos phi, d, L_front, L_rear, W/2
@@ -45,7 +45,7 @@ RANGE_COLUMN = 2
 class FeatureConfig:
     """Layout of the policy input; saved with the weights (a policy only reads its own layout)."""
 
-    n_sectors: int = field(default=90, metadata={"min": 1})   # DRL-DCLP: 90 sectors of 4 deg
+    n_sectors: int = field(default=90, metadata={"min": 1, "max": MAX_SCAN_BINS})   # DRL-DCLP: 90 sectors of 4 deg
     range_min_m: float = field(default=0.05, metadata=positive())  # d is clamped up to this
     range_max_m: float = field(default=10.0, metadata=positive())  # d is clamped down to this
 

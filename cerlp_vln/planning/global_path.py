@@ -12,12 +12,14 @@ very expensive, so a path always exists (the local planner decides what is safe)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numba
 import numpy as np
 
+from cerlp_vln.config import non_negative, positive
+from cerlp_vln.errors import InputError
 from cerlp_vln.geometry import se2_to_base, se2_to_world
 from cerlp_vln.grid_search import path_cells
 
@@ -44,21 +46,33 @@ def _clear_rays(occ, origin_ij, hits_ij):
                 occ[j, i] = False
 
 
+# The grid is allocated (and distance-transformed, A*-searched) per episode: 4 million cells (a
+# 2000 x 2000 square, 100 m across at 5 cm) is far beyond any course, and a few tens of MB.
+MAX_GRID_CELLS = 4_000_000
+
+
 @dataclass(frozen=True)
 class GlobalPathCfg:
     enabled: bool = True
-    resolution_m: float = 0.05      # grid cell (m)
-    margin_m: float = 6.0           # grid extends this far around start and goal
-    inflation_m: float = 0.30       # decaying cost beyond the inscribed radius (README: 0.30 m)
-    cost_scale: float = 10.0        # cost = 1 + lethal_cost * exp(-cost_scale * (d - inscribed))
-    lethal_cost: float = 50.0
-    replan_period_s: float = 0.5
-    lookahead_m: float = 2.5        # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
-    window_m: float = 2.5           # path points up to this far along it feed the path critic
+    # Grid cell (m): 1 cm is finer than any scan resolves, 1 m coarser than any doorway.
+    resolution_m: float = field(default=0.05, metadata={"min": 0.01, "max": 1.0})
+    margin_m: float = field(default=6.0, metadata=non_negative())   # grid extends this far around start and goal
+    inflation_m: float = field(default=0.30, metadata=non_negative())   # decaying cost beyond the inscribed radius
+    cost_scale: float = field(default=10.0, metadata=non_negative())    # cost = 1 + lethal_cost * exp(-cost_scale * (d - inscribed))
+    lethal_cost: float = field(default=50.0, metadata=non_negative())
+    replan_period_s: float = field(default=0.5, metadata=non_negative())   # 0: every tick
+    lookahead_m: float = field(default=2.5, metadata=positive())   # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
+    window_m: float = field(default=2.5, metadata=non_negative())  # path points up to this far along it feed the path critic
     # Free cells a beam passed through (false: a hit stays for the episode). An option: it lets DWA
     # through BARN with walkers (67.6% vs 28.8%) and leaves static BARN as it was, but on camera scans
     # in the VLN rooms it turned both reference episodes into timeouts (README "Pedestrians").
     clear_free: bool = False
+
+    def __post_init__(self) -> None:
+        cells = (math.ceil(2.0 * self.margin_m / self.resolution_m) + 1) ** 2
+        if cells > MAX_GRID_CELLS:
+            raise ValueError(f"margin_m {self.margin_m} at resolution_m {self.resolution_m} makes a grid of "
+                             f"{cells:.3g} cells before start and goal are even apart (at most {MAX_GRID_CELLS:.0e})")
 
 
 class OccupancyPlanner:
@@ -70,6 +84,10 @@ class OccupancyPlanner:
         hi = np.maximum(start_xy, goal_xy) + cfg.margin_m
         self.origin = lo
         self.nx, self.ny = (np.ceil((hi - lo) / cfg.resolution_m).astype(int) + 1)
+        if float(self.nx) * float(self.ny) > MAX_GRID_CELLS:
+            raise InputError(f"start and goal {float(np.hypot(*(goal_xy - start_xy))):.0f} m apart need a global-path "
+                             f"grid of {float(self.nx) * float(self.ny):.3g} cells at global_path.resolution_m "
+                             f"{cfg.resolution_m} (at most {MAX_GRID_CELLS:.0e})")
         self.inscribed_m = inscribed_m
         self.occ = np.zeros((self.ny, self.nx), dtype=np.bool_)
         self._obst_d: np.ndarray | None = None        # distance to the nearest marked cell, made when asked

@@ -6,11 +6,12 @@ Each critic has ``weight`` and ``enabled`` under its own YAML block (nav2's crit
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
+from cerlp_vln.config import non_negative, positive
 from cerlp_vln.geometry import wrap_angle
 
 
@@ -36,9 +37,9 @@ class CriticContext:
 
 @dataclass(frozen=True)
 class CriticCfg:
-    weight: float = 1.0
+    weight: float = field(default=1.0, metadata=non_negative())   # a negative weight rewards what it penalises
     enabled: bool = True
-    scale_m: float = 0.3   # obstacle: length scale of the clearance cost (m); others ignore it
+    scale_m: float = field(default=0.3, metadata=positive())   # obstacle: length scale of the clearance cost (m)
 
 
 def obstacle(r: Rollouts, ctx: CriticContext, cfg: CriticCfg) -> np.ndarray:

@@ -13,30 +13,44 @@ from typing import Any
 
 import numpy as np
 
-from cerlp_vln.config import apply_overrides, from_dict, load_yaml, positive, resolve_config
+from cerlp_vln.config import apply_overrides, from_dict, load_yaml, non_negative, positive, resolve_config
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.dwa import critics
 from cerlp_vln.planning.dwa.rollout import rollout
 from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower
 
 
+# Every control tick rolls out (v_samples x w_samples + v_samples + 3) targets for
+# sim_time_s / sim_dt_s steps each. The bounds are far past any tuning (nav2 ships 20 x 20 samples
+# over 1.7 s at 0.1 s); the cap on their product keeps one tick's trajectories near 50 MB.
+MAX_ROLLOUT_STEPS = 2_000_000
+
+
 @dataclass(frozen=True)
 class DwaCfg:
-    sim_time_s: float = field(default=2.0, metadata=positive())   # rollout horizon (README: 2.0 s)
-    sim_dt_s: float = field(default=0.1, metadata=positive())     # rollout step
-    v_samples: int = field(default=6, metadata={"min": 2})        # README: vx_samples 6
-    w_samples: int = field(default=20, metadata={"min": 3})       # README: vtheta_samples 20
+    sim_time_s: float = field(default=2.0, metadata=positive(max=10.0))   # rollout horizon (README: 2.0 s)
+    sim_dt_s: float = field(default=0.1, metadata={"min": 0.005, "max": 1.0})   # rollout step
+    v_samples: int = field(default=6, metadata={"min": 2, "max": 200})    # README: vx_samples 6
+    w_samples: int = field(default=20, metadata={"min": 3, "max": 400})   # README: vtheta_samples 20
     window_s: float = field(default=0.5, metadata=positive())     # targets reachable within this time
-    v_min_mps: float = 0.0                                        # slowest forward target (0: turn in place)
+    v_min_mps: float = field(default=0.0, metadata=non_negative())   # slowest forward target (0: turn in place)
     footprint_padding_m: float = field(default=0.02, metadata={"min": 0.0})
     adaptive_padding: bool = True     # shrink the padding to the clearance the robot has now (gaps)
-    escape_v_mps: float = -0.2                                    # backing up when every rollout collides
-    escape_time_s: float = 1.0                                    # keep backing this long once started
-    goal_tolerance_m: float = 0.1                                 # stop when the goal is this close
-    rotate_shim_rad: float = 0.0      # > 0: turn on the spot first while the local goal is this far off
-                                      # the heading (nav2's RotationShimController); 0 disables it
+    escape_v_mps: float = field(default=-0.2, metadata={"max": 0.0})   # backing up when every rollout collides
+    escape_time_s: float = field(default=1.0, metadata=non_negative())   # keep backing this long once started
+    goal_tolerance_m: float = field(default=0.1, metadata=non_negative())   # stop when the goal is this close
+    # > 0: turn on the spot first while the local goal is this far off the heading (nav2's
+    # RotationShimController); 0 disables it.
+    rotate_shim_rad: float = field(default=0.0, metadata={"min": 0.0, "max": 3.1416})
     critics: critics.CriticsCfg = critics.CriticsCfg()
     global_path: GlobalPathCfg = GlobalPathCfg()
+
+    def __post_init__(self) -> None:
+        targets = self.v_samples * self.w_samples + self.v_samples + 3
+        steps = targets * max(round(self.sim_time_s / self.sim_dt_s), 1)
+        if steps > MAX_ROLLOUT_STEPS:
+            raise ValueError(f"v_samples x w_samples x sim_time_s / sim_dt_s gives {steps:.3g} rollout steps a tick "
+                             f"(at most {MAX_ROLLOUT_STEPS:.0e})")
 
 
 def load_dwa_cfg(path: str = "dwa", overrides: list[str] | None = None) -> DwaCfg:
