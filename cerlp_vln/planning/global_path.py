@@ -56,13 +56,15 @@ class GlobalPathCfg:
     enabled: bool = True
     # Grid cell (m): 1 cm is finer than any scan resolves, 1 m coarser than any doorway.
     resolution_m: float = field(default=0.05, metadata={"min": 0.01, "max": 1.0})
-    margin_m: float = field(default=6.0, metadata=non_negative())   # grid extends this far around start and goal
+    margin_m: float = field(default=6.0, metadata=non_negative())       # grid extends this far around start and goal
     inflation_m: float = field(default=0.30, metadata=non_negative())   # decaying cost beyond the inscribed radius
-    cost_scale: float = field(default=10.0, metadata=non_negative())    # cost = 1 + lethal_cost * exp(-cost_scale * (d - inscribed))
+    # cost = 1 + lethal_cost * exp(-cost_scale * (d - inscribed))
+    cost_scale: float = field(default=10.0, metadata=non_negative())
     lethal_cost: float = field(default=50.0, metadata=non_negative())
     replan_period_s: float = field(default=0.5, metadata=non_negative())   # 0: every tick
-    lookahead_m: float = field(default=2.5, metadata=positive())   # local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it)
-    window_m: float = field(default=2.5, metadata=non_negative())  # path points up to this far along it feed the path critic
+    # Local goal: this far along the path (>= v_max * sim_time, or fast rollouts overshoot it).
+    lookahead_m: float = field(default=2.5, metadata=positive())
+    window_m: float = field(default=2.5, metadata=non_negative())   # path up to this far along it feeds the path critic
     # Free cells a beam passed through (false: a hit stays for the episode). An option: it lets DWA
     # through BARN with walkers (67.6% vs 28.8%) and leaves static BARN as it was, but on camera scans
     # in the VLN rooms it turned both reference episodes into timeouts (README "Pedestrians").

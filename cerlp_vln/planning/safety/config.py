@@ -98,7 +98,8 @@ def _per_robot_blocks(robots: object, source: str) -> dict[str, dict]:
     if robots is None:
         return {}
     if not isinstance(robots, dict):
-        raise ConfigError(source, "robots", f"must be a mapping of robot name to overrides, got {type(robots).__name__}")
+        raise ConfigError(source, "robots",
+                          f"must be a mapping of robot name to overrides, got {type(robots).__name__}")
     blocks: dict[str, dict] = {}
     for name, block in robots.items():
         if block is not None and not isinstance(block, dict):
