@@ -149,6 +149,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], source: str = "-
         key, raw = item.split("=", 1)
         node = out
         parts = key.strip().split(".")
+        if not all(part.strip() for part in parts):   # '=5', 'stop..k=4': blame the option, not the file
+            raise ConfigError(f"{source} {item}", None, "no key (or an empty part of one) before '='; "
+                                                        "an override looks like key.sub=value")
         for i, part in enumerate(parts[:-1]):
             if isinstance(node, dict) and part not in node:
                 # A section the file leaves at its defaults (explore.yaml writes no ``stop:``):

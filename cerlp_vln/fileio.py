@@ -56,11 +56,30 @@ def _check_folder_can_hold(folder: Path, where: str) -> None:
     _probe_writable(base, where)
 
 
+# Linux (and most file systems): a name of more than 255 bytes, a path of more than 4095.
+NAME_MAX_BYTES = 255
+PATH_MAX_BYTES = 4095
+
+
+def check_name_lengths(path: str | Path, where: str) -> None:
+    """Refuse a path the system would refuse for its length (ENAMETOOLONG), before the work
+    whose result it was to hold: every component within 255 bytes, the whole within 4095."""
+    encoded = os.fsencode(Path(path))
+    if len(encoded) > PATH_MAX_BYTES:
+        raise InputError(f"{where[:80]}...: path of {len(encoded)} bytes, longer than the {PATH_MAX_BYTES} "
+                         "the system takes")
+    for part in encoded.split(b"/"):
+        if len(part) > NAME_MAX_BYTES:
+            raise InputError(f"{where[:80]}...: a name of {len(part)} bytes in it, longer than the "
+                             f"{NAME_MAX_BYTES} a file system takes")
+
+
 def check_output_file(path: str | Path, option: str) -> Path:
     """Refuse, before any work, an output file that could not be written: a folder, a file
     under something that is not a folder, a folder without write permission."""
     path = Path(path)
     where = f"{option} {path}"
+    check_name_lengths(path, where)
     if str(path) in ("", "."):
         raise InputError(f"{option}: give a file name")
     if path.is_dir():
@@ -87,6 +106,7 @@ def check_output_dir(path: str | Path, option: str) -> Path:
     """Refuse, before any work, an output folder that exists as a file or cannot be written."""
     path = Path(path)
     where = f"{option} {path}"
+    check_name_lengths(path, where)
     if os.path.lexists(path) and not path.is_dir():
         raise InputError(f"{where}: exists and is not a folder")
     _check_folder_can_hold(path, where)
@@ -119,6 +139,48 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 
 def atomic_write_json(path: str | Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+# An image of more pixels is refused from its header: decoded it would take gigabytes
+# (20000 x 20000 x 3 bytes is 1.2 GB, from a 1.2 MB PNG of one colour).
+MAX_IMAGE_PIXELS = 50_000_000
+_PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+# JPEG start-of-frame markers (C0-CF but DHT C4, JPG C8, DAC CC) carry the height and width.
+_JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+
+
+def image_header_size(head: bytes) -> tuple[int, int] | None:
+    """(width, height) from the first bytes of a PNG or JPEG file (64 KiB is plenty), or None
+    for another format or a header that does not say; nothing is decoded."""
+    if head.startswith(_PNG_MAGIC) and head[12:16] == b"IHDR" and len(head) >= 24:
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    if not head.startswith(b"\xff\xd8"):
+        return None
+    i = 2
+    while i + 9 <= len(head):
+        if head[i] != 0xFF:
+            return None
+        marker, length = head[i + 1], int.from_bytes(head[i + 2:i + 4], "big")
+        if marker in _JPEG_SOF:
+            return int.from_bytes(head[i + 7:i + 9], "big"), int.from_bytes(head[i + 5:i + 7], "big")
+        i += 2 + length
+    return None
+
+
+def check_image_file(path: str | Path, what: str, max_pixels: int = MAX_IMAGE_PIXELS) -> Path:
+    """Refuse, before it is decoded, an image file whose header says more than ``max_pixels``
+    (call it before ``cv2.imread``); other formats pass to the decoder as they are."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            head = f.read(65536)
+    except OSError as exc:
+        raise InputError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from None
+    size = image_header_size(head)
+    if size is not None and size[0] * size[1] > max_pixels:
+        raise InputError(f"{what} {path}: an image of {size[0]} x {size[1]} pixels, more than the "
+                         f"{max_pixels:,} this reads")
+    return path
 
 
 _NPY_MAGIC = b"\x93NUMPY"

@@ -18,7 +18,7 @@ import numpy as np
 
 from cerlp_vln.app.navigator import Navigator
 from cerlp_vln.embodiment import Camera, Embodiment
-from cerlp_vln.errors import CerlpError
+from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.sim.calibration_boards import BoardViews
 
@@ -79,8 +79,11 @@ def robot_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any | 
 
 
 def high_level_camera(emb: Embodiment, vln_cfg) -> Camera:
-    """The camera the VLN config names, else the robot's first."""
-    return emb.camera(vln_cfg.camera) if any(c.name == vln_cfg.camera for c in emb.cameras) else emb.cameras[0]
+    """The camera the VLN config names (``preflight.check_camera`` refuses one the robot lacks)."""
+    from cerlp_vln.app.preflight import check_camera
+
+    check_camera(emb, vln_cfg, "vln config")
+    return emb.camera(vln_cfg.camera)
 
 
 def build_high_level(emb: Embodiment, vln_cfg, scorer):
@@ -132,7 +135,16 @@ def calibrate_in_sim(emb: Embodiment, depth_model, cfg: SimCalibrationConfig = S
     out = {}
     for cam in emb.cameras:
         samples = calibration_samples(cam, depth_model, [cfg.near_m, cfg.far_m], cfg)
-        res = calibrate(samples, MarkerDetector(cam.intrinsics, cfg.marker_size_m, cfg.dictionary), cfg.ridge)
+        try:
+            res = calibrate(samples, MarkerDetector(cam.intrinsics, cfg.marker_size_m, cfg.dictionary), cfg.ridge)
+        except InputError as exc:
+            # calibrate's own hints name its options (--min-spread, the marker size), which the
+            # commands that calibrate here (run, eval vln, ros) do not have: say what they can do.
+            reason = str(exc).split(" (")[0]
+            raise InputError(f"robot {emb.name}, camera {cam.name}: the depth scale calibration in simulation "
+                             f"failed ({reason}): the camera does not see ArUco boards {cfg.near_m:g} and "
+                             f"{cfg.far_m:g} m straight ahead (pitched up or down?); use --depth ground-truth, "
+                             "or mount the camera level") from None
         out[cam.name] = res.correction
     return out
 

@@ -205,6 +205,10 @@ def _vln(args: argparse.Namespace) -> int:
         what = f"{len(rows)} logged episodes in {args.logs}"
     else:
         robots = args.robot or ["dmr1"]
+        from cerlp_vln.app.preflight import check_sim_command   # the targets, prompts, weights, ... in milliseconds
+        check_sim_command(robots, [f"find a {t}" for t in ev.TARGETS], args.vln_config,
+                          [f"policy={args.policy}"] if args.policy else [], args.planner, args.planner_set,
+                          args.depth, safety_config(args))
         specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
                                  depth=args.depth, policy=args.policy, vln_config=args.vln_config,
                                  max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,

@@ -74,9 +74,10 @@ def parse_scene(scene: str):
 def run(args: argparse.Namespace) -> int:
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
+    from cerlp_vln.app.preflight import check_sim_command
     from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
-    from cerlp_vln.vln.config import describe_vln_config, load_vln_config
+    from cerlp_vln.vln.config import describe_vln_config
 
     scene = parse_scene(args.scene)
     seed = scene.seed
@@ -92,8 +93,8 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.sim.scenes import check_body_fits
 
     check_body_fits(scene, emb.body.width, emb.name, args.scene)
-    with overrides_blamed(args.set):
-        vln_cfg = load_vln_config(args.vln_config, args.set)
+    vln_cfg = check_sim_command([args.robot], [args.instruction], args.vln_config, args.set, args.planner,
+                                args.planner_set, args.depth, safety_config(args))
     scorer, note = sim_scorer(args.scorer, vln_cfg, args.clip_weights)
     say = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     say(describe_vln_config(args.vln_config, vln_cfg))
@@ -104,10 +105,6 @@ def run(args: argparse.Namespace) -> int:
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, {scene.kind} seed {seed}, "
         f"cameras at {cfg.render_width} px wide" + (f", {args.pedestrians} pedestrians" if args.pedestrians else ""))
-    target = nav.high_level.set_instruction(args.instruction)   # refuse before a recording is opened
-    if not target.known:
-        raise InputError(f"instruction {args.instruction!r}: the simulator's rooms hold no {target.text!r} "
-                         f"(known: {', '.join(nav.high_level.prompts.class_names)})")
 
     recorder = None
     if not args.no_log:

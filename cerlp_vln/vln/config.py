@@ -43,7 +43,7 @@ class VlnConfig:
     prompts: str = "default"            # prompt set name or path
     camera: str = "front"               # camera whose image is scored
     decision_rate_hz: float = field(default=1.0, metadata=positive())
-    policy: str = "paper"               # paper | look_around | explore
+    policy: str = field(default="paper", metadata={"choices": POLICIES})   # paper | look_around | explore
     # Ours (0 = the paper): pull a decision's goal back to this far in front of the first obstacle
     # the scan shows along its heading, so the local planner is never sent into a wall or an object.
     goal_clearance_m: float = field(default=0.0, metadata={"min": 0.0})
@@ -86,6 +86,10 @@ def load_vln_config(name_or_path: str | Path = "default", overrides: list[str] |
     if cfg.stop.threshold < cfg.rules.s_turn:
         # A stop below s_turn would stop on a center region the rules do not even head for.
         raise ConfigError(str(path), "stop.threshold", f"must be >= rules.s_turn ({cfg.rules.s_turn})")
+    from cerlp_vln.vln.scorer import scorer_key_problem
+
+    if scorer_key_problem(cfg.scorer):   # checked here, not when (or whether) a scorer is made
+        raise ConfigError(str(path), "scorer", scorer_key_problem(cfg.scorer))
     return cfg
 
 

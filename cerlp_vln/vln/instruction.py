@@ -44,6 +44,7 @@ def parse_instruction(instruction: str, prompts: PromptSet) -> Target:
     """
     if not isinstance(instruction, str) or not instruction.strip():
         raise InputError("instruction is empty: say what to look for, e.g. 'find a chair'")
+    check_text(instruction)
     text = " ".join(instruction.lower().split())
     text = _PUNCT.sub("", text)
     text = _PUNCT.sub("", re.sub(r"^please\s+|[,\s]+please$", "", text))
@@ -59,6 +60,16 @@ def parse_instruction(instruction: str, prompts: PromptSet) -> Target:
     if not text:
         raise InputError(f"instruction {instruction!r} names no target (e.g. 'find a chair')")
     return Target(text, match_class(text, prompts), instruction)
+
+
+def check_text(instruction: str) -> None:
+    """Refuse an instruction that is not text: bytes that are not UTF-8 reach Python from argv
+    as surrogates (``os.fsdecode``), which logs and JSON cannot write."""
+    try:
+        instruction.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise InputError(f"instruction {instruction!r}: not UTF-8 text (character {exc.start} is a byte "
+                         "that is not); give the instruction as UTF-8") from None
 
 
 def match_class(text: str, prompts: PromptSet) -> str | None:

@@ -20,6 +20,10 @@ PROMPT_ROOT = Path(os.environ.get("CERLP_VLN_PROMPTS", Path(__file__).resolve().
 
 _KEYS = ("templates", "background", "classes", "verbs", "articles")
 _REQUIRED = ("templates", "background", "classes")
+# Bounds on a prompt file (the shipped one holds 12 classes): CLIP encodes every template per
+# class and every background sentence, so an untrusted file must not ask for millions.
+MAX_CLASSES = 1000
+MAX_ENTRIES = 200        # templates, background sentences, verbs, articles, synonyms of one class
 
 
 @dataclass(frozen=True)
@@ -111,14 +115,16 @@ def _strings(value: Any, source: str, key: str, allow_empty: bool = False) -> tu
         raise ConfigError(source, key, f"must be a list of strings, got {type(value).__name__}")
     if not value and not allow_empty:
         raise ConfigError(source, key, "must hold at least one entry")
-    out = []
+    if len(value) > MAX_ENTRIES:
+        raise ConfigError(source, key, f"holds {len(value)} entries, more than the {MAX_ENTRIES} a prompt file may")
+    out: dict[str, None] = {}    # ordered, and a repeat found in O(1)
     for i, v in enumerate(value):
         if not isinstance(v, str) or not v.strip():
             raise ConfigError(source, f"{key}[{i}]", f"must be a non-empty string, got {v!r}")
-        out.append(" ".join(v.split()))
-    if len(set(out)) != len(out):
-        dup = next(v for v in out if out.count(v) > 1)
-        raise ConfigError(source, key, f"lists {dup!r} twice")
+        text = " ".join(v.split())
+        if text in out:
+            raise ConfigError(source, key, f"lists {text!r} twice")
+        out[text] = None
     return tuple(out)
 
 
@@ -137,14 +143,17 @@ def _format_fields(text: str, source: str, key: str) -> int:
 def _classes(value: Any, source: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
     if not isinstance(value, dict) or not value:
         raise ConfigError(source, "classes", "must be a non-empty mapping of class name -> list of synonyms")
-    owner: dict[str, str] = {}
-    out = []
+    if len(value) > MAX_CLASSES:
+        raise ConfigError(source, "classes", f"holds {len(value)} classes, more than the {MAX_CLASSES} a prompt "
+                                             "file may")
+    owner: dict[str, str] = {}   # synonym -> its class: every check below is a lookup, linear in all
+    out: dict[str, tuple[str, ...]] = {}
     for name, syns in value.items():
         key = f"classes.{name}"
         if not isinstance(name, str) or not name.strip():
             raise ConfigError(source, key, "class names must be non-empty strings")
         norm = " ".join(name.lower().split())
-        if any(norm == n for n, _ in out):
+        if norm in out:
             raise ConfigError(source, key, f"class {norm!r} is listed twice")
         listed = _strings(syns, source, key, allow_empty=True) if syns is not None else ()
         # The name is always a synonym of itself, first, so "chair" selects "chair".
@@ -153,5 +162,5 @@ def _classes(value: Any, source: str) -> tuple[tuple[str, tuple[str, ...]], ...]
             if s in owner and owner[s] != norm:
                 raise ConfigError(source, key, f"synonym {s!r} also belongs to class {owner[s]!r}")
             owner[s] = norm
-        out.append((norm, all_syns))
-    return tuple(out)
+        out[norm] = all_syns
+    return tuple(out.items())

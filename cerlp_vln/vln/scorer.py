@@ -106,16 +106,23 @@ def list_scorers() -> list[str]:
     return list(EXAMPLES)
 
 
+def scorer_key_problem(name: Any) -> str:
+    """What is wrong with a scorer key (empty: nothing), without importing the scorer."""
+    family, _, model = str(name).partition(":")
+    if isinstance(name, str) and family in _REGISTRY and (family == "clip") == bool(model.strip()):
+        return ""
+    return f"unknown scorer {name!r} (known: {', '.join(EXAMPLES)}; 'clip:' takes any open_clip model name)"
+
+
 def make_scorer(name: str, **cfg: Any) -> RegionScorer:
     """A ready scorer by key: ``oracle`` or ``clip:<open_clip model name>``.
 
     ``cfg`` goes to the scorer's constructor (``pretrained=...`` for CLIP,
     ``segment_classes=...`` for the oracle). Unknown keys list the known ones.
     """
+    if scorer_key_problem(name):
+        raise ConfigError("scorer", None, scorer_key_problem(name))
     family, _, model = name.partition(":")
-    if family not in _REGISTRY or (family == "clip") != bool(model):
-        raise ConfigError("scorer", None, f"unknown scorer {name!r} (known: {', '.join(EXAMPLES)}; "
-                                          "'clip:' takes any open_clip model name)")
     module, attr = _REGISTRY[family].split(":")
     factory = getattr(importlib.import_module(module), attr)
     return factory(model_name=model, **cfg) if model else factory(**cfg)
