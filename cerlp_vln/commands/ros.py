@@ -28,15 +28,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def ros_arguments(args: argparse.Namespace, names: list[str]) -> list[str]:
-    """``--ros-args --params-file F -p name:=value ...`` from the options (CLI over file)."""
+def ros_arguments(args: argparse.Namespace, names: list[str], config: type | None = None,
+                  node_name: str = "cerlp_vln") -> list[str]:
+    """``--ros-args --params-file F -p name:=value ...`` from the options (CLI over file).
+
+    The params file is read as the bag replay reads it (``ros.params.load_params_file``: our
+    YAML parser, the block of ``node_name`` or ``/**``, every key a field of ``config``, every
+    value in range) before rclpy sees it: rcl would ignore an unknown key, or the whole file."""
+    from cerlp_vln.ros.params import NodeConfig, load_params_file
+
     out = ["--ros-args"]
     if args.params_file is not None:
         if not args.params_file.is_file():
             raise InputError(f"{args.params_file}: no such params file")
-        from cerlp_vln.config import load_yaml
-
-        load_yaml(args.params_file)   # a syntax error is our one line FILE:LINE, not rcl's traceback
+        load_params_file(args.params_file, config or NodeConfig, node_name)
         out += ["--params-file", str(args.params_file)]
     for name in names:
         value = getattr(args, name, None)

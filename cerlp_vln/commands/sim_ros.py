@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cerlp_vln.commands.options import positive, seed
+from cerlp_vln.commands.options import number, seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,8 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--params-file", type=Path, help="ROS parameters YAML (sim_ros: ros__parameters: ...)")
     p.add_argument("--robot", help="robot config name or YAML (default: dmr1)")
     p.add_argument("--seed", type=seed, help="room seed, >= 0 (default: 0)")
-    p.add_argument("--real-time-factor", type=positive,
-                   help="simulated seconds per wall second, at most, > 0 (default: 1)")
+    from cerlp_vln.ros.params import MAX_REAL_TIME_FACTOR
+
+    p.add_argument("--real-time-factor", type=number(above=0.0, maximum=MAX_REAL_TIME_FACTOR),
+                   help=f"simulated seconds per wall second, at most, > 0 and <= {MAX_REAL_TIME_FACTOR:g} (default: 1)")
     p.add_argument("--bag", help="record the bridge's topics to this rosbag2 folder (MCAP)")
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                    help="the rest goes to rclpy, e.g. --ros-args -r odom:=/sim/odom (last option)")
@@ -45,4 +47,7 @@ def run(args: argparse.Namespace) -> int:
               f"{node.room.size_m[1]:.1f} m), start ({x:.2f}, {y:.2f}, {yaw:.2f}); a free goal: "
               f"({goal[0]:.2f}, {goal[1]:.2f}) in frame {node.cfg.odom_frame}", flush=True)
 
-    return spin_node(SimBridge, ros_arguments(args, ["robot", "seed", "real_time_factor", "bag"]), ready)
+    from cerlp_vln.ros.params import SimConfig
+
+    return spin_node(SimBridge, ros_arguments(args, ["robot", "seed", "real_time_factor", "bag"], SimConfig, "sim_ros"),
+                     ready)

@@ -8,13 +8,23 @@ the same values. Topic names hold ``{camera}`` where there is one per camera; al
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import string
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from cerlp_vln.config import from_dict, load_yaml, positive
-from cerlp_vln.errors import ConfigError
+from cerlp_vln.errors import CerlpError, ConfigError
+
+# Above these a timer spins a core for nothing: a navigator tick takes milliseconds, and the
+# simulator renders every camera on each step.
+MAX_NODE_RATE_HZ = 100.0
+MAX_SIM_RATE_HZ = 1000.0
+MAX_REAL_TIME_FACTOR = 100.0
+# Parameters rclpy adds to every node (they are not ours to check).
+ROS_OWN_PARAMETERS = ("use_sim_time", "start_type_description_service")
 
 
 @dataclass(frozen=True)
@@ -30,7 +40,7 @@ class NodeConfig:
     clip_weights: str = ""               # open_clip pretrained tag or local checkpoint
     vln_config: str = "default"          # configs/vln/NAME.yaml or a path
     safety: str = "default"              # safety layer: configs/safety/NAME.yaml or a path; "off": none
-    rate_hz: float = field(default=10.0, metadata=positive())          # control ticks per second
+    rate_hz: float = field(default=10.0, metadata=positive(max=MAX_NODE_RATE_HZ))   # control ticks per second
     stale_timeout_s: float = field(default=0.5, metadata=positive())   # older inputs stop the robot
     goal_tolerance_m: float = field(default=0.3, metadata=positive())  # point-to-point: reached within this
     twist_stamped: bool = False          # publish geometry_msgs/TwistStamped instead of Twist
@@ -59,10 +69,11 @@ class SimConfig:
     """``cerlp-vln sim-ros``: the embedded simulator as a robot on the ROS graph."""
 
     robot: str = "dmr1"
-    seed: int = 0                        # room seed (sim/rooms.py generate_room)
-    render_width: int = 320              # cameras render at this width (intrinsics scaled, published in camera_info)
-    rate_hz: float = field(default=10.0, metadata=positive())              # simulation steps per second of sim time
-    real_time_factor: float = field(default=1.0, metadata=positive())      # sim seconds per wall second (at most)
+    seed: int = field(default=0, metadata={"min": 0})    # room seed (sim/rooms.py generate_room)
+    # cameras render at this width (intrinsics scaled, published in camera_info); MuJoCo's framebuffer bounds it
+    render_width: int = field(default=320, metadata={"min": 16, "max": 4096})
+    rate_hz: float = field(default=10.0, metadata=positive(max=MAX_SIM_RATE_HZ))  # simulation steps per second of sim time
+    real_time_factor: float = field(default=1.0, metadata=positive(max=MAX_REAL_TIME_FACTOR))  # sim s per wall s, at most
     cmd_timeout_s: float = field(default=0.5, metadata=positive())         # older cmd_vel: the robot brakes
     publish_depth: bool = True           # simulator ground-truth depth (32FC1) per camera: PRIVILEGED
     publish_lidar: bool = True           # the simulated lidar as LaserScan, when the robot has one
@@ -95,7 +106,43 @@ def declare(node: Any, cls: type) -> Any:
             values[f.name] = list(p.value or [])
         else:
             values[f.name] = node.declare_parameter(f.name, default, loose).value
-    return from_dict(cls, values, f"ROS parameters of node {node.get_name()!r}")
+    source = f"ROS parameters of node {node.get_name()!r}"
+    # rclpy keeps a parameter it was given but nobody declared, silently (`robto: dmr2`, `-p robto:=dmr2`).
+    given = getattr(node, "_parameter_overrides", {})
+    unknown = sorted(set(given) - {f.name for f in fields(cls)} - set(ROS_OWN_PARAMETERS))
+    if unknown:
+        raise ConfigError(source, unknown[0], f"unknown parameter (expected one of: "
+                                              f"{', '.join(f.name for f in fields(cls))})")
+    return checked(from_dict(cls, values, source), source)
+
+
+def checked(cfg: Any, source: str) -> Any:
+    """``cfg`` after the checks a field's metadata cannot say: every ``*_topic`` pattern holds no
+    field but ``{camera}`` (``{cam}`` was a KeyError at the first camera)."""
+    for f in fields(cfg):
+        if f.name.endswith("_topic"):
+            _check_topic_pattern(getattr(cfg, f.name), source, f.name)
+    return cfg
+
+
+def _check_topic_pattern(pattern: str, source: str, key: str) -> None:
+    try:
+        names = [name for _, name, _, _ in string.Formatter().parse(pattern) if name is not None]
+    except ValueError as exc:
+        raise ConfigError(source, key, f"bad braces in {pattern!r}: {exc}") from None
+    if not pattern.strip() or any(name != "camera" for name in names):
+        raise ConfigError(source, key, f"{pattern!r}: a topic name, where {{camera}} (and no other field) "
+                                       "stands for each camera's name")
+
+
+@contextlib.contextmanager
+def parameter_blamed(name: str, value: Any):
+    """Inside, an error of what the parameter ``name`` named (a robot file, a VLN config) names
+    the parameter too: ``parameter robot = nosuch: nosuch: no such file ...``."""
+    try:
+        yield
+    except CerlpError as exc:
+        raise ConfigError(f"parameter {name} = {value}", None, str(exc)) from None
 
 
 def load_params_file(path: str | Path, cls: type, node_name: str = "cerlp_vln") -> Any:
@@ -107,8 +154,8 @@ def load_params_file(path: str | Path, cls: type, node_name: str = "cerlp_vln") 
     for key in (node_name, f"/{node_name}", "/**"):
         block = data.get(key)
         if isinstance(block, dict) and isinstance(block.get("ros__parameters"), dict):
-            params = {k: v for k, v in block["ros__parameters"].items() if k != "use_sim_time"}
-            return from_dict(cls, params, str(path))
+            params = {k: v for k, v in block["ros__parameters"].items() if k not in ROS_OWN_PARAMETERS}
+            return checked(from_dict(cls, params, str(path)), str(path))
     raise ConfigError(str(path), node_name, "no `ros__parameters` for this node (or for /**)")
 
 

@@ -20,20 +20,28 @@ from cerlp_vln.app.navigator import Navigator, TickInput
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.ros.convert import MessageError
-from cerlp_vln.ros.params import NodeConfig
+from cerlp_vln.ros.params import NodeConfig, parameter_blamed
 
 
 def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
     """The Navigator of ``cfg`` (through ``app.assembly``) and notes on what it runs (depth label,
     VLN availability)."""
     from cerlp_vln.app import assembly
+    from cerlp_vln.app.preflight import check_navigation
+    from cerlp_vln.config import resolve_config
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
 
-    emb = load_embodiment(cfg.robot)
+    with parameter_blamed("robot", cfg.robot):
+        emb = load_embodiment(cfg.robot)
     if not emb.cameras:
         raise ConfigError(cfg.robot, "cameras", "the node needs at least one camera")
-    vln_cfg = load_vln_config(cfg.vln_config)
+    safety = None if cfg.safety == "off" else cfg.safety
+    with parameter_blamed("vln_config", cfg.vln_config):
+        vln_cfg = load_vln_config(cfg.vln_config)
+    # Checked before CLIP, a depth model or torch loads (seconds): files, names, the camera.
+    check_navigation(emb, vln_cfg, str(resolve_config("vln", cfg.vln_config)), cfg.planner, (), cfg.depth, safety,
+                     options="parameter ")
     scorer, scorer_note = assembly.robot_scorer(cfg.scorer, vln_cfg, cfg.clip_weights)
     high_level = assembly.build_high_level(emb, vln_cfg, scorer) if scorer is not None else None
     if cfg.depth == assembly.GROUND_TRUTH:
@@ -45,7 +53,6 @@ def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
     else:
         depth = assembly.build_depth(emb, cfg.depth, corrections=calibration_files(cfg, emb))
         depth_note = f"depth: {depth.label}"
-    safety = None if cfg.safety == "off" else cfg.safety
     nav = assembly.build_navigator(emb, cfg.planner, depth, high_level, vln_cfg.decision_rate_hz,
                                    1.0 / cfg.rate_hz, cfg.goal_tolerance_m, safety)
     return nav, [scorer_note, depth_note, f"safety: {cfg.safety}"]

@@ -26,7 +26,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from std_msgs.msg import String
 
 from cerlp_vln.ros import convert
-from cerlp_vln.ros.params import SimConfig, declare
+from cerlp_vln.ros.params import SimConfig, declare, parameter_blamed
 
 PRIVILEGED_DEPTH = "PRIVILEGED: simulator ground-truth depth (renderer z-buffer), not a perception result"
 
@@ -65,7 +65,8 @@ class SimBridge(Node):
             from cerlp_vln.ros.bag_record import BagRecorder
 
             self.bag = BagRecorder(cfg.bag)
-        self.emb = emb = scaled_embodiment(load_embodiment(cfg.robot), cfg.render_width)
+        with parameter_blamed("robot", cfg.robot):
+            self.emb = emb = scaled_embodiment(load_embodiment(cfg.robot), cfg.render_width)
         self.room = generate_room(cfg.seed)
         self.dt_s = 1.0 / cfg.rate_hz
         lidar = emb.lidar if (cfg.publish_lidar and emb.lidar is not None) else None
