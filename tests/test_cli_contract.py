@@ -104,6 +104,18 @@ CASES = [
     (["sim-ros", "--seed", "-1"], ["--seed"]),
     (["sim-ros", "--real-time-factor", "0"], ["--real-time-factor"]),
     # hostile input: loading never runs code (weights, checkpoints, CLIP checkpoints)
+    (["train", "--resume", "--out", "{d}/evil_run"], ["evil_run/imitation.pt", "refused"]),
+    (["train", "--phase", "sac", "--resume", "--out", "{d}/evil_sac"], ["evil_sac/checkpoint.pt", "refused"]),
+    (["train", "--resume", "--out", "{d}/trunc_run"], ["trunc_run/imitation.pt", "not a readable"]),
+    (["train", "--init-actor", "{d}/evil_policy.pt", "--out", "{out}"], ["evil_policy.pt", "refused"]),
+    (["train", "--seed", "18446744073709551616", "--out", "{out}"], ["--seed"]),
+    (["train", "--set", "imitation.lr=-1", "--out", "{out}"], ["imitation.lr"]),
+    (["run", "find a chair", "--planner-set", "weights={d}/evil_policy.pt", "--out", "{out}"],
+     ["evil_policy.pt", "refused"]),
+    (["eval", "vln", "--planner-set", "weights={d}/neg_policy.pt", "--json", "{out}/x.json"],
+     ["neg_policy.json", "network.hidden"]),
+    (["run", "find a chair", "--scorer", "clip", "--clip-weights", "{d}/evil_clip.pt", "--out", "{out}"],
+     ["evil_clip.pt", "refused"]),
     # hostile input: configs (YAML aliases, ranges, physically impossible values)
     (["run", "find a chair", "--vln-config", "{d}/laughs.yaml", "--set", "stop.k=4", "--out", "{out}"],
      ["laughs.yaml:1", "anchors and aliases"]),
@@ -116,6 +128,29 @@ CASES = [
     (["run", "find a chair", "--safety-config", "{d}/safety_robots.yaml", "--out", "{out}"],
      ["safety_robots.yaml", "robots.dmr1"]),
     # hostile input: evaluations, rows files, reports, replay, calibrate (outputs, counts, resume)
+    (["eval", "vln", "--episodes", "1000000000"], ["--episodes"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--runs", "1000000000"], ["--runs"]),
+    (["eval", "vln", "--episodes", "100000", "--robot", "dmr1", "--robot", "dmr2"], ["--episodes", "2 robots"]),
+    (["eval", "vln", "--json", "{out}/x.json", "--report", "{out}/x.json"], ["--json", "--report"]),
+    (["eval", "vln", "--json", "{out}/f.png", "--plot", "{out}/f.png"], ["--json", "--plot"]),
+    (["eval", "vln", "--json", "{out}/r/results.json", "--report", "{out}/r"], ["--json", "--report", "results.json"]),
+    (["eval", "vln", "--log-dir", "{out}/x.json", "--json", "{out}/x.json"], ["--log-dir", "--json"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--json", "{out}/x", "--plot", "{out}/x"],
+     ["--json", "--plot"]),
+    (["eval", "vln", "--report", "{d}/userpage"], ["--report", "userpage", "--force"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--report", "{d}/userpage"], ["--report", "userpage"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--planner", "dwa", "--worlds", "1", "--json", "{d}/forged.json",
+      "--resume"], ["forged.rows.jsonl:2", "key 'status'"]),
+    (["replay", "{d}/foreign.rrd"], ["foreign.rrd", "not an episode log"]),
+    (["replay", "{d}/foreign.rrd", "--rescore"], ["foreign.rrd", "not an episode log"]),
+    (["eval", "vln", "--logs", "{d}/foreign"], ["foreign.rrd", "not an episode log"]),
+    (["calibrate", "--sim", "--near", "1e6", "--far", "2e6"], ["--far"]),
+    (["calibrate", "--sim", "--near", "0.01"], ["--near"]),
+    (["calibrate", "--sim", "--test-rooms", "1000000000"], ["--test-rooms"]),
+    (["calibrate", "--sim", "--depth-model", "nosuch"], ["--depth-model"]),
+    (["calibrate", "--camera", str(CAMERA), "--images", "{d}", "--marker-size", "0.3", "--depth-model", "nosuch"],
+     ["--depth-model", "nosuch"]),
+    (["replay", "{d}/badbag", "--depth", "ground-truth", "--out", "{out}/logs"], ["badbag"]),
     # hostile input: run, ros, sim-ros, prompts (culprits named, nothing ignored, validation before work)
     (["run", "find a unicorn", "--out", "{out}"], ["instruction", "unicorn"]),
     (["run", os.fsdecode(b"find a \xff chair"), "--out", "{out}"], ["instruction", "UTF-8"]),
@@ -161,6 +196,9 @@ def _inputs(d: Path) -> None:
     (d / "text.npy").write_text("hello\n")
     (d / "text.rrd").write_text("hello\n")
     (d / "garbage.rrd").write_bytes(b"RRF2\x00\x29\x00\x00\x01\x02\x00\x00" + bytes(range(256)) * 8)
+    from tests.test_hostile_loading import write_hostile_inputs
+
+    write_hostile_inputs(d)
     (d / "junk.pt").write_bytes(b"not a checkpoint")
     (d / "badprompts.yaml").write_text("templates: [a photo]\nbackground: [a wall]\nclasses: {chair: []}\n")
     (d / "vln_prompts.yaml").write_text(f"prompts: {d / 'badprompts.yaml'}\n")
@@ -178,6 +216,34 @@ def _inputs(d: Path) -> None:
     (d / "robot_w1.yaml").write_text((CONFIG_ROOT / "robots" / "dmr6.yaml").read_text()
                                      .replace("camera_info: orbbec_femto_bolt_rgb", "camera_info: cam_w1.yaml"))
     (d / "safety_robots.yaml").write_text("robots: {dmr1: 5}\n")
+    _hostile_output_inputs(d)
+
+
+def _hostile_output_inputs(d: Path) -> None:
+    """Slice C's inputs: a user's own page, a forged rows file, a rerun file of someone else, a bag
+    with damaged metadata."""
+    import json
+
+    import rerun as rr
+
+    from cerlp_vln.evaluation.barn import TrialSpec, resume_config
+    from tests.conftest import BARN_DIR
+
+    (d / "userpage").mkdir()
+    (d / "userpage" / "index.html").write_text("<html>my own page</html>")
+    # eval barn --planner dwa --worlds 1's header, and a row lacking its status
+    head = {"rows_of": "eval barn",
+            "config": json.loads(json.dumps(resume_config([TrialSpec(str(BARN_DIR), 1, 0, "dwa", "jackal", 0.5, 0)])))}
+    (d / "forged.rows.jsonl").write_text(json.dumps(head) + "\n" + json.dumps({"world": 1, "run": 0}) + "\n")
+    rec = rr.RecordingStream("someone-else")
+    rec.save(str(d / "foreign.rrd"))
+    rec.log("points", rr.Points3D([[0.0, 0.0, 0.0]]))
+    rec.flush()   # written through before the file is read
+    del rec
+    (d / "foreign").mkdir()
+    (d / "foreign" / "foreign.rrd").write_bytes((d / "foreign.rrd").read_bytes())
+    (d / "badbag").mkdir()
+    (d / "badbag" / "metadata.yaml").write_text("rosbag2_bagfile_information: [1\n")
 
 
 def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
