@@ -245,6 +245,20 @@ def read_episode(path: str | Path) -> EpisodeLog:
                          f"{' '.join(str(exc).split())})") from None
 
 
+def require_episode(log: EpisodeLog, scene: bool = False) -> EpisodeLog:
+    """``log`` if it is an episode of ours (the recorder logs its config and instruction documents
+    first), else an InputError saying so, not a summary made up of nothing; ``scene``: one of a
+    simulated scene (``run`` / ``eval vln``: its scene document), as ``eval vln --logs`` needs."""
+    if not log.config and not log.instruction:
+        raise InputError(f"{log.path}: a rerun recording, but not an episode log of cerlp-vln "
+                         "(no config or instruction document)")
+    if scene and not log.scene.get("target"):
+        raise InputError(f"{log.path}: not an episode log of `run` / `eval vln` (no scene document)")
+    if scene and not isinstance(log.scene["target"], str):
+        raise InputError(f"{log.path}: its scene document is damaged (target {log.scene['target']!r})")
+    return log
+
+
 def _json_dict(text: str | None) -> dict:
     value = json.loads(text) if text else {}
     if not isinstance(value, dict):

@@ -9,11 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from cerlp_vln.commands.options import non_negative, positive, positive_int, seed
+from cerlp_vln.commands.options import integer, non_negative, positive, seed
 from cerlp_vln.errors import InputError
 from cerlp_vln.fileio import check_output_file, load_image_npy
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+# ArUco reads a marker's 4x4 cells and its border from about this many pixels a side; a board
+# farther than that from a camera is never detected, and the fit would have nothing to fit.
+MIN_MARKER_PX = 12.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      help="simulated depth: relative noise std of its output (default: %(default)s)")
     sim.add_argument("--edge-blur", type=non_negative, default=1.0,
                      help="simulated depth: blur sigma at depth edges, px (default: %(default)s)")
-    sim.add_argument("--test-rooms", type=positive_int, default=3,
+    sim.add_argument("--test-rooms", type=integer(minimum=1, maximum=100), default=3,
                      help="rooms rendered for the evaluation (default: %(default)s)")
     sim.add_argument("--seed", type=seed, default=0, help="hidden maps, noise and rooms, >= 0 (default: %(default)s)")
     p.set_defaults(func=run)
@@ -82,7 +85,42 @@ def _load_samples(images_dir: Path, rel_dir: Path | None, depth_model=None):
     return samples
 
 
+def _check_depth_model(args: argparse.Namespace) -> None:
+    """--depth-model names a model that runs on photographs, before any image is read: a known
+    model or a local checkpoint folder; --sim calibrates simulated depth and takes none."""
+    from cerlp_vln.perception.depth import DEPTH_MODELS
+
+    name = args.depth_model
+    if name is None:
+        return
+    if args.sim:
+        raise InputError(f"--depth-model {name}: --sim calibrates simulated relative depth (--noise, --edge-blur), "
+                         "not a depth model; give --depth-model with --images")
+    photo_models = [m for m in DEPTH_MODELS if m != "simulated"]
+    if name not in photo_models and not Path(name).expanduser().is_dir():
+        raise InputError(f"--depth-model {name!r}: not a depth model that runs on photographs "
+                         f"({', '.join(photo_models)}) or a local checkpoint folder")
+
+
+def _check_board_distances(emb, near_m: float, far_m: float, marker_m: float) -> None:
+    """--near and --far at which every camera of ``emb`` can see a whole marker and read it: one
+    that no camera could detect would leave the fit with no corners (s1 = nan)."""
+    for cam in emb.cameras:
+        intr = cam.intrinsics
+        far_px = intr.fx * marker_m / far_m
+        if far_px < MIN_MARKER_PX:
+            raise InputError(f"--far {far_m:g}: a {marker_m:g} m marker spans {far_px:.1f} px in camera {cam.name}, "
+                             f"too few to be read (>= {MIN_MARKER_PX:g} px: --far at most "
+                             f"{intr.fx * marker_m / MIN_MARKER_PX:.1f} m)")
+        near_px = intr.fy * marker_m / near_m
+        if near_px > min(intr.width, intr.height):
+            raise InputError(f"--near {near_m:g}: a {marker_m:g} m marker spans {near_px:.0f} px in camera {cam.name}, "
+                             f"more than its {intr.width}x{intr.height} image (--near at least "
+                             f"{intr.fy * marker_m / min(intr.width, intr.height):.2f} m)")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_depth_model(args)
     if args.sim:
         return run_sim(args)
     missing = [flag for flag, v in (("--camera", args.camera), ("--images", args.images),
@@ -138,7 +176,7 @@ def run_sim(args: argparse.Namespace) -> int:
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.perception.depth.simulated import SimulatedRelativeDepth
     from cerlp_vln.app.assembly import SimCalibrationConfig
-    from cerlp_vln.evaluation.sim_calibration import run_sim_calibration
+    from cerlp_vln.evaluation.sim_calibration import MAIN_FIT, run_sim_calibration
 
     if args.test_rooms < 1:
         raise InputError(f"--test-rooms must be >= 1, got {args.test_rooms}")
@@ -147,6 +185,7 @@ def run_sim(args: argparse.Namespace) -> int:
     if args.out:
         check_output_file(args.out, "--out")
     emb = load_embodiment(args.robot)
+    _check_board_distances(emb, args.near, args.far, args.marker_size or 0.5)
     cfg = SimCalibrationConfig(marker_size_m=args.marker_size or 0.5, near_m=args.near, far_m=args.far,
                                ridge=args.ridge, test_rooms=args.test_rooms, dictionary=args.dictionary, seed=args.seed)
     if args.ridge < 0:
@@ -171,10 +210,10 @@ def run_sim(args: argparse.Namespace) -> int:
     lo, hi = res["eval_range_m"]
     print(f"scale calibration in simulation: robot {res['robot']}, depth: {res['depth_source']}")
     for cam, r in res["cameras"].items():
-        fit = r["fits"].get("calibrated: near+far, ridge", {})
+        fit = r["fits"][MAIN_FIT]   # finite: run_sim_calibration refuses a camera without one
         print(f"  {cam}: hidden s1 = {r['hidden_map'][0]:.4f}, s2 = {r['hidden_map'][1]:.4f};  fitted s1 = "
-              f"{fit.get('s1', float('nan')):.4f}, s2 = {fit.get('s2', float('nan')):.4f} from {fit.get('n_corners', 0)} "
-              f"corners at {fit.get('depth_min_m', 0):.2f}-{fit.get('depth_max_m', 0):.2f} m")
+              f"{fit['s1']:.4f}, s2 = {fit['s2']:.4f} from {fit['n_corners']} "
+              f"corners at {fit['depth_min_m']:.2f}-{fit['depth_max_m']:.2f} m")
     print(f"metric depth on unseen room frames, ground truth in {lo:g}-{hi:g} m, all cameras pooled:")
     print(f"  {'method':48s} {'MAE (m)':>9s} {'RMSE (m)':>9s} {'valid':>7s}")
     for method, s in res["pooled"].items():

@@ -48,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cerlp_vln.app.replay_log import read_episode, summarize
+    from cerlp_vln.app.replay_log import read_episode, require_episode, summarize
 
     if args.log.is_dir():
         return replay_bag_dir(args)
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         from cerlp_vln.fileio import check_picture_file
 
         picture = check_picture_file(args.plot or args.log.with_suffix(".png"), "--plot")
-    log = read_episode(args.log)
+    log = require_episode(read_episode(args.log))
     summary = summarize(log)
     if picture is not None:
         from cerlp_vln.app.episode_picture import draw_episode
@@ -144,15 +144,21 @@ def replay_bag_dir(args: argparse.Namespace) -> int:
     cfg = with_overrides(cfg, robot=args.robot, planner=args.planner, depth=args.depth, scorer=args.scorer,
                          clip_weights=args.clip_weights)
     recorder = None
-    if not args.no_log:
+
+    def open_recorder():
+        """The .rrd, opened only once the bag is read and its topics checked (a refused bag leaves none)."""
+        nonlocal recorder
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
         from cerlp_vln.embodiment import load_embodiment
 
         config = {"bag": str(args.log), "robot": cfg.robot, "planner": cfg.planner, "depth": cfg.depth, "node": cfg,
                   "instruction": args.instruction or ""}
-        recorder = EpisodeRecorder(log_path(args.out, "replay", load_embodiment(cfg.robot).name, args.log.name),
-                                   load_embodiment(cfg.robot), config, args.instruction or "")
-    res = replay_bag(args.log, cfg, args.instruction, args.goal, recorder)
+        emb = load_embodiment(cfg.robot)
+        recorder = EpisodeRecorder(log_path(args.out, "replay", emb.name, args.log.name), emb, config,
+                                   args.instruction or "")
+        return recorder
+
+    res = replay_bag(args.log, cfg, args.instruction, args.goal, open_recorder=None if args.no_log else open_recorder)
     d = res.summary.to_dict()
     if args.json:
         print(json.dumps({**d, "ticks_stopped": dict(res.stopped), "topics": res.topics, "notes": res.notes}))

@@ -23,6 +23,7 @@ from cerlp_vln.perception.calibration import MarkerDetector, calibrate
 from cerlp_vln.perception.scale import ScaleCorrection
 
 GENERIC_MAP = (0.45, 0.045)  # centre of SimulatedRelativeDepth's hidden-map range: "one map for every camera"
+MAIN_FIT = "calibrated: near+far, ridge"   # the calibration `calibrate --sim` reports (the others: its ablation)
 
 
 def depth_errors(pred_m: np.ndarray, gt_m: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, int]:
@@ -46,6 +47,17 @@ class CameraReport:
     hidden_map: tuple[float, float]
     fits: dict[str, dict] = field(default_factory=dict)   # ablation key -> calibration summary (or error)
     table: dict[str, dict] = field(default_factory=dict)  # method -> stats
+
+
+def _require_main_fit(camera: str, fit: dict, cfg: SimCalibrationConfig) -> None:
+    """The reported calibration of ``camera`` is a finite (s1, s2): else an error naming it, before
+    the evaluation, rather than a table of NaN (a fit is never printed or written without one)."""
+    if "error" in fit:
+        raise CerlpError(f"camera {camera}: no calibration from boards at --near {cfg.near_m:g} / --far "
+                         f"{cfg.far_m:g} m ({fit['error']})")
+    if not (np.isfinite(fit["s1"]) and np.isfinite(fit["s2"])):
+        raise CerlpError(f"camera {camera}: the fit at --near {cfg.near_m:g} / --far {cfg.far_m:g} m is not finite "
+                         f"(s1 = {fit['s1']}, s2 = {fit['s2']})")
 
 
 def run_sim_calibration(embodiment: Embodiment, depth_model, cfg: SimCalibrationConfig,
@@ -88,6 +100,7 @@ def run_sim_calibration(embodiment: Embodiment, depth_model, cfg: SimCalibration
                 s.pop("per_image")
                 rep.fits[key] = s
                 corr[key] = res.correction
+        _require_main_fit(cam.name, rep.fits[MAIN_FIT], cfg)
         if np.all(np.isfinite(hidden)):
             corr["hidden map (oracle: noise floor)"] = ScaleCorrection(*hidden)
         reports[cam.name], corrections[cam.name] = rep, corr

@@ -50,26 +50,29 @@ def _norm(topic: str) -> str:
 
 def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = None, goal_xy: Any = None,
                recorder: Any = None,
-               progress: Callable[[float], None] | None = None, log_images_every: int = 5) -> BagReplayResult:
-    """Run the pipeline over every tick period of the bag; ``recorder`` an ``EpisodeRecorder`` (or None).
+               progress: Callable[[float], None] | None = None, log_images_every: int = 5,
+               open_recorder: Callable[[], Any] | None = None) -> BagReplayResult:
+    """Run the pipeline over every tick period of the bag; ``recorder`` an ``EpisodeRecorder`` (or None),
+    or ``open_recorder`` one made only once the bag is read and its topics checked (a refused bag
+    leaves no log).
 
     An ``instruction`` given here overrides the bag's instruction and goal topics, a ``goal_xy`` its goal."""
-    from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
     bag_dir = Path(bag_dir)
-    if not (bag_dir / "metadata.yaml").is_file():
-        raise InputError(f"{bag_dir}: not a rosbag2 folder (no metadata.yaml)")
-    nav, notes = build_pipeline(cfg)
-    handlers = bag_handlers(cfg, nav)
-    if instruction:
-        nav.set_instruction(instruction)
-    elif goal_xy is not None:
-        nav.set_goal_world(np.asarray(goal_xy, dtype=float))
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    res = BagReplayResult(EpisodeSummary("empty", 0, 0.0, 0.0, "", ""), 0, notes=notes)
-    with Reader(bag_dir) as reader:
+    reader = open_bag(bag_dir)
+    try:
+        nav, notes = build_pipeline(cfg)
+        handlers = bag_handlers(cfg, nav)
         conns = _connections(reader, handlers, cfg, bag_dir)
+        if open_recorder is not None:
+            recorder = open_recorder()
+        if instruction:
+            nav.set_instruction(instruction)
+        elif goal_xy is not None:
+            nav.set_goal_world(np.asarray(goal_xy, dtype=float))
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        res = BagReplayResult(EpisodeSummary("empty", 0, 0.0, 0.0, "", ""), 0, notes=notes)
         ticker = _Ticker(nav, LatestInputs(required_inputs(nav, cfg), cfg.stale_timeout_s), res,
                          reader.start_time * 1e-9, 1.0 / cfg.rate_hz, recorder, progress, log_images_every)
         for conn, stamp_ns, raw in reader.messages(connections=conns):
@@ -80,10 +83,29 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
                       ticker.inputs, bag_instruction=instruction is None,
                       bag_goal=instruction is None and goal_xy is None)
         ticker.run_through(reader.end_time * 1e-9)
+    finally:
+        reader.close()
     res.summary = _summary(nav, res, ticker, recorder)
     if recorder is not None:
         recorder.finish(res.summary)
     return res
+
+
+def open_bag(bag_dir: Path) -> Any:
+    """An open ``rosbags`` reader of ``bag_dir``; a folder without metadata, or with metadata that
+    ``rosbags`` cannot read (damaged YAML, fields of the wrong type, an unknown version), is an
+    InputError naming the bag, before anything is built or written."""
+    from rosbags.rosbag2 import Reader
+
+    if not (bag_dir / "metadata.yaml").is_file():
+        raise InputError(f"{bag_dir}: not a rosbag2 folder (no metadata.yaml)")
+    try:
+        reader = Reader(bag_dir)
+        reader.open()
+    except Exception as exc:  # noqa: BLE001 (rosbags lets YAML, type and key errors of its metadata through)
+        reason = " ".join(str(exc).split())[:300] or type(exc).__name__
+        raise InputError(f"{bag_dir}: its rosbag2 metadata cannot be read ({reason})") from None
+    return reader
 
 
 def bag_handlers(cfg: NodeConfig, nav: Any) -> dict[str, TopicInput]:
