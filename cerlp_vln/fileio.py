@@ -3,13 +3,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import fcntl
 import json
 import math
 import os
 import tempfile
+import zipfile
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -113,6 +118,82 @@ def check_output_dir(path: str | Path, option: str) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class Output:
+    """One output of a command, for ``check_outputs_apart``: a file, or a folder and the names
+    the command writes in it (``index.html``, ``results.json``, ...)."""
+
+    option: str
+    path: Path
+    folder: bool = False
+    writes: tuple[str, ...] = ()
+
+    def claims(self) -> list[Path]:
+        """The paths this output writes: the file itself, or the folder's own names."""
+        here = self.path.resolve()
+        return [here / name for name in self.writes] if self.folder else [here]
+
+
+def _clash(a: Output, b: Output) -> str | None:
+    """Why ``a`` and ``b`` cannot both be written, or None."""
+    pa, pb = a.path.resolve(), b.path.resolve()
+    if pa == pb:
+        return "are the same path"
+    for first, second in ((a, b), (b, a)):
+        inner = second.path.resolve()
+        if not first.folder and first.path.resolve() in inner.parents:
+            return f"{second.option} would lie inside the file {first.option} writes"
+        if inner in first.claims():
+            return f"{first.option} writes {inner.name} there itself"
+    return None
+
+
+def check_outputs_apart(outputs: list[Output]) -> None:
+    """Refuse, before any work, two outputs that would overwrite each other (``--json X --report X``,
+    ``--json F --plot F``, a file where a report writes its own): one names both options."""
+    for i, a in enumerate(outputs):
+        for b in outputs[i + 1:]:
+            why = _clash(a, b)
+            if why:
+                raise InputError(f"{a.option} {a.path} and {b.option} {b.path}: {why}; give them different paths")
+
+
+@contextlib.contextmanager
+def exclusive_use(path: Path, option: str) -> Iterator[None]:
+    """Hold ``path`` for this process alone while the block runs (``fcntl.flock`` on a sibling
+    ``.NAME.lock``, removed at the end): a second process gets an InputError at once, so two runs
+    never interleave their lines in one file. The lock file, not ``path``, is locked, so the
+    second process neither creates nor truncates ``path``."""
+    lock = path.with_name(f".{path.name}.lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    fd = _lock_fd(lock, f"{option} {path}")
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+        os.close(fd)
+
+
+def _lock_fd(lock: Path, where: str) -> int:
+    """An open, exclusively locked descriptor of ``lock``, whose path names that very file."""
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(f"{where}: in use by another run (it holds {lock}); wait for it to end "
+                             "or write elsewhere") from None
+        # The holder before us may have removed the file between our open and our lock: then a
+        # third process could lock a new file of that name, so lock the one that is there now.
+        try:
+            if os.stat(lock).st_ino == os.fstat(fd).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file in the same folder, then rename.
 
@@ -212,15 +293,7 @@ def load_npy(path: str | Path, what: str, check=None) -> np.ndarray:
                     raise InputError(f"{where}: an .npz archive (np.savez), not a .npy array (np.save)")
                 raise InputError(f"{where}: not a .npy file (no NumPy header)")
             f.seek(0)
-            try:
-                version = np.lib.format.read_magic(f)
-                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                               else np.lib.format.read_array_header_2_0)
-                shape, fortran, dtype = read_header(f)
-            except Exception as exc:  # noqa: BLE001 (numpy's header parser raises whatever its tokenizer does)
-                raise InputError(f"{where}: malformed .npy header ({' '.join(str(exc).split())})") from None
-            if dtype.hasobject:
-                raise InputError(f"{where}: holds Python objects (dtype {dtype}), not numbers")
+            shape, fortran, dtype = _read_npy_header(f, where)
             if check is not None:
                 check(dtype, tuple(shape), where)
             expected = math.prod(shape) * dtype.itemsize
@@ -234,6 +307,79 @@ def load_npy(path: str | Path, what: str, check=None) -> np.ndarray:
             data = f.read(expected)
     except OSError as exc:
         raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    return np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+
+
+def _read_npy_header(f, where: str) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """(shape, fortran order, dtype) from the header at ``f``'s position; object arrays refused."""
+    try:
+        version = np.lib.format.read_magic(f)
+        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                       else np.lib.format.read_array_header_2_0)
+        shape, fortran, dtype = read_header(f)
+    except Exception as exc:  # noqa: BLE001 (numpy's header parser raises whatever its tokenizer does)
+        raise InputError(f"{where}: malformed .npy header ({' '.join(str(exc).split())})") from None
+    if dtype.hasobject:
+        raise InputError(f"{where}: holds Python objects (dtype {dtype}), not numbers")
+    return tuple(shape), fortran, dtype
+
+
+def npz_headers(path: str | Path, what: str) -> dict[str, tuple[np.dtype, tuple[int, ...]]]:
+    """{name: (dtype, shape)} of the arrays of an ``.npz`` archive (np.savez), from their headers
+    alone: no data is read. Refusals as ``load_npz``'s."""
+    with _open_npz(path, what) as (archive, where):
+        return {name: (dtype, shape) for name, (dtype, shape, _, _) in _npz_members(archive, where).items()}
+
+
+def load_npz(path: str | Path, what: str, check) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` archive (np.savez), strictly, as ``load_npy`` reads one array.
+
+    Every member's header is read first and ``check({name: (dtype, shape)}, where)`` sees them
+    all before any data is read, so a forged shape cannot make the loader allocate beyond what
+    ``check`` allows; a member must hold exactly the bytes its header says. No pickles (object
+    arrays are refused), and every refusal names the file (and the member).
+    """
+    with _open_npz(path, what) as (archive, where):
+        members = _npz_members(archive, where)
+        check({name: (dtype, shape) for name, (dtype, shape, _, _) in members.items()}, where)
+        return {name: _read_npz_member(archive, name, *members[name], f"{where} [{name}]") for name in members}
+
+
+@contextlib.contextmanager
+def _open_npz(path: str | Path, what: str):
+    path = Path(path)
+    where = f"{what} {path}"
+    if not path.is_file():
+        raise InputError(f"{where}: {'is a folder' if path.is_dir() else 'file not found'}, not an .npz archive")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            yield archive, where
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError) as exc:
+        raise InputError(f"{where}: not a readable .npz archive ({' '.join(str(exc).split())})") from None
+
+
+def _npz_members(archive: zipfile.ZipFile, where: str) -> dict[str, tuple[np.dtype, tuple[int, ...], bool, int]]:
+    """{name: (dtype, shape, fortran order, bytes after the header)} of every member."""
+    members = {}
+    for info in archive.infolist():
+        if not info.filename.endswith(".npy"):
+            raise InputError(f"{where}: member {info.filename!r} is not an array: not a file of np.savez")
+        with archive.open(info) as f:
+            shape, fortran, dtype = _read_npy_header(f, f"{where} [{info.filename}]")
+            members[info.filename[:-4]] = (dtype, shape, fortran, info.file_size - f.tell())
+    return members
+
+
+def _read_npz_member(archive: zipfile.ZipFile, name: str, dtype: np.dtype, shape: tuple[int, ...], fortran: bool,
+                     available: int, where: str) -> np.ndarray:
+    expected = math.prod(shape) * dtype.itemsize
+    if available != expected:
+        raise InputError(f"{where}: its header says {dtype} {shape} ({expected} bytes), the member holds {available}")
+    with archive.open(f"{name}.npy") as f:
+        _read_npy_header(f, where)
+        data = f.read(expected)
+    if len(data) != expected:
+        raise InputError(f"{where}: truncated: {len(data)} of the {expected} bytes its header says")
     return np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
 
 

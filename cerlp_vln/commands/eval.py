@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import time
 from pathlib import Path
 
 from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count,
-                                       positive, positive_int, safety_config, scan_width, seed)
+                                       positive, positive_int, safety_config, scan_width, seed, trial_count)
 from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.perception.depth import RENDERER_DEPTHS
 from cerlp_vln.evaluation.resumable import Interrupted
@@ -20,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b = sub.add_parser("barn", help="BARN worlds in the 2D simulator: SR / CR / TO and both metrics")
     b.add_argument("--barn-dir", required=True, help="folder laid out like the BARN dataset (cylinder_files/, path_files/)")
     b.add_argument("--worlds", default=None, help="1,7,13 or 1-50 (inclusive; default: every world in the folder)")
-    b.add_argument("--runs", type=positive_int, default=1,
+    b.add_argument("--runs", type=trial_count, default=1,
                    help="runs per world (differ by lidar noise) (default: %(default)s)")
     b.add_argument("--planner", default="dwa", help="local planner: dwa | dclp (default: %(default)s)")
     b.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
@@ -49,9 +51,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("--report", default=None, metavar="DIR",
                    help="a static HTML report in DIR (index.html: summary, plot, a thumbnail per trial; "
                         "results.json; trial pictures in DIR/trials unless --plot)")
+    add_force_arg(b)
     b.set_defaults(func=_barn)
     v = sub.add_parser("vln", help="goal-reach of the VLN application over seeded rooms (or logged episodes)")
-    v.add_argument("--episodes", type=positive_int, default=12, help="episodes per robot (default: %(default)s)")
+    v.add_argument("--episodes", type=trial_count, default=12, help="episodes per robot (default: %(default)s)")
     v.add_argument("--seed", type=seed, default=0, help="room seed of the first episode, >= 0 (default: %(default)s)")
     v.add_argument("--robot", action="append", default=None, metavar="ROBOT", help="robot config (repeatable; default dmr1)")
     v.add_argument("--scorer", default="oracle", choices=["auto", "clip", "oracle"], help="(default: %(default)s)")
@@ -90,8 +93,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="a static HTML report in DIR (index.html: summary per robot and class, the chart, a "
                         "thumbnail per episode linking its .rrd and picture; results.json; episodes are "
                         "recorded in DIR/episodes unless --log-dir or --logs)")
+    add_force_arg(v)
     v.set_defaults(func=_vln)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
+
+
+def add_force_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="write --report into a folder that holds other files (by default only an empty folder "
+                        "or an earlier report is written into, so no index.html of yours is overwritten)")
 
 
 def add_backend_args(p: argparse.ArgumentParser) -> None:
@@ -109,35 +119,91 @@ def add_backend_args(p: argparse.ArgumentParser) -> None:
                         "are kept, only the others are run")
 
 
-def _backend(args: argparse.Namespace):
-    from cerlp_vln.evaluation.backends import Backend
-
+def _check_backend_args(args: argparse.Namespace) -> None:
     if args.ray_address is not None and args.backend != "ray":
         raise InputError("--ray-address needs --backend ray")
     if args.resume and not args.json:
         raise InputError("--resume needs --json OUT.json (the rows are resumed from OUT.rows.jsonl)")
-    return Backend(args.backend, args.workers, args.ray_address)
+
+
+def _backend(args: argparse.Namespace):
+    """Where the trials run, made once the inputs are checked (so a refused run prints one line)."""
+    from cerlp_vln.evaluation.backends import Backend
+
+    workers = args.workers if args.ray_address else _capped_workers(args.workers)
+    return Backend(args.backend, workers, args.ray_address)
+
+
+def _capped_workers(workers: int) -> int:
+    """``--workers``, at most this machine's CPUs (more processes only share them), said once."""
+    cpus = os.cpu_count() or 1
+    if workers <= cpus:
+        return workers
+    print(f"eval: --workers {workers}: this machine has {cpus} CPUs; using {cpus} workers", file=sys.stderr)
+    return cpus
+
+
+ROWS_OPTION = "--json (its rows file)"
+
+
+def _rows_file(args: argparse.Namespace, streams: bool = True) -> Path | None:
+    """Check ``--json OUT.json``; the rows file its trials stream to (OUT.rows.jsonl, checked
+    too), or None without --json or when the command ``streams`` no rows."""
+    from cerlp_vln.fileio import check_output_file
+
+    if not args.json:
+        return None
+    check_output_file(args.json, "--json")
+    return check_output_file(Path(args.json).with_suffix(".rows.jsonl"), ROWS_OPTION) if streams else None
+
+
+def _outputs(args: argparse.Namespace, rows_path: Path | None, report_writes: tuple[str, ...],
+             plot_folder: bool) -> list:
+    """Every output the options name, for ``check_outputs_apart``."""
+    from cerlp_vln.fileio import Output
+
+    out = [Output("--json", Path(args.json))] if args.json else []
+    out += [Output(ROWS_OPTION, rows_path)] if rows_path else []
+    out += [Output("--plot", Path(args.plot), plot_folder)] if args.plot else []
+    out += [Output("--report", Path(args.report), True, report_writes)] if args.report else []
+    return out
+
+
+def _held(rows_path: Path | None):
+    """The rows file held for this run alone (``fileio.exclusive_use``): a second evaluation
+    writing it is refused before its first trial, not left to interleave its lines."""
+    from cerlp_vln.fileio import exclusive_use
+
+    return exclusive_use(rows_path, ROWS_OPTION) if rows_path else contextlib.nullcontext()
 
 
 def _barn(args: argparse.Namespace) -> int:
     from cerlp_vln.evaluation import barn as ev
-    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file
+    from cerlp_vln.evaluation.report import check_report_dir
+    from cerlp_vln.fileio import check_output_dir, check_outputs_apart
 
-    if args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
-    backend = _backend(args)
-    rows_path = None
-    if args.json:
-        check_output_file(args.json, "--json")
-        rows_path = check_output_file(Path(args.json).with_suffix(".rows.jsonl"), "--json (its rows file)")
+    _check_backend_args(args)
+    # Every output is checked, and against the others, before the first trial.
+    rows_path = _rows_file(args)
     if args.plot:
         check_output_dir(args.plot, "--plot")
+    report_writes = ("index.html", "results.json", "worlds.png")
     if args.report:
-        check_output_dir(args.report, "--report")
-        args.plot = args.plot or str(Path(args.report) / "trials")
+        check_report_dir(args.report, "--report", args.force)
+        report_writes += () if args.plot else ("trials",)
+    check_outputs_apart(_outputs(args, rows_path, report_writes, plot_folder=True))
+    if args.report and not args.plot:
+        args.plot = str(Path(args.report) / "trials")
     specs = ev.prepare(args.barn_dir, args.worlds, args.runs, args.planner, args.robot, args.v_max, args.seed,
                        args.range_noise, args.plot, tuple(args.planner_set), args.sensor, args.depth,
                        safety_config(args), args.pedestrians, args.pedestrian_behaviour)
+    with _held(rows_path):
+        return _barn_run(args, ev, specs, rows_path, _backend(args))
+
+
+def _barn_run(args: argparse.Namespace, ev, specs: list, rows_path: Path | None, backend) -> int:
+    from cerlp_vln.fileio import atomic_write_json
+
     t0 = time.perf_counter()
     try:
         rows = ev.run_trials(specs, rows_path=rows_path, backend=backend, resume=args.resume)
@@ -170,71 +236,93 @@ def _barn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _vln_outputs(args: argparse.Namespace) -> Path | None:
+    """Check every output before the first episode (not found unwritable, or overwriting
+    another, after the last); returns the rows file (None with --logs or without --json)."""
+    from cerlp_vln.evaluation.report import check_report_dir
+    from cerlp_vln.fileio import Output, check_output_dir, check_outputs_apart, check_picture_file
+
+    rows_path = _rows_file(args, streams=not args.logs)
+    if args.plot:
+        check_picture_file(args.plot, "--plot")
+    report_writes = ("index.html", "results.json", "outcomes.png")
+    episodes_in_report = bool(args.report) and not args.logs and not args.log_dir
+    if args.report:
+        check_report_dir(args.report, "--report", args.force)
+        report_writes += ("episodes",) if episodes_in_report else ()
+    outputs = _outputs(args, rows_path, report_writes, plot_folder=False)
+    if args.log_dir and not args.logs:
+        check_output_dir(args.log_dir, "--log-dir")
+        outputs.append(Output("--log-dir", Path(args.log_dir), True))
+    check_outputs_apart(outputs)
+    if episodes_in_report:
+        args.log_dir = str(Path(args.report) / "episodes")
+    return rows_path
+
+
 def _vln(args: argparse.Namespace) -> int:
     from cerlp_vln.evaluation import vln as ev
-    from cerlp_vln.evaluation.resumable import count_rows
-    from cerlp_vln.fileio import atomic_write_json, check_output_dir, check_output_file, check_picture_file
 
-    if args.workers < 1 or args.episodes < 1:
-        raise InputError("--workers and --episodes must be >= 1")
-    backend = _backend(args)
+    _check_backend_args(args)
     if args.logs and (args.resume or args.backend != "local"):
         raise InputError("--logs reads logged episodes: --resume and --backend do not apply")
     if args.scan_width != "auto" and args.depth not in RENDERER_DEPTHS:
         raise InputError(f"--scan-width applies to simulated or ground-truth depth; --depth {args.depth} reads the "
                          "image, and the scan's depth has its size")
-    # Every output is checked before the first episode, not found unwritable after the last.
-    if args.json:
-        check_output_file(args.json, "--json")
-    rows_path = Path(args.json).with_suffix(".rows.jsonl") if args.json and not args.logs else None
-    if rows_path:
-        check_output_file(rows_path, "--json (its rows file)")
-    if args.plot:
-        check_picture_file(args.plot, "--plot")
-    if args.report:
-        check_output_dir(args.report, "--report")
-        if not args.logs and not args.log_dir:
-            args.log_dir = str(Path(args.report) / "episodes")
-    if args.log_dir and not args.logs:
-        check_output_dir(args.log_dir, "--log-dir")
+    rows_path = _vln_outputs(args)
     t0 = time.perf_counter()
     if args.logs:
         if not Path(args.logs).is_dir():
             raise InputError(f"--logs {args.logs}: no such folder")
         rows = ev.rows_from_logs(args.logs)
-        what = f"{len(rows)} logged episodes in {args.logs}"
-    else:
-        robots = args.robot or ["dmr1"]
-        from cerlp_vln.app.preflight import check_sim_command   # the targets, prompts, weights, ... in milliseconds
-        check_sim_command(robots, [f"find a {t}" for t in ev.TARGETS], args.vln_config,
-                          [f"policy={args.policy}"] if args.policy else [], args.planner, args.planner_set,
-                          args.depth, safety_config(args))
-        specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
-                                 depth=args.depth, policy=args.policy, vln_config=args.vln_config,
-                                 max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
-                                 pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
-                                 log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args),
-                                 planner_overrides=tuple(args.planner_set))
-        if rows_path:
-            rows_path.parent.mkdir(parents=True, exist_ok=True)
+        return _vln_results(args, ev, rows, f"{len(rows)} logged episodes in {args.logs}", t0, _backend(args))
+    robots = args.robot or ["dmr1"]
+    from cerlp_vln.app.preflight import check_sim_command   # the targets, prompts, weights, ... in milliseconds
+    check_sim_command(robots, [f"find a {t}" for t in ev.TARGETS], args.vln_config,
+                      [f"policy={args.policy}"] if args.policy else [], args.planner, args.planner_set, args.depth,
+                      safety_config(args))
+    specs = ev.episode_specs(args.episodes, args.seed, robots, planner=args.planner, scorer=args.scorer,
+                             depth=args.depth, policy=args.policy, vln_config=args.vln_config,
+                             max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
+                             pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
+                             log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args),
+                             planner_overrides=tuple(args.planner_set))
+    backend = _backend(args)
+    with _held(rows_path):
         try:
-            rows = ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty(), backend=backend,
-                              resume=args.resume)
+            rows = _vln_episodes(args, ev, specs, rows_path, backend)
         except Interrupted as stop:
             print(stop.message("eval vln"), file=sys.stderr)
             return 130
-        except CerlpError:
-            # Refused in the first episode (a depth model that does not load, say): leave no rows file
-            # without rows (unless resuming: the earlier rows stay).
-            if rows_path and not args.resume and rows_path.is_file() and count_rows(rows_path) == 0:
-                rows_path.unlink()
-            raise
         from cerlp_vln.vln.config import describe_vln_config, load_vln_config
 
         vln_cfg = load_vln_config(args.vln_config, [f"policy={args.policy}"] if args.policy else [])
         what = (f"{args.episodes} {args.scene_kind}s x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
                 f"{describe_vln_config(args.vln_config, vln_cfg)}"
                 + f", depth {args.depth}, safety {args.safety}")
+        return _vln_results(args, ev, rows, what, t0, backend)
+
+
+def _vln_episodes(args: argparse.Namespace, ev, specs: list, rows_path: Path | None, backend) -> list[dict]:
+    from cerlp_vln.evaluation.resumable import count_rows
+
+    if rows_path:
+        rows_path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return ev.run_all(specs, args.workers, rows_path, progress=sys.stderr.isatty(), backend=backend,
+                          resume=args.resume)
+    except CerlpError:
+        # Refused in the first episode (a depth model that does not load, say): leave no rows file
+        # without rows (unless resuming: the earlier rows stay).
+        if rows_path and not args.resume and rows_path.is_file() and count_rows(rows_path) == 0:
+            rows_path.unlink()
+        raise
+
+
+def _vln_results(args: argparse.Namespace, ev, rows: list[dict], what: str, t0: float, backend) -> int:
+    """The table, and the --plot, --json and --report of an evaluation's rows."""
+    from cerlp_vln.fileio import atomic_write_json
+
     wall_s = time.perf_counter() - t0
     summary = ev.summarize(rows)
     title = f"eval vln: {what} ({wall_s:.0f} s wall, {backend.describe()}{', resumed' if args.resume else ''})"

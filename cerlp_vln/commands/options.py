@@ -11,6 +11,8 @@ import argparse
 import math
 from typing import Callable
 
+from cerlp_vln.evaluation.resumable import MAX_TRIALS
+
 
 def number(*, minimum: float | None = None, above: float | None = None,
            maximum: float | None = None) -> Callable[[str], float]:
@@ -57,6 +59,7 @@ def integer(*, minimum: int | None = None, maximum: int | None = None) -> Callab
 seed = integer(minimum=0)
 positive_int = integer(minimum=1)
 people_count = integer(minimum=0, maximum=32)   # --pedestrians: a few per world, as the kernels search them all
+trial_count = integer(minimum=1, maximum=MAX_TRIALS)   # --episodes / --runs: bounded before the trial table is built
 positive = number(above=0.0)
 non_negative = number(minimum=0.0)
 

@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from cerlp_vln.config import overrides_blamed
+from cerlp_vln.config import non_negative, overrides_blamed
 from cerlp_vln.embodiment import Embodiment, load_embodiment
 from cerlp_vln.errors import InputError
+from cerlp_vln.evaluation.resumable import check_trial_count, run_resumable
 from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.planning import LocalPlanner, PlannerInput, make_planner
 from cerlp_vln.scan import Scan
@@ -192,6 +193,23 @@ def summarize(rows: list[dict]) -> dict:
             "n_trials": len(rows), "n_worlds": len(worlds)}
 
 
+@dataclass(frozen=True)
+class BarnRow:
+    """What ``summarize`` and the report read of a trial's row: ``--resume`` checks every row of a
+    rows file against it (``resumable.check_row``), so a forged or damaged one is named, not summed."""
+
+    world: int = field(metadata=non_negative())
+    run: int = field(metadata=non_negative())
+    status: str = field(metadata={"choices": ("success", "collision", "timeout")})
+    time_s: float = field(metadata=non_negative())
+    path_length_m: float = field(metadata=non_negative())
+    metric_paper: float = field(metadata=non_negative(max=1.0))
+    metric_barn: float = field(metadata=non_negative(max=1.0))
+    final_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hit: str = field(default="", metadata={"choices": ("", "scene", "person")})
+    recoveries: int = field(default=0, metadata=non_negative())
+
+
 def key_of_spec(s: TrialSpec) -> tuple:
     return (s.world, s.run)
 
@@ -214,12 +232,11 @@ def run_trials(specs: list[TrialSpec], workers: int = 1, progress: bool | None =
     come back in spec order, each appended to ``rows_path`` as it finishes (``resume``: only the
     trials not there yet are run)."""
     from cerlp_vln.evaluation.backends import Backend
-    from cerlp_vln.evaluation.resumable import run_resumable
 
     if progress is None:
         progress = sys.stderr.isatty()
     return run_resumable(run_trial, specs, key_of_spec, key_of_row, rows_path, "eval barn", resume_config(specs),
-                         backend or Backend("local", workers), resume, progress, "eval barn")
+                         backend or Backend("local", workers), resume, progress, "eval barn", BarnRow)
 
 
 def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: str, v_max: float,
@@ -248,6 +265,7 @@ def prepare(barn_dir: str, worlds: str | None, runs: int, planner: str, robot: s
         raise InputError(f"--barn-dir {barn_dir}: no world in {Path(barn_dir) / 'cylinder_files'} "
                          "(cylinders_N.csv)")
     ids = barn.parse_world_ids(worlds, available)
+    check_trial_count(len(ids) * runs, f"{len(ids)} worlds x --runs {runs}")
     for i in ids:
         barn.load_world(barn_dir, i)
     base = TrialSpec(str(barn_dir), 0, 0, planner, robot, float(v_max), int(seed), range_noise_m,

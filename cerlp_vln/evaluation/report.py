@@ -11,7 +11,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cerlp_vln.fileio import atomic_write_text
+from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import atomic_write_text, check_output_dir
+
+# Marks our index.html: a folder holding one is an earlier report, which a new one may replace.
+GENERATOR_META = "<meta name='generator' content='cerlp-vln eval --report'>"
 
 # (key in a summary dict, column title, format): eval vln's figures, in the table's order.
 VLN_COLUMNS = (("episodes", "episodes", "{:d}"), ("goal_reach", "goal-reach", "{:.1%}"), ("spl", "SPL", "{:.3f}"),
@@ -69,7 +73,7 @@ def render(report: Report, out_dir: Path) -> str:
         cells = "".join(f'<td class="num" data-key="{key}">{e(format_cell(s.get(key), fmt))}</td>'
                         for key, _, fmt in report.columns)
         rows.append(f'<tr class="{css}" data-group="{e(name, quote=True)}"><td>{e(name)}</td>{cells}</tr>')
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{e(report.title)}</title>",
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'>{GENERATOR_META}<title>{e(report.title)}</title>",
              f"<style>{_CSS}</style></head><body>", f"<h1>{e(report.title)}</h1>"]
     parts += [f"<p class='note'>{e(n)}</p>" for n in report.notes]
     parts.append(f"<table id='summary'><thead><tr><th></th>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
@@ -89,6 +93,26 @@ def render(report: Report, out_dir: Path) -> str:
         parts.append(f"<h2>Episodes ({len(report.episodes)})</h2><div class='episodes'>{''.join(figs)}</div>")
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def is_our_report(folder: Path) -> bool:
+    """Whether ``folder`` holds a report written here (its index.html carries ``GENERATOR_META``)."""
+    page = folder / "index.html"
+    try:
+        with page.open("r", encoding="utf-8", errors="replace") as f:
+            return GENERATOR_META in f.read(4096)   # the marker is in the page's head
+    except OSError:
+        return False
+
+
+def check_report_dir(path: str | Path, option: str, force: bool) -> Path:
+    """``check_output_dir``, and refuse a folder that holds files but no earlier report of ours
+    (a user's own index.html would be overwritten) unless ``force``."""
+    folder = check_output_dir(path, option)
+    if force or not folder.is_dir() or not any(folder.iterdir()) or is_our_report(folder):
+        return folder
+    raise InputError(f"{option} {folder}: the folder holds files and no earlier report of ours (its index.html "
+                     "would be overwritten); give a new or empty folder, or --force")
 
 
 def write(report: Report, out_dir: str | Path) -> Path:

@@ -9,13 +9,26 @@ seeds, and runs only the trials it lacks. Ctrl-C keeps the rows done (``Interrup
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from pathlib import Path
 from typing import Any, Callable, Hashable
 
+from cerlp_vln.config import from_dict
 from cerlp_vln.errors import InputError
 from cerlp_vln.evaluation.backends import Backend, run_indexed
+
+
+# Trials of one evaluation: every trial's spec and key is listed before the first runs, so the
+# count is bounded before that table is allocated (a forged --episodes 10**9 would fill memory).
+MAX_TRIALS = 100_000
+
+
+def check_trial_count(n: int, what: str) -> None:
+    """Refuse a run of more than ``MAX_TRIALS`` trials, naming the options that multiply to ``n``."""
+    if n > MAX_TRIALS:
+        raise InputError(f"{what}: {n} trials, more than the {MAX_TRIALS} one evaluation may run")
 
 
 class Interrupted(KeyboardInterrupt):
@@ -35,9 +48,19 @@ def _jsonable(obj: Any) -> Any:
     return json.loads(json.dumps(obj, default=str))
 
 
-def read_rows(rows_path: Path, command: str, config: dict) -> tuple[list[dict], int]:
+def check_row(row: Any, row_type: type, source: str) -> dict:
+    """``row`` if it holds the keys of ``row_type`` (a dataclass of a row's schema) with values of
+    their types and ranges (its fields' metadata, checked by ``config.from_dict``); other keys
+    are left as they are. A forged or damaged row is a ConfigError naming ``source`` and the key."""
+    schema = {f.name for f in dataclasses.fields(row_type)}
+    from_dict(row_type, {k: v for k, v in row.items() if k in schema} if isinstance(row, dict) else row, source)
+    return row
+
+
+def read_rows(rows_path: Path, command: str, config: dict, row_type: type | None = None) -> tuple[list[dict], int]:
     """The rows of an earlier run of ``command`` with ``config`` and the byte length of the file's
-    whole lines (a line cut short by a crash is dropped); refuses another command's or config's."""
+    whole lines (a line cut short by a crash is dropped); refuses another command's or config's,
+    and (``row_type``: ``check_row``) a row lacking a key or holding a value out of range."""
     where = f"--resume: {rows_path}"
     if not rows_path.is_file():
         raise InputError(f"{where}: no such file (nothing to resume; run without --resume)")
@@ -54,7 +77,8 @@ def read_rows(rows_path: Path, command: str, config: dict) -> tuple[list[dict], 
         raise InputError(f"{where}: line 1 is not the header of a rows file (written by an older version?)")
     if head["rows_of"] != command:
         raise InputError(f"{where}: holds the rows of `{head['rows_of']}`, not of `{command}`")
-    old = head.get("config", {})
+    old = head.get("config")
+    old = old if isinstance(old, dict) else {}
     want = _jsonable(config)
     if old != want:
         diff = sorted(k for k in set(old) | set(want) if old.get(k) != want.get(k))
@@ -64,17 +88,20 @@ def read_rows(rows_path: Path, command: str, config: dict) -> tuple[list[dict], 
     rows = []
     for n, line in enumerate(lines[1:], start=2):
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
+            row = json.loads(line)
+        except (json.JSONDecodeError, RecursionError):
             raise InputError(f"{where}: line {n} is not JSON") from None
+        rows.append(check_row(row, row_type, f"{where}:{n}") if row_type is not None else row)
     return rows, good
 
 
 def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[[Any], Hashable],
                   key_of_row: Callable[[dict], Hashable], rows_path: Path | None, command: str, config: dict,
-                  backend: Backend, resume: bool = False, progress: bool = False, desc: str = "trials") -> list[dict]:
-    """Every spec's row, in spec order: those already in ``rows_path`` (``resume``), the others run
-    on ``backend`` and appended to it as they finish. Raises ``Interrupted`` on Ctrl-C."""
+                  backend: Backend, resume: bool = False, progress: bool = False, desc: str = "trials",
+                  row_type: type | None = None) -> list[dict]:
+    """Every spec's row, in spec order: those already in ``rows_path`` (``resume``: each checked
+    against ``row_type``), the others run on ``backend`` and appended to it as they finish.
+    Raises ``Interrupted`` on Ctrl-C."""
     from tqdm import tqdm
 
     keys = [key_of_spec(s) for s in specs]
@@ -84,7 +111,7 @@ def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[
     sink = None
     if rows_path is not None:
         if resume:
-            old, good = read_rows(rows_path, command, config)
+            old, good = read_rows(rows_path, command, config, row_type)
             index = set(keys)
             for r in old:
                 k = key_of_row(r)

@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import math
 import textwrap
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from cerlp_vln.config import non_negative
+from cerlp_vln.evaluation.failures import CAUSES
+from cerlp_vln.sim.scenes import SCENE_KINDS
 
 TARGETS = ("chair", "sofa", "table", "potted plant", "traffic cone", "box")
 OUTCOMES = ("reached", "wrong_object", "collision", "timeout")
@@ -62,6 +66,9 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
         raise InputError(f"--max-time must be a finite number > 0, got {max_time!r}")
     if not robots:
         raise InputError("--robot: no robot given")
+    from cerlp_vln.evaluation.resumable import check_trial_count
+
+    check_trial_count(episodes * len(robots), f"--episodes {episodes} x {len(robots)} robots")
     for r in robots:
         if not load_embodiment(r).cameras:
             raise InputError(f"--robot {r}: the robot has no cameras; a VLN episode needs one")
@@ -79,8 +86,6 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
     if depth != GROUND_TRUTH and depth not in DEPTH_MODELS and "/" not in depth and not Path(depth).expanduser().exists():
         raise InputError(f"--depth {depth!r}: not {GROUND_TRUTH}, a known depth model ({', '.join(DEPTH_MODELS)}) "
                          "or a checkpoint folder")
-    from cerlp_vln.sim.scenes import SCENE_KINDS
-
     people = kw.get("pedestrians", 0)
     if isinstance(people, bool) or not isinstance(people, int) or not 0 <= people <= 32:
         raise InputError(f"--pedestrians must be an integer in 0..32, got {people!r}")
@@ -269,6 +274,30 @@ def config_of(specs: list[EpisodeSpec]) -> dict:
     return d
 
 
+@dataclass(frozen=True)
+class VlnRow:
+    """What ``summarize``, the table and the report read of an episode's row (``row_of`` and
+    ``run_one``): ``--resume`` checks every row of a rows file against it (``resumable.check_row``),
+    so a forged ``spl: 1e308`` or a row lacking a key is named, not averaged."""
+
+    robot: str
+    room_seed: int = field(metadata=non_negative())
+    target: str = field(metadata={"choices": TARGETS})
+    outcome: str = field(metadata={"choices": OUTCOMES})
+    steps: int = field(metadata=non_negative())
+    sim_time_s: float = field(metadata=non_negative())
+    path_length_m: float = field(metadata=non_negative())
+    spl: float = field(metadata=non_negative(max=1.0))
+    scorer: str
+    shortest_m: float | None = field(default=None, metadata=non_negative())
+    log: str = ""
+    scene_kind: str = field(default="room", metadata={"choices": SCENE_KINDS})
+    target_elsewhere: bool | None = None
+    recoveries: int = field(default=0, metadata=non_negative())
+    hit: str = field(default="", metadata={"choices": ("", "scene", "person")})
+    cause: str | None = field(default=None, metadata={"choices": (None, *CAUSES)})
+
+
 def key_of_spec(s: EpisodeSpec) -> tuple:
     return (s.robot, s.room_seed, s.target)
 
@@ -285,12 +314,12 @@ def run_all(specs: list[EpisodeSpec], workers: int, rows_path: Path | None, prog
     from cerlp_vln.evaluation.resumable import run_resumable
 
     return run_resumable(run_one, specs, key_of_spec, key_of_row, rows_path, "eval vln", config_of(specs),
-                         backend or Backend("local", workers), resume, progress, "episodes")
+                         backend or Backend("local", workers), resume, progress, "episodes", VlnRow)
 
 
 def rows_from_logs(log_dir: str | Path) -> list[dict]:
     """The same rows from logged episodes alone (eval vln --logs DIR)."""
-    from cerlp_vln.app.replay_log import read_episode, summarize as summarize_log
+    from cerlp_vln.app.replay_log import read_episode, require_episode, summarize as summarize_log
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.errors import InputError
     from cerlp_vln.sim.scenes import scene_from_document
@@ -300,12 +329,8 @@ def rows_from_logs(log_dir: str | Path) -> list[dict]:
         raise InputError(f"--logs {log_dir}: no .rrd files")
     rows = []
     for p in paths:
-        log = read_episode(p)
+        log = require_episode(read_episode(p), scene=True)
         scene = log.scene
-        if not scene.get("target"):
-            raise InputError(f"{p}: not an episode log of `run` / `eval vln` (no scene document)")
-        if not isinstance(scene["target"], str):
-            raise InputError(f"{p}: its scene document is damaged (target {scene['target']!r})")
         room = scene_from_document(scene, str(p))
         s = summarize_log(log).to_dict()
         robot = log.config.get("robot", "?")
