@@ -17,6 +17,7 @@ architecture with seeded random weights, for tests and timing only; its label sa
 from __future__ import annotations
 
 import logging
+import pickle
 import time
 from collections import OrderedDict
 from pathlib import Path
@@ -24,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from cerlp_vln.errors import CerlpError
+from cerlp_vln.errors import CerlpError, first_line, refused_pickle
 from cerlp_vln.vln.instruction import Target
 from cerlp_vln.vln.prompts import PromptSet, load_prompts
 from cerlp_vln.vln.rules import region_columns
@@ -102,12 +103,13 @@ class ClipScorer(RegionScorer):
             if pretrained is None:
                 logging.getLogger().setLevel(logging.ERROR)  # "initialized randomly": we label it ourselves
             try:
+                # weights_only: a checkpoint file is untrusted input; torch reads tensors and plain
+                # values from it and refuses anything else (a pickle payload is never run).
                 model, _, preprocess = open_clip.create_model_and_transforms(
                     self.model_name, pretrained=pretrained, precision=self.precision, device=self.device,
-                    image_resize_mode=resize_mode)
-            except RuntimeError as exc:
-                raise CerlpError(f"cannot load weights {pretrained!r} for clip:{self.model_name} ({exc}); "
-                                 f"{_HOW_TO_WEIGHTS}") from None
+                    image_resize_mode=resize_mode, weights_only=True)
+            except Exception as exc:  # noqa: BLE001 (a damaged or foreign file: torch and open_clip raise many types)
+                raise _weights_error(pretrained, self.model_name, exc) from None
             finally:
                 logging.getLogger().setLevel(level)
         return model.eval(), preprocess
@@ -181,6 +183,15 @@ class ClipScorer(RegionScorer):
         self.last_timing_ms = {"text_ms": 1e3 * (t1 - t0), "preprocess_ms": 1e3 * (t2 - t1),
                                "image_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}
         return [RegionScores(np.clip(s, 0.0, 1.0), self.label) for s in scores]
+
+
+def _weights_error(pretrained: str | None, model_name: str, exc: Exception) -> CerlpError:
+    """One line for weights that did not load: a refused pickle, a file that is no checkpoint of
+    this model, or a tag that could not be fetched."""
+    if isinstance(exc, pickle.UnpicklingError):
+        return refused_pickle(f"CLIP checkpoint {pretrained}", exc)
+    return CerlpError(f"cannot load weights {pretrained!r} for clip:{model_name} ({first_line(exc, 300)}); "
+                      f"{_HOW_TO_WEIGHTS}")
 
 
 def _looks_like_path(value: str) -> bool:

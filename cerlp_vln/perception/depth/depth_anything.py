@@ -11,13 +11,14 @@ torch and transformers are imported only in here.
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-from cerlp_vln.errors import CerlpError
+from cerlp_vln.errors import CerlpError, first_line, refused_pickle
 
 HUB_IDS = {"depth-anything-v2-small": "depth-anything/Depth-Anything-V2-Small-hf",
            "depth-anything-v2-base": "depth-anything/Depth-Anything-V2-Base-hf",
@@ -47,6 +48,12 @@ def _missing_weights(source: str, exc: Exception | None = None) -> CerlpError:
         f"connected machine run `huggingface-cli download {hub} --local-dir DIR` (or "
         f"`hf download {hub} --local-dir DIR`), copy DIR here and pass DIR as the model "
         f"(e.g. make_depth_model('DIR')); offline runs can use the 'simulated' depth instead")
+
+
+def _unreadable_weights(source: str, exc: Exception) -> CerlpError:
+    if isinstance(exc, pickle.UnpicklingError):
+        return refused_pickle(f"Depth Anything V2 weights {source}", exc)
+    return CerlpError(f"Depth Anything V2 weights {source!r} cannot be read ({first_line(exc)})")
 
 
 class DepthAnythingV2:
@@ -88,9 +95,14 @@ class DepthAnythingV2:
             raise _missing_weights(source)
         target = str(path) if looks_local else HUB_IDS.get(source, source)
         try:
-            model = DepthAnythingForDepthEstimation.from_pretrained(target, local_files_only=local_files_only)
+            # weights_only: a checkpoint folder is untrusted input; a pytorch_model.bin is read as
+            # tensors and plain values only (a pickle payload is refused, never run).
+            model = DepthAnythingForDepthEstimation.from_pretrained(target, local_files_only=local_files_only,
+                                                                    weights_only=True)
         except (OSError, ValueError) as exc:
             raise _missing_weights(source, exc) from None
+        except Exception as exc:  # noqa: BLE001 (a damaged or foreign checkpoint: torch raises many types)
+            raise _unreadable_weights(source, exc) from None
         name = source if source in HUB_IDS else f"depth-anything-v2:{path.name if looks_local else source}"
         return cls(model, name, input_size, device, fp16)
 

@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import pickle
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,7 @@ import numpy as np
 import torch
 
 from cerlp_vln.config import from_dict
-from cerlp_vln.errors import CerlpError, ConfigError
+from cerlp_vln.errors import CerlpError, ConfigError, first_line, refused_pickle
 from cerlp_vln.fileio import atomic_write_json
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import limit_command, scale_action
@@ -54,7 +55,8 @@ class _WeightsMeta:
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    with path.open("rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 def config_path(weights: Path) -> Path:
@@ -84,23 +86,20 @@ def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
     if not cfg_file.is_file():
         raise CerlpError(f"{cfg_file}: config of the DCLP weights {path.name} not found (they are saved together)")
     try:
-        raw = json.loads(cfg_file.read_text())
-    except json.JSONDecodeError as exc:
-        raise ConfigError(str(cfg_file), None, f"not valid JSON: {exc}") from None
-    meta = from_dict(_WeightsMeta, raw, str(cfg_file))
+        raw = json.loads(cfg_file.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:   # ValueError: JSON's, and huge integers
+        raise ConfigError(str(cfg_file), None, f"not valid JSON: {' '.join(str(exc).split())[:200]}") from None
+    meta = from_dict(_WeightsMeta, raw, str(cfg_file))   # the network's sizes are bounded (NetworkConfig)
     if meta.format != WEIGHTS_FORMAT:
         raise ConfigError(str(cfg_file), "format", f"weights format {meta.format}, this version reads {WEIGHTS_FORMAT}")
     digest = _sha256(path)
     if digest != meta.sha256:
         raise CerlpError(f"{path}: SHA-256 {digest[:12]}... does not match {cfg_file.name} ({meta.sha256[:12]}...): "
                          "the weights and their config are from different saves")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 (torch raises many types for a corrupt file)
-        raise CerlpError(f"{path}: cannot read DCLP weights: {exc}") from None
+    state = _read_state_dict(path)
     actor = Actor(meta.config.network)
     expected = {k: tuple(v.shape) for k, v in actor.state_dict().items()}
-    got = {k: tuple(v.shape) for k, v in state.items()} if isinstance(state, dict) else {}
+    got = {k: tuple(v.shape) for k, v in state.items()}
     if expected != got:
         missing = sorted(set(expected) - set(got))
         extra = sorted(set(got) - set(expected))
@@ -115,6 +114,20 @@ def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
     actor.load_state_dict(state)
     actor.eval()
     return actor, meta.config, meta.trained
+
+
+def _read_state_dict(path: Path) -> dict[str, torch.Tensor]:
+    """A state dict of tensors, read with ``weights_only=True``: a file that holds anything else
+    (a pickle payload that would run code) is refused, never run."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        raise refused_pickle(f"DCLP weights {path}", exc) from None
+    except Exception as exc:  # noqa: BLE001 (torch raises many types for a corrupt or foreign file)
+        raise CerlpError(f"{path}: cannot read DCLP weights ({first_line(exc)})") from None
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise CerlpError(f"{path}: holds a {type(state).__name__}, not a state dict of tensors (DCLP weights)")
+    return state
 
 
 class _Deterministic(torch.nn.Module):
