@@ -15,10 +15,14 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cerlp_vln.config import CONFIG_ROOT, overrides_blamed
 from cerlp_vln.commands.options import positive, seed
-from cerlp_vln.errors import ConfigError, InputError
+from cerlp_vln.errors import InputError
+
+if TYPE_CHECKING:
+    from cerlp_vln.train.trainer import TrainConfig
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,12 +57,10 @@ def _train(args: argparse.Namespace) -> int:
     from cerlp_vln.train.precision import use_bf16
     from cerlp_vln.train.trainer import load_train_config
 
-    overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
-    overrides += [f"loop.device={args.device}"]
-    with overrides_blamed(args.set):
+    seed_override = [f"seed={args.seed}"] if args.seed is not None else []
+    overrides = list(args.set) + seed_override + [f"loop.device={args.device}"]
+    with overrides_blamed(args.set), overrides_blamed(seed_override, "--seed"):
         cfg = load_train_config(args.config, overrides)
-    if cfg.seed < 0:
-        raise ConfigError(str(args.config), "seed", f"must be >= 0, got {cfg.seed}")
     if args.init_actor is not None:
         if not Path(args.init_actor).is_file():
             raise InputError(f"--init-actor {args.init_actor}: file not found")
@@ -71,9 +73,8 @@ def _train(args: argparse.Namespace) -> int:
     if args.device == "cuda" and not torch.cuda.is_available():
         raise InputError("--device cuda: no CUDA device is available here")
     out = check_output_dir(args.out, "--out")
-    if args.resume and args.phase == "dagger" and not (out / "imitation.pt").is_file():
-        # (the sac phase refuses this itself; DAgger silently started afresh)
-        raise InputError(f"--resume: no DAgger checkpoint {out / 'imitation.pt'} to continue from")
+    if args.resume:
+        _check_resumable(out, args.phase, cfg)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.loop.torch_threads)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
@@ -113,3 +114,19 @@ def _train(args: argparse.Namespace) -> int:
     summary["wall_s_this_call"] = time.perf_counter() - t0
     print(json.dumps(summary, indent=1, default=str))
     return 0
+
+
+def _check_resumable(out: Path, phase: str, cfg: TrainConfig) -> None:
+    """Refuse a run folder that cannot be resumed (no checkpoint, or one that does not load or fit
+    this config), before anything is written in it: a shared run folder is untrusted input."""
+    if phase == "sac":
+        from cerlp_vln.train.trainer import check_resumable
+
+        check_resumable(out, cfg)
+        return
+    if not (out / "imitation.pt").is_file():
+        raise InputError(f"--resume: no DAgger checkpoint {out / 'imitation.pt'} to continue from")
+    from cerlp_vln.planning.dclp.policy import DclpConfig
+    from cerlp_vln.train.imitation import check_resumable
+
+    check_resumable(out, DclpConfig(cfg.features, cfg.network, cfg.allow_reverse), cfg.curriculum, cfg.imitation)

@@ -139,5 +139,8 @@ class Curriculum:
         return {"index": self.index, "window": list(self.window)}
 
     def load_state_dict(self, state: dict) -> None:
-        self.index = int(state["index"])
+        index = int(state["index"])
+        if not 0 <= index < len(self.cfg.stages):      # a resumed checkpoint is untrusted input
+            raise ValueError(f"stage index {index}, the curriculum has {len(self.cfg.stages)} stages")
+        self.index = index
         self.window = deque((bool(x) for x in state["window"]), maxlen=self.cfg.window_episodes)

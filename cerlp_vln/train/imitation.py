@@ -17,6 +17,7 @@ half a grid step so the mixture fits a density rather than collapsing onto grid 
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -26,18 +27,25 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from cerlp_vln.fileio import atomic_write_json
+from cerlp_vln.config import from_dict, non_negative, positive
+from cerlp_vln.fileio import atomic_write_json, load_npz, npz_headers
 from cerlp_vln.planning.dclp.network import Actor
 from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
 from cerlp_vln.planning.features import point_features
 from cerlp_vln.train.camera_scan import SensorMix
-from cerlp_vln.train.curriculum import Curriculum, Stage
+from cerlp_vln.train.checkpoint import (check_loaded_rows, check_rows, load_module, load_numpy_rng, load_optimizer,
+                                        read_checkpoint, restore)
+from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, Stage
 from cerlp_vln.train.env import Obs
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
 from cerlp_vln.train.precision import use_bf16
 from cerlp_vln.train.sim_env import SimVecEnv, V_FRACS, W_FRACS
 
 LABEL_CLIP = 0.97     # atanh(0.97) = 2.09: the likelihood stays finite at the action bounds
+# Seeds are offset and multiplied on their way to the worlds (``seed * 100_003``, int64 in the
+# kernels) and to torch's generators (< 2^64): bounded to numpy's classic 32-bit seeds.
+SEED_MAX = 2**32 - 1
+PROBABILITY = {"min": 0.0, "max": 1.0}
 
 
 @dataclass(frozen=True)
@@ -58,34 +66,36 @@ class WorldMix:
 
 @dataclass(frozen=True)
 class ImitationConfig:
-    n_envs: int = field(default=32, metadata={"min": 1})
-    n_worlds: int = field(default=48, metadata={"min": 1})
-    steps_per_iter: int = field(default=8192, metadata={"min": 1})     # env steps collected per iteration
-    updates_per_iter: int = field(default=600, metadata={"min": 1})   # BC gradient steps per iteration
-    batch_size: int = field(default=256, metadata={"min": 1})
-    lr: float = 1e-3
-    lr_final: float = 1e-4                                          # cosine over max_iters
-    max_iters: int = field(default=200, metadata={"min": 1})
+    # Upper bounds: far above any run of ours, low enough that a typo cannot ask for the machine.
+    n_envs: int = field(default=32, metadata={"min": 1, "max": 4096})
+    n_worlds: int = field(default=48, metadata={"min": 1, "max": 100_000})
+    steps_per_iter: int = field(default=8192, metadata={"min": 1, "max": 10_000_000})  # env steps per iteration
+    updates_per_iter: int = field(default=600, metadata={"min": 1, "max": 1_000_000})  # BC steps per iteration
+    batch_size: int = field(default=256, metadata={"min": 1, "max": 65_536})
+    lr: float = field(default=1e-3, metadata=positive(max=1.0))
+    lr_final: float = field(default=1e-4, metadata=non_negative(max=1.0))   # cosine over max_iters
+    max_iters: int = field(default=200, metadata={"min": 1, "max": 1_000_000})
     # DAgger's mixing rate (Ross et al.'s beta): the probability that an episode is the expert's
-    expert_prob0: float = 1.0        # first iteration: expert only (plain behaviour cloning)
-    expert_prob_decay: float = 0.7   # expert_prob_i = expert_prob0 * decay^i ...
-    expert_prob_min: float = 0.1     # ... never below this (keeps expert-quality states in the mix)
-    student_noise: float = 0.1       # std of Gaussian noise on the student's action (exploration)
-    capacity: int = field(default=400_000, metadata={"min": 1})
+    expert_prob0: float = field(default=1.0, metadata=PROBABILITY)       # first iteration: expert only (BC)
+    expert_prob_decay: float = field(default=0.7, metadata=PROBABILITY)  # expert_prob_i = prob0 * decay^i ...
+    expert_prob_min: float = field(default=0.1, metadata=PROBABILITY)    # ... never below (expert states stay)
+    student_noise: float = field(default=0.1, metadata=non_negative())   # std of the student's action noise
+    capacity: int = field(default=400_000, metadata={"min": 1, "max": 4_000_000})
     max_iters_per_stage: int = field(default=8, metadata={"min": 1})
     eval_every: int = field(default=5, metadata={"min": 1})
-    eval_episodes: int = field(default=64, metadata={"min": 1})
-    eval_seed: int = 7_000_000        # held-out procedural worlds: never a training seed
-    eval_max_steps: int | None = None  # cap on held-out episodes (tests); None: the env's time limits
-    margin_m: float = 0.03            # the expert's clearance margin (m)
+    eval_episodes: int = field(default=64, metadata={"min": 1, "max": 4096})
+    eval_seed: int = field(default=7_000_000, metadata={"min": 0, "max": SEED_MAX})  # never a training seed
+    eval_max_steps: int | None = field(default=None, metadata={"min": 1})  # cap (tests); None: the env's limits
+    margin_m: float = field(default=0.03, metadata=non_negative())  # the expert's clearance margin (m)
     bf16: bool = True                 # bf16 autocast of the forward pass where native (train.precision)
     # The expert (train.expert): "xy" point field + full-horizon arcs is the shipped policy's teacher;
     # "pose" field + shorter holds is the one that fixes its timeouts (benchmarks/eval_expert.py).
-    expert_field: str = "xy"
+    expert_field: str = field(default="xy", metadata={"choices": ("xy", "pose")})
     expert_holds: tuple[int, ...] = ()
     worlds: WorldMix = WorldMix()
     sensors: SensorMix = SensorMix()
-    goal_mode: str = "final"          # "path": goals are lookahead points on the path (planner dclp-path)
+    # "path": goals are lookahead points on the path (planner dclp-path); "mixed": half the episodes each
+    goal_mode: str = field(default="final", metadata={"choices": ("final", "path", "mixed")})
     lookahead_m: tuple[float, float] = (1.0, 3.0)
 
 
@@ -99,10 +109,9 @@ class Dataset:
     """Aggregated (observation, expert action) pairs, oldest overwritten past ``capacity``."""
 
     def __init__(self, capacity: int, n_sectors: int, seed: int, history: int = 1):
-        self.ranges = np.zeros((capacity, n_sectors) if history == 1 else (capacity, history, n_sectors), np.float32)
-        self.body = np.zeros((capacity, 3), np.float32)
-        self.state = np.zeros((capacity, 8), np.float32)
-        self.action = np.zeros((capacity, 2), np.float32)
+        self.rows = dataset_rows(n_sectors, history)
+        for name, tail in self.rows.items():      # self.ranges, .body, .state, .action
+            setattr(self, name, np.zeros((capacity, *tail), np.float32))
         self.size = self.pos = 0
         self.capacity = capacity
         self.rng = np.random.default_rng(seed)
@@ -120,6 +129,34 @@ class Dataset:
 
     def __len__(self) -> int:
         return self.size
+
+    def save(self, path: Path) -> None:
+        """The filled part and the write position (.npz, written via a temporary file)."""
+        tmp = path.with_name(f".{path.stem}.tmp.npz")
+        np.savez(tmp, size=self.size, pos=self.pos, **{k: getattr(self, k)[: self.size] for k in self.rows})
+        tmp.replace(path)
+
+    def check_file(self, path: Path) -> None:
+        """Refuse, from the array headers alone, a data file that does not fit this data set."""
+        self._check_headers(npz_headers(path, "DAgger data"), f"DAgger data {path}")
+
+    def _check_headers(self, headers: dict, where: str) -> None:
+        check_rows(headers, self.rows, {"size": "i", "pos": "i"}, self.capacity, where)
+
+    def load(self, path: Path) -> None:
+        """What ``save`` wrote, from an untrusted file (``train.checkpoint``): the array headers
+        are checked before any data is read, the values before they are copied in."""
+        z = load_npz(path, "DAgger data", self._check_headers)
+        n, pos = check_loaded_rows(z, self.rows, self.capacity, f"DAgger data {path}")
+        for k in self.rows:
+            getattr(self, k)[:n] = z[k]
+        self.size, self.pos = n, pos
+
+
+def dataset_rows(n_sectors: int, history: int = 1) -> dict[str, tuple[int, ...]]:
+    """The arrays of a ``Dataset`` and the shape of one row of each."""
+    scan = (n_sectors,) if history == 1 else (history, n_sectors)
+    return {"ranges": scan, "body": (3,), "state": (8,), "action": (2,)}
 
 
 def act_student(actor: Actor, obs: Obs) -> np.ndarray:
@@ -168,11 +205,11 @@ class Counters:
     """The run's progress, restored by a resume: iterations, environment steps and BC updates done,
     the wall time of earlier calls and the best held-out success so far (-1: none yet)."""
 
-    it: int = 0
-    env_steps: int = 0
-    updates: int = 0
-    wall_before: float = 0.0
-    best: float = -1.0
+    it: int = field(default=0, metadata={"min": 0})
+    env_steps: int = field(default=0, metadata={"min": 0})
+    updates: int = field(default=0, metadata={"min": 0})
+    wall_before: float = field(default=0.0, metadata={"min": 0.0})
+    best: float = field(default=-1.0, metadata={"min": -1.0, "max": 1.0})
 
 
 def expert_prob_at(cfg: ImitationConfig, it: int) -> float:
@@ -183,7 +220,8 @@ def expert_prob_at(cfg: ImitationConfig, it: int) -> float:
 def cosine_lr(cfg: ImitationConfig, it: int) -> float:
     """Learning rate of iteration ``it``: ``lr`` at the first, cosine down to ``lr_final`` at ``max_iters - 1``."""
     frac = min(it / max(cfg.max_iters - 1, 1), 1.0)
-    return cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + np.cos(np.pi * frac))
+    # a Python float: it is saved in the optimiser's state, which loads with weights_only=True
+    return cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + math.cos(math.pi * frac))
 
 
 def collect_iteration(env: SimVecEnv, obs: Obs, actor: Actor, data: Dataset, rng: np.random.Generator,
@@ -254,38 +292,59 @@ def fit_iteration(actor: Actor, opt: torch.optim.Optimizer, data: Dataset, cfg: 
     return float(np.mean(losses))
 
 
+CHECKPOINT_KEYS = ("actor", "opt", "curriculum", "it", "env_steps", "updates", "best", "wall_s", "rng")
+
+
 def save_checkpoint(out: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
                     counters: Counters, wall_s: float, rng: np.random.Generator, data: Dataset) -> None:
     """``imitation.pt`` (weights, optimiser, curriculum, counters, rng) and ``imitation_data.npz``
-    (the aggregated data set), each written to a temporary file and renamed."""
+    (the aggregated data set), each written to a temporary file and renamed. Only tensors and
+    plain values, so that ``load_checkpoint`` reads it with ``weights_only=True``."""
     tmp = out / ".imitation.pt.tmp"
     torch.save({"actor": actor.state_dict(), "opt": opt.state_dict(), "curriculum": curriculum.state_dict(),
                 "it": counters.it, "env_steps": counters.env_steps, "updates": counters.updates,
                 "best": counters.best, "wall_s": wall_s, "rng": rng.bit_generator.state}, tmp)
     tmp.replace(out / "imitation.pt")
-    np.savez(out / ".imitation_data.tmp.npz", ranges=data.ranges[: data.size], body=data.body[: data.size],
-             state=data.state[: data.size], action=data.action[: data.size], size=data.size, pos=data.pos)
-    (out / ".imitation_data.tmp.npz").replace(out / "imitation_data.npz")
+    data.save(out / "imitation_data.npz")
 
 
 def load_checkpoint(out: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
                     rng: np.random.Generator, data: Dataset) -> Counters:
     """Restore what ``save_checkpoint`` wrote in ``out`` into the given objects; fresh counters
     when there is no checkpoint."""
-    ck_path = out / "imitation.pt"
-    if not ck_path.is_file():
+    if not (out / "imitation.pt").is_file():
         return Counters()
-    ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-    actor.load_state_dict(ck["actor"])
-    opt.load_state_dict(ck["opt"])
-    curriculum.load_state_dict(ck["curriculum"])
-    rng.bit_generator.state = ck["rng"]
+    counters = _restore_state(out / "imitation.pt", actor, opt, curriculum, rng)
     if (out / "imitation_data.npz").is_file():
-        z = np.load(out / "imitation_data.npz")
-        for k in ("ranges", "body", "state", "action"):
-            getattr(data, k)[: len(z[k])] = z[k]
-        data.size, data.pos = int(z["size"]), int(z["pos"])
-    return Counters(ck["it"], ck["env_steps"], ck["updates"], ck["wall_s"], ck["best"])
+        data.load(out / "imitation_data.npz")
+    return counters
+
+
+def _restore_state(path: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
+                   rng: np.random.Generator) -> Counters:
+    """The checkpoint at ``path`` restored into the objects, its counters returned. An untrusted
+    file (``train.checkpoint``): a refusal is one InputError / ConfigError naming it."""
+    ck = read_checkpoint(path, CHECKPOINT_KEYS)
+    where = f"checkpoint {path}"
+    counters = from_dict(Counters, {"it": ck["it"], "env_steps": ck["env_steps"], "updates": ck["updates"],
+                                    "wall_before": ck["wall_s"], "best": ck["best"]}, where)
+    restore(where, "actor", load_module(actor), ck["actor"])
+    restore(where, "opt", load_optimizer(opt), ck["opt"])
+    restore(where, "curriculum", curriculum.load_state_dict, ck["curriculum"])
+    restore(where, "rng", load_numpy_rng(rng), ck["rng"])
+    return counters
+
+
+def check_resumable(out: Path, dclp_cfg: DclpConfig, curriculum_cfg: CurriculumConfig, cfg: ImitationConfig) -> None:
+    """Refuse, before a resumed run writes anything, a checkpoint or data file in ``out`` that
+    ``dagger(resume=True)`` could not restore: the checkpoint restored into throwaway objects
+    (they are small), the data checked from its headers (it may be large; ``dagger`` reads it)."""
+    actor = Actor(dclp_cfg.network)
+    _restore_state(out / "imitation.pt", actor, torch.optim.Adam(actor.parameters()), Curriculum(curriculum_cfg),
+                   np.random.default_rng())
+    if (out / "imitation_data.npz").is_file():
+        Dataset(cfg.capacity, dclp_cfg.features.n_sectors, 0, dclp_cfg.network.history).check_file(
+            out / "imitation_data.npz")
 
 
 def dagger(actor: Actor, dclp_cfg: DclpConfig, curriculum: Curriculum, cfg: ImitationConfig, out_dir: str | Path,

@@ -8,7 +8,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from cerlp_vln.fileio import load_npz, npz_headers
 from cerlp_vln.planning.features import STATE_DIM, point_features
+from cerlp_vln.train.checkpoint import check_loaded_rows, check_rows, load_numpy_rng, restore
 from cerlp_vln.train.env import Obs
 
 
@@ -27,20 +29,11 @@ class ReplaySamples(NamedTuple):
 class ReplayBuffer:
     """Fixed-capacity FIFO of transitions; the body is stored once (it is fixed within an episode)."""
 
-    _FIELDS = ("ranges", "body", "state", "actions", "rewards", "next_ranges", "next_state", "terminated")
-
     def __init__(self, capacity: int, n_sectors: int, seed: int = 0, history: int = 1):
         self.capacity = int(capacity)
-        c = self.capacity
-        scan = (n_sectors,) if history == 1 else (history, n_sectors)   # a scan history: (H, n), newest first
-        self.ranges = np.zeros((c, *scan), np.float32)
-        self.body = np.zeros((c, 3), np.float32)
-        self.state = np.zeros((c, STATE_DIM), np.float32)
-        self.actions = np.zeros((c, 2), np.float32)
-        self.rewards = np.zeros(c, np.float32)
-        self.next_ranges = np.zeros((c, *scan), np.float32)
-        self.next_state = np.zeros((c, STATE_DIM), np.float32)
-        self.terminated = np.zeros(c, np.float32)
+        self.rows = replay_rows(n_sectors, history)
+        for name, tail in self.rows.items():
+            setattr(self, name, np.zeros((self.capacity, *tail), np.float32))
         self.pos = 0
         self.size = 0
         self.rng = np.random.default_rng(seed)
@@ -73,15 +66,35 @@ class ReplayBuffer:
         tmp = path.with_name(f".{path.stem}.tmp.npz")
         n = self.size
         np.savez(tmp, pos=self.pos, size=n, rng=np.array(json.dumps(self.rng.bit_generator.state)),
-                 **{f: getattr(self, f)[:n] for f in self._FIELDS})
+                 **{f: getattr(self, f)[:n] for f in self.rows})
         tmp.replace(path)
 
+    def check_file(self, path: str | Path) -> None:
+        """Refuse, from the array headers alone, a ``replay.npz`` that does not fit this buffer."""
+        self._check_headers(npz_headers(path, "replay buffer"), f"replay buffer {path}")
+
+    def _check_headers(self, headers: dict, where: str) -> None:
+        check_rows(headers, self.rows, _SCALARS, self.capacity, where)
+
     def load(self, path: str | Path) -> None:
-        with np.load(path) as z:
-            n = int(z["size"])
-            if n > self.capacity:
-                raise ValueError(f"{path}: holds {n} transitions, capacity is {self.capacity}")
-            for f in self._FIELDS:
-                getattr(self, f)[:n] = z[f]
-            self.pos, self.size = int(z["pos"]) % self.capacity, n
-            self.rng.bit_generator.state = json.loads(str(z["rng"]))
+        """What ``save`` wrote, from an untrusted file (``train.checkpoint``): the array headers
+        are checked before any data is read, the values before they are copied in."""
+        where = f"replay buffer {path}"
+        z = load_npz(path, "replay buffer", self._check_headers)
+        n, pos = check_loaded_rows(z, self.rows, self.capacity, where)
+        rng_state = restore(where, "rng", json.loads, str(z["rng"]))
+        restore(where, "rng", load_numpy_rng(self.rng), rng_state)
+        for f in self.rows:
+            getattr(self, f)[:n] = z[f]
+        self.pos, self.size = pos, n
+
+
+_SCALARS = {"pos": "i", "size": "i", "rng": "U"}
+
+
+def replay_rows(n_sectors: int, history: int = 1) -> dict[str, tuple[int, ...]]:
+    """The per-transition arrays of the buffer and the shape of one row of each; the body is
+    stored once (it is fixed within an episode)."""
+    scan = (n_sectors,) if history == 1 else (history, n_sectors)   # a scan history: (H, n), newest first
+    return {"ranges": scan, "body": (3,), "state": (STATE_DIM,), "actions": (2,), "rewards": (),
+            "next_ranges": scan, "next_state": (STATE_DIM,), "terminated": ()}

@@ -33,7 +33,7 @@ class SacConfig:
     tau: float = field(default=0.005, metadata=positive(max=1.0))         # polyak (DRL-DCLP 0.005)
     actor_lr: float = field(default=3e-4, metadata=positive())             # DRL-DCLP: 1e-4
     critic_lr: float = field(default=3e-4, metadata=positive())            # DRL-DCLP: 1e-4
-    batch_size: int = field(default=256, metadata={"min": 1})               # DRL-DCLP: 100
+    batch_size: int = field(default=256, metadata={"min": 1, "max": 65_536})  # DRL-DCLP: 100
     alpha: float = field(default=0.01, metadata=positive())                # initial / fixed (DRL-DCLP 0.01, fixed)
     autotune_alpha: bool = True
     target_entropy: float = -2.0                                            # -dim(A)

@@ -12,6 +12,7 @@ checkpoint are lost on resume (the environments are reset), transitions are not.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from collections import deque
@@ -23,16 +24,17 @@ import numpy as np
 import torch
 
 from cerlp_vln.config import apply_overrides, from_dict, load_yaml
-from cerlp_vln.errors import ConfigError
+from cerlp_vln.errors import ConfigError, InputError
 from cerlp_vln.fileio import atomic_write_json
 from cerlp_vln.planning.dclp.network import NetworkConfig
 from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
 from cerlp_vln.planning.features import FeatureConfig, point_features
+from cerlp_vln.train.checkpoint import load_module, load_numpy_rng, load_optimizer, read_checkpoint, restore
 from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, check_curriculum
 from cerlp_vln.train.env import Obs, VecEnv
-from cerlp_vln.train.imitation import ImitationConfig
+from cerlp_vln.train.imitation import SEED_MAX, ImitationConfig, dataset_rows
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
-from cerlp_vln.train.replay import ReplayBuffer
+from cerlp_vln.train.replay import ReplayBuffer, replay_rows
 from cerlp_vln.train.sac import Sac, SacConfig
 
 
@@ -43,7 +45,7 @@ class LoopConfig:
     total_env_steps: int = field(default=1_000_000, metadata={"min": 1})
     warmup_env_steps: int = field(default=10_000, metadata={"min": 0})   # uniform random actions, no updates
     updates_per_step: float = field(default=0.25, metadata={"min": 0.0})  # gradient updates per transition
-    replay_capacity: int = field(default=1_000_000, metadata={"min": 1})
+    replay_capacity: int = field(default=1_000_000, metadata={"min": 1, "max": 4_000_000})
     log_every_env_steps: int = field(default=2_000, metadata={"min": 1})
     checkpoint_every_env_steps: int = field(default=50_000, metadata={"min": 1})
     episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
@@ -52,14 +54,14 @@ class LoopConfig:
     proximity_penalty: float = field(default=0.0, metadata={"min": 0.0})  # grazing cost per step (0: the paper's reward)
     proximity_margin_m: float = field(default=0.1, metadata={"min": 0.0})  # ... while closer than this
     device: str = "cpu"
-    torch_threads: int = field(default=2, metadata={"min": 1})
+    torch_threads: int = field(default=2, metadata={"min": 1, "max": 256})
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     """``configs/train/dclp.yaml``: everything a run needs, stored beside its outputs."""
 
-    seed: int = 0
+    seed: int = field(default=0, metadata={"min": 0, "max": SEED_MAX})
     features: FeatureConfig = FeatureConfig()
     network: NetworkConfig = NetworkConfig()
     sac: SacConfig = SacConfig()
@@ -76,7 +78,24 @@ def load_train_config(path: str | Path, overrides: list[str] | None = None) -> T
         data = apply_overrides(data, overrides)
     cfg = from_dict(TrainConfig, data, str(path))
     check_curriculum(cfg.curriculum, str(path))
+    check_buffer_sizes(cfg, str(path))
     return cfg
+
+
+MAX_BUFFER_BYTES = 4 * 2**30     # per buffer; the defaults take 0.17 (DAgger) and 0.8 GiB (SAC replay)
+
+
+def check_buffer_sizes(cfg: TrainConfig, source: str) -> None:
+    """Each data set is allocated whole when a run starts: refuse, from the config alone, one that
+    would not fit (its capacity times the size of a row, which the sectors and history set)."""
+    n_sectors, history = cfg.features.n_sectors, cfg.network.history
+    for key, capacity, rows in (("imitation.capacity", cfg.imitation.capacity, dataset_rows(n_sectors, history)),
+                                ("loop.replay_capacity", cfg.loop.replay_capacity, replay_rows(n_sectors, history))):
+        nbytes = capacity * sum(4 * math.prod(tail) for tail in rows.values())      # float32
+        if nbytes > MAX_BUFFER_BYTES:
+            raise ConfigError(source, key, f"{capacity} rows of {n_sectors} sectors x {history} scans take "
+                                           f"{nbytes / 2**30:.1f} GiB, more than the {MAX_BUFFER_BYTES // 2**30} "
+                                           "GiB a buffer may take")
 
 
 COLUMNS = ["updates", "stage", "stage_success_rate", "charts/episodic_return", "charts/success_rate",
@@ -118,11 +137,8 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
         agent.set_prior(pretrained)
     deadline = None if minutes is None else time.perf_counter() + 60.0 * minutes
     if resume:
-        ck = torch.load(ckpt_path, map_location=agent.device, weights_only=False)
-        agent.load_state_dict(ck["agent"])
-        curriculum.load_state_dict(ck["curriculum"])
-        rng.bit_generator.state = ck["rng"]
-        env_steps, owed, n_resets = ck["env_steps"], ck["owed"], ck["n_resets"] + 1
+        counters = _restore_state(ckpt_path, agent, curriculum, rng)
+        env_steps, owed, n_resets = counters.env_steps, counters.owed, counters.n_resets + 1
         if (out / "replay.npz").is_file():
             buffer.load(out / "replay.npz")
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
@@ -206,6 +222,54 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
                "stage_name": curriculum.stage.name, **_row(recent, losses, curriculum, agent.n_updates, 0.0, 0.0)}
     atomic_write_json(out / "summary.json", summary)
     return summary
+
+
+CHECKPOINT_KEYS = ("agent", "curriculum", "rng", "env_steps", "owed", "n_resets")
+
+
+@dataclass(frozen=True)
+class LoopCounters:
+    """The loop's progress in a checkpoint: environment steps, updates owed, resumes so far."""
+
+    env_steps: int = field(default=0, metadata={"min": 0})
+    owed: float = field(default=0.0, metadata={"min": 0.0})
+    n_resets: int = field(default=0, metadata={"min": 0})
+
+
+def _restore_state(path: Path, agent: Sac, curriculum: Curriculum, rng: np.random.Generator) -> LoopCounters:
+    """The checkpoint at ``path`` restored into the objects, its counters returned. An untrusted
+    file (``train.checkpoint``): a refusal is one InputError / ConfigError naming it."""
+    ck = read_checkpoint(path, CHECKPOINT_KEYS, agent.device)
+    where = f"checkpoint {path}"
+    counters = from_dict(LoopCounters, {k: ck[k] for k in ("env_steps", "owed", "n_resets")}, where)
+    state = ck["agent"]
+    if not isinstance(state, dict):
+        raise InputError(f"{where}: entry 'agent' is a {type(state).__name__}, not the agent's state")
+    # The networks and optimisers are checked one by one (shapes included) for a line naming the
+    # culprit; Sac.load_state_dict then restores them with the rest (temperature, generator, counts).
+    for name in ("actor", "critic", "critic_target"):
+        restore(where, f"agent.{name}", load_module(getattr(agent, name)), state.get(name))
+    for name in ("actor_opt", "critic_opt", "alpha_opt"):
+        if getattr(agent, name) is not None and state.get(name) is not None:
+            restore(where, f"agent.{name}", load_optimizer(getattr(agent, name)), state[name])
+    restore(where, "agent", agent.load_state_dict, state)
+    restore(where, "curriculum", curriculum.load_state_dict, ck["curriculum"])
+    restore(where, "rng", load_numpy_rng(rng), ck["rng"])
+    return counters
+
+
+def check_resumable(out: Path, cfg: TrainConfig) -> None:
+    """Refuse, before a resumed run writes anything, a checkpoint or replay file in ``out`` that
+    ``train(resume=True)`` could not restore: the checkpoint restored into throwaway objects (they
+    are small), the replay buffer checked from its headers (it may be large; ``train`` reads it)."""
+    ckpt_path = out / "checkpoint.pt"
+    if not ckpt_path.is_file():
+        raise InputError(f"--resume: no SAC checkpoint {ckpt_path} to continue from")
+    agent = Sac(cfg.network, cfg.sac, seed=cfg.seed, device=cfg.loop.device)
+    _restore_state(ckpt_path, agent, Curriculum(cfg.curriculum), np.random.default_rng())
+    if (out / "replay.npz").is_file():
+        ReplayBuffer(cfg.loop.replay_capacity, cfg.features.n_sectors, history=cfg.network.history).check_file(
+            out / "replay.npz")
 
 
 def _row(recent, losses: dict[str, float], cur: Curriculum, updates: int, ups: float, sps: float) -> dict[str, float]:
