@@ -248,20 +248,48 @@ def image_header_size(head: bytes) -> tuple[int, int] | None:
     return None
 
 
-def check_image_file(path: str | Path, what: str, max_pixels: int = MAX_IMAGE_PIXELS) -> Path:
-    """Refuse, before it is decoded, an image file whose header says more than ``max_pixels``
-    (call it before ``cv2.imread``); other formats pass to the decoder as they are."""
+MAX_IMAGE_FILE_BYTES = 256 * 1024 ** 2     # a 50 Mpx PNG compresses to far less
+
+
+def decode_image(data: bytes | np.ndarray, where: str, max_pixels: int = MAX_IMAGE_PIXELS,
+                 unchanged: bool = False) -> np.ndarray:
+    """A PNG or JPEG in memory -> (H, W, 3) uint8 BGR (``unchanged``: its own channels and
+    depth, e.g. a 16-bit depth PNG), refused by its header alone when it is another format or
+    claims more than ``max_pixels`` (nothing is decoded then). OpenCV's own decoder messages
+    are silenced: the refusal is our one line."""
+    import cv2
+
+    buf = np.frombuffer(data, np.uint8) if not isinstance(data, np.ndarray) else data.reshape(-1).view(np.uint8)
+    size = image_header_size(buf[:65536].tobytes())
+    if size is None:
+        raise InputError(f"{where}: not a PNG or JPEG image")
+    if size[0] * size[1] > max_pixels:
+        raise InputError(f"{where}: an image of {size[0]} x {size[1]} pixels, more than the {max_pixels:,} this reads")
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        flags = cv2.IMREAD_UNCHANGED if unchanged else cv2.IMREAD_COLOR
+        image = cv2.imdecode(buf, flags) if size[0] * size[1] else None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+    if image is None:
+        raise InputError(f"{where}: a damaged or truncated image ({size[0]} x {size[1]} by its header)")
+    return image
+
+
+def read_image(path: str | Path, what: str) -> np.ndarray:
+    """``decode_image`` of a file, whose size is checked before it is read."""
     path = Path(path)
+    where = f"{what} {path}"
     try:
         with path.open("rb") as f:
-            head = f.read(65536)
+            n = os.fstat(f.fileno()).st_size
+            if n > MAX_IMAGE_FILE_BYTES:
+                raise InputError(f"{where}: {n:,} bytes, more than an image this reads ({MAX_IMAGE_FILE_BYTES:,})")
+            data = f.read()
     except OSError as exc:
-        raise InputError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from None
-    size = image_header_size(head)
-    if size is not None and size[0] * size[1] > max_pixels:
-        raise InputError(f"{what} {path}: an image of {size[0]} x {size[1]} pixels, more than the "
-                         f"{max_pixels:,} this reads")
-    return path
+        raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    return decode_image(data, where)
 
 
 _NPY_MAGIC = b"\x93NUMPY"

@@ -1,5 +1,5 @@
-"""Hostile input to the evaluations, their rows files and reports, replay and calibrate (issue 31,
-classes 3, 5, 6 and bag replay): outputs that would overwrite each other, a report folder that is
+"""Hostile input to the evaluations, their rows files and reports, replay, calibrate and bag
+replay: outputs that would overwrite each other, a report folder that is
 not ours, two runs on one rows file, forged rows under --resume, a rerun file of someone else,
 impossible calibration distances, damaged bag metadata. The CLI-visible one-liners are also in
 ``test_cli_contract.py``'s table; here are the cases that need real state (a held lock, an
@@ -265,8 +265,9 @@ def test_a_rerun_file_that_is_no_episode_of_ours_is_said_so(tmp_path):
 
 
 def test_impossible_board_distances_are_refused_naming_the_option():
-    for argv, option in ((["--near", "1e6", "--far", "2e6"], "--far"), (["--near", "0.01"], "--near"),
-                         (["--far", "40"], "--far"), (["--depth-model", "nosuch"], "--depth-model")):
+    for argv, option in ((["--near", "1e6", "--far", "2e6"], "argument --near"), (["--near", "50", "--far", "90"], "--far"),
+                         (["--near", "0.01"], "--near"), (["--far", "40"], "--far"),
+                         (["--depth-model", "nosuch"], "--depth-model")):
         line = _one_line(_cli("calibrate", "--sim", *argv))
         assert line.split(": error: ")[1].startswith(option), line
 
@@ -286,7 +287,7 @@ def test_a_failed_fit_is_an_error_never_a_nan_calibration(tmp_path):
 
 # -- bag replay --------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("damage", ["truncate", "yaml", "version", "type"])
+@pytest.mark.parametrize("damage", ["truncate", "yaml", "version", "type", "alias"])
 def test_damaged_bag_metadata_is_one_line_and_leaves_no_log(tmp_path, damage):
     pytest.importorskip("rosbags", reason="rosbags not installed (the ROS extra)")
     from tests.ros.test_bag_replay import write_bag
@@ -297,7 +298,8 @@ def test_damaged_bag_metadata_is_one_line_and_leaves_no_log(tmp_path, damage):
     text = meta.read_text()
     meta.write_text({"truncate": text[:len(text) // 2], "yaml": "rosbag2_bagfile_information: [1\n",
                      "version": text.replace("version: 9", "version: 99"),
-                     "type": text.replace("nanoseconds_since_epoch: 100000000000", "nanoseconds_since_epoch: x")
+                     "type": text.replace("nanoseconds_since_epoch: 100000000000", "nanoseconds_since_epoch: x"),
+                     "alias": "a: &a [1, 2]\nb: [*a, *a]\n" + text,
                      }[damage])
     logs = tmp_path / "logs"
     line = _one_line(_cli("replay", str(bag), "--depth", "ground-truth", "--planner", "dwa", "--robot", "jackal",

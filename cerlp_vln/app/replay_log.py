@@ -9,11 +9,11 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from cerlp_vln.app.records import REGIONS, EpisodeSummary, EpisodeTrace, path_length_m
 from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import decode_image
 
 
 
@@ -240,6 +240,8 @@ def read_episode(path: str | Path) -> EpisodeLog:
     ticked, static = tables
     try:
         return _episode_log(path, ticked, static)
+    except InputError as exc:    # a logged image refused by its header
+        raise InputError(f"{path}: {exc}") from None
     except (ValueError, TypeError, KeyError, IndexError, AttributeError) as exc:
         raise InputError(f"{path}: not an episode log of cerlp-vln ({type(exc).__name__}: "
                          f"{' '.join(str(exc).split())})") from None
@@ -279,7 +281,7 @@ def _depths(ticked: dict, n: int) -> dict[str, dict[int, np.ndarray]]:
         if col.endswith("/image/depth:EncodedDepthImage:blob"):
             for i, v in enumerate(vals):
                 if v and decided[i]:
-                    cm = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
+                    cm = decode_image(bytes(v[0]), f"the depth image of camera {cam}", unchanged=True)
                     out.setdefault(cam, {})[int(ticked["tick"][i])] = cm.astype(np.float32) / 100.0
         elif col.endswith("/image/depth:DepthImage:buffer"):
             fmt = ticked.get(col.replace(":buffer", ":format"), [None] * n)
@@ -314,7 +316,7 @@ def _episode_log(path: Path, ticked: dict, static: dict) -> EpisodeLog:
             cam = col.split("/")[2]
             for i, v in enumerate(vals):
                 if v:
-                    ids = cv2.imdecode(np.frombuffer(bytes(v[0]), np.uint8), cv2.IMREAD_UNCHANGED)
+                    ids = decode_image(bytes(v[0]), f"the segmentation image of camera {cam}", unchanged=True)
                     segmentation.setdefault(cam, {})[int(ticked["tick"][i])] = ids.astype(np.int32) - 1
     depth_m = _depths(ticked, n)
     scans = [np.asarray(v[0]["buffer"], dtype=np.float32) if v else None

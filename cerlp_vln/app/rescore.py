@@ -8,12 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from cerlp_vln.app.records import REGIONS
 from cerlp_vln.app.replay_log import EpisodeLog
 from cerlp_vln.errors import InputError
+from cerlp_vln.fileio import decode_image
 from cerlp_vln.scan import Scan, ScanGrid
 
 
@@ -42,7 +42,7 @@ def _frames(log: EpisodeLog, cameras: list[str], tick: int) -> tuple[dict, dict,
     for cam in cameras:
         jpeg = dict(log.images_jpeg.get(cam, [])).get(tick)
         if jpeg is not None:
-            bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+            bgr = decode_image(jpeg, f"{log.path}: the logged image of camera {cam} at tick {tick}")
             rgb[cam] = np.ascontiguousarray(bgr[..., ::-1])
         s = log.segmentation.get(cam, {}).get(int(tick))
         if s is not None:

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cerlp_vln.commands.options import integer, non_negative, positive, seed
+from cerlp_vln.commands.options import integer, non_negative, number, seed
 from cerlp_vln.errors import InputError
-from cerlp_vln.fileio import check_output_file, load_image_npy
+from cerlp_vln.fileio import check_output_file, load_image_npy, read_image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 # ArUco reads a marker's 4x4 cells and its border from about this many pixels a side; a board
@@ -27,8 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "maps the depth model's relative inverse depth onto it: 1/Z = s1 * rel + s2.")
     p.add_argument("--camera", type=Path, help="camera_info YAML (ROS camera_calibration format); required without --sim")
     p.add_argument("--images", type=Path, help="folder of calibration images (.png/.jpg); required without --sim")
-    p.add_argument("--marker-size", type=positive,
-                   help="marker side length in metres (black square); required without --sim (default there: 0.5)")
+    p.add_argument("--marker-size", type=number(minimum=0.005, maximum=5.0),
+                   help="marker side length in metres (black square), 0.005-5; required without --sim "
+                        "(default there: 0.5)")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="ArUco dictionary (default: %(default)s)")
     p.add_argument("--rel-depth", type=Path,
                    help="folder holding NAME.npy, the depth model's relative inverse depth, for each image NAME")
@@ -45,13 +46,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                                "then the Table I evaluation and the ablation on unseen room frames")
     sim.add_argument("--sim", action="store_true", help="calibrate the cameras of --robot in simulation")
     sim.add_argument("--robot", default="dmr1", help="robot config whose cameras are calibrated (default: %(default)s)")
-    sim.add_argument("--near", type=positive, default=1.0, help="near board distance, m (default: %(default)s)")
-    sim.add_argument("--far", type=positive, default=3.0,
-                     help="far board distance, m, beyond --near (default: %(default)s)")
-    sim.add_argument("--noise", type=non_negative, default=0.01,
-                     help="simulated depth: relative noise std of its output (default: %(default)s)")
-    sim.add_argument("--edge-blur", type=non_negative, default=1.0,
-                     help="simulated depth: blur sigma at depth edges, px (default: %(default)s)")
+    # Bounds: a board beyond 100 m, a noise std above 100% or a blur wider than 50 px is no camera's.
+    sim.add_argument("--near", type=number(above=0.0, maximum=100.0), default=1.0,
+                     help="near board distance, m, (0, 100] (default: %(default)s)")
+    sim.add_argument("--far", type=number(above=0.0, maximum=100.0), default=3.0,
+                     help="far board distance, m, beyond --near, at most 100 (default: %(default)s)")
+    sim.add_argument("--noise", type=number(minimum=0.0, maximum=1.0), default=0.01,
+                     help="simulated depth: relative noise std of its output, 0-1 (default: %(default)s)")
+    sim.add_argument("--edge-blur", type=number(minimum=0.0, maximum=50.0), default=1.0,
+                     help="simulated depth: blur sigma at depth edges, px, 0-50 (default: %(default)s)")
     sim.add_argument("--test-rooms", type=integer(minimum=1, maximum=100), default=3,
                      help="rooms rendered for the evaluation (default: %(default)s)")
     sim.add_argument("--seed", type=seed, default=0, help="hidden maps, noise and rooms, >= 0 (default: %(default)s)")
@@ -61,8 +64,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _load_samples(images_dir: Path, rel_dir: Path | None, depth_model=None):
     """(name, BGR image, relative inverse depth) per image: from NAME.npy in ``rel_dir``, or
     computed by ``depth_model`` (RGB in)."""
-    import cv2
-
     if not images_dir.is_dir():
         raise InputError(f"--images {images_dir}: not a folder")
     if depth_model is None and not rel_dir.is_dir():
@@ -72,9 +73,7 @@ def _load_samples(images_dir: Path, rel_dir: Path | None, depth_model=None):
         raise InputError(f"--images {images_dir}: no .png or .jpg images")
     samples = []
     for p in paths:
-        image = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if image is None:
-            raise InputError(f"{p}: cannot be read as an image")
+        image = read_image(p, "--images")
         if depth_model is not None:
             samples.append((p.name, image, depth_model(np.ascontiguousarray(image[..., ::-1]))))
             continue

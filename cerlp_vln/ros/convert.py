@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from cerlp_vln.embodiment import Intrinsics
-from cerlp_vln.errors import CerlpError
+from cerlp_vln.errors import CerlpError, InputError
+from cerlp_vln.fileio import decode_image
 from cerlp_vln.scan import Scan, ScanGrid, scan_from_points
 
 # encoding -> (channels, dtype) of sensor_msgs/image_encodings.hpp
@@ -64,15 +65,14 @@ def image_to_rgb(msg: Any, expected_hw: tuple[int, int] | None = None) -> np.nda
 
 def compressed_to_rgb(msg: Any, expected_hw: tuple[int, int] | None = None) -> np.ndarray:
     """``sensor_msgs/CompressedImage`` (jpeg / png) -> (H, W, 3) uint8 RGB."""
-    import cv2
-
     fmt = str(msg.format).lower()
     if "compresseddepth" in fmt or not ("jpeg" in fmt or "jpg" in fmt or "png" in fmt):
         raise MessageError(f"compressed image format {msg.format!r} is not supported (jpeg or png colour)")
-    buf = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, np.uint8)
-    bgr = cv2.imdecode(buf, cv2.IMREAD_COLOR) if buf.size else None
-    if bgr is None:
-        raise MessageError(f"compressed image ({msg.format}) does not decode")
+    data = bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data
+    try:   # the header is checked before anything is decoded: a forged size allocates nothing
+        bgr = decode_image(data, f"compressed image ({msg.format})")
+    except InputError as exc:
+        raise MessageError(str(exc)) from None
     if expected_hw is not None and bgr.shape[:2] != tuple(expected_hw):
         raise MessageError(f"image is {bgr.shape[1]}x{bgr.shape[0]}, the camera is {expected_hw[1]}x{expected_hw[0]}")
     return np.ascontiguousarray(bgr[..., ::-1])

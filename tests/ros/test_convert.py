@@ -76,7 +76,7 @@ def test_compressed_png_roundtrip_and_garbage():
     m.data = buf.tobytes()
     np.testing.assert_array_equal(convert.compressed_to_rgb(m, (2, 3)), rgb)  # png is lossless
     m.data = b"not an image"
-    with pytest.raises(MessageError, match="does not decode"):
+    with pytest.raises(MessageError, match="not a PNG or JPEG"):
         convert.compressed_to_rgb(m)
 
 
