@@ -42,7 +42,8 @@ def load_clip_scorer(vln_cfg, clip_weights: str | None):
 
 def sim_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any, str]:
     """``auto``: CLIP where its weights load, else the (privileged) oracle; returns it and a note
-    saying why the oracle stands in (empty when nothing was substituted)."""
+    saying why the oracle stands in (empty when nothing was substituted). Weights the user named
+    (``clip_weights``) that do not load are an error whatever the choice: never silently ignored."""
     from cerlp_vln.vln.scorer import make_scorer
 
     if choice not in SIM_SCORERS:
@@ -53,13 +54,14 @@ def sim_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any, str
     try:
         return load_clip_scorer(vln_cfg, clip_weights), ""
     except CerlpError as exc:
-        if choice == "clip":
+        if choice == "clip" or clip_weights:
             raise
         return oracle(), f"CLIP weights did not load ({str(exc).split(':')[0]}); using the oracle"
 
 
 def robot_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any | None, str]:
-    """On a robot: CLIP, or None (point-to-point only) when ``none`` or when ``auto`` cannot load it."""
+    """On a robot: CLIP, or None (point-to-point only) when ``none`` or when ``auto`` cannot load it
+    (weights the user named that do not load are an error, as in ``sim_scorer``)."""
     from cerlp_vln.errors import ConfigError
 
     if choice not in ROBOT_SCORERS:
@@ -70,7 +72,7 @@ def robot_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any | 
     try:
         scorer = load_clip_scorer(vln_cfg, clip_weights)
     except CerlpError as exc:
-        if choice == "clip":
+        if choice == "clip" or clip_weights:
             raise
         reason = str(exc).splitlines()[0]
         reason = reason if len(reason) <= 90 else reason[:87] + "..."

@@ -27,9 +27,11 @@ def check_camera(emb: Embodiment, vln_cfg: Any, vln_source: str) -> None:
                                                 f"(its cameras: {', '.join(names) or 'none'})")
 
 
-def check_planner(planner: str, overrides: Iterable[str] = (), option: str = "--planner") -> None:
+def check_planner(planner: str, overrides: Iterable[str] = (), option: str = "--planner",
+                  emb: Embodiment | None = None) -> None:
     """A known local planner, and the weights file a DCLP ``weights=PATH`` override names: there,
-    a torch checkpoint (its content is checked when it is loaded, a second or two later)."""
+    a torch checkpoint (its content is checked when it is loaded, a second or two later). DWA's
+    config with its overrides, and, given the robot, a slowest target it can reach."""
     from cerlp_vln.planning import list_planners
 
     if planner not in list_planners():
@@ -38,6 +40,15 @@ def check_planner(planner: str, overrides: Iterable[str] = (), option: str = "--
         key, _, value = item.partition("=")
         if key.strip() == "weights" and planner.startswith("dclp"):
             check_weights_file(Path(value.strip()), "--planner-set")
+    if planner == "dwa":
+        from cerlp_vln.config import resolve_config
+        from cerlp_vln.planning.dwa.planner import load_dwa_cfg
+
+        cfg = load_dwa_cfg("dwa", list(overrides))
+        if emb is not None and cfg.v_min_mps > emb.limits.v_max:
+            raise ConfigError(str(resolve_config("planners", "dwa")), "v_min_mps",
+                              f"{cfg.v_min_mps:g} m/s is above robot {emb.name}'s v_max ({emb.limits.v_max:g} m/s): "
+                              "no velocity could be sampled")
 
 
 def check_weights_file(path: Path, where: str) -> None:
@@ -79,12 +90,12 @@ def check_navigation(emb: Embodiment, vln_cfg: Any, vln_source: str, planner: st
     prompts = load_prompts(vln_cfg.prompts)
     overrides = tuple(planner_overrides)
     with overrides_blamed(overrides, "--planner-set"):
-        check_planner(planner, overrides, f"{options}planner")
+        check_planner(planner, overrides, f"{options}planner", emb)
     check_depth(depth, f"{options}depth")
     if safety is not None:
         from cerlp_vln.planning.safety import load_safety_config
 
-        load_safety_config(safety, emb.name)
+        load_safety_config(safety, emb.name, limits=emb.limits)
     return prompts
 
 
