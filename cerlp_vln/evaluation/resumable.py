@@ -23,6 +23,9 @@ from cerlp_vln.evaluation.backends import Backend, run_indexed
 # Trials of one evaluation: every trial's spec and key is listed before the first runs, so the
 # count is bounded before that table is allocated (a forged --episodes 10**9 would fill memory).
 MAX_TRIALS = 100_000
+# A row is a few hundred bytes (the header, with its config, a few kB): a rows file of MAX_TRIALS
+# trials is tens of MB. A larger one is not ours, and is refused before it is read.
+MAX_ROWS_FILE_BYTES = 256 * 1024 ** 2
 
 
 def check_trial_count(n: int, what: str) -> None:
@@ -64,9 +67,15 @@ def read_rows(rows_path: Path, command: str, config: dict, row_type: type | None
     where = f"--resume: {rows_path}"
     if not rows_path.is_file():
         raise InputError(f"{where}: no such file (nothing to resume; run without --resume)")
+    size = rows_path.stat().st_size
+    if size > MAX_ROWS_FILE_BYTES:
+        raise InputError(f"{where}: {size:,} bytes, more than the rows of {MAX_TRIALS:,} trials take "
+                         f"(at most {MAX_ROWS_FILE_BYTES:,}): not a rows file of ours")
     data = rows_path.read_bytes()
     good = data.rfind(b"\n") + 1           # whole lines only: the last may be half-written
     lines = data[:good].decode("utf-8", errors="replace").splitlines()
+    if len(lines) > MAX_TRIALS + 1:
+        raise InputError(f"{where}: {len(lines) - 1:,} rows, more than an evaluation has ({MAX_TRIALS:,})")
     if not lines:
         raise InputError(f"{where}: empty (nothing to resume; run without --resume)")
     try:

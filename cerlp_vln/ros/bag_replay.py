@@ -20,7 +20,8 @@ import numpy as np
 
 from cerlp_vln.planning.command import safe_command
 from cerlp_vln.app.records import REGIONS, EpisodeSummary, TickRecord, path_length_m
-from cerlp_vln.errors import InputError
+from cerlp_vln.config import load_yaml
+from cerlp_vln.errors import ConfigError, InputError
 from cerlp_vln.ros import convert
 from cerlp_vln.ros.params import NodeConfig
 from cerlp_vln.ros.pipeline import LatestInputs, build_pipeline, required_inputs, tick_input
@@ -91,14 +92,25 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
     return res
 
 
+MAX_METADATA_BYTES = 16 * 1024 ** 2   # a bag's metadata.yaml lists its topics and files: kilobytes
+
+
 def open_bag(bag_dir: Path) -> Any:
     """An open ``rosbags`` reader of ``bag_dir``; a folder without metadata, or with metadata that
     ``rosbags`` cannot read (damaged YAML, fields of the wrong type, an unknown version), is an
     InputError naming the bag, before anything is built or written."""
     from rosbags.rosbag2 import Reader
 
-    if not (bag_dir / "metadata.yaml").is_file():
+    meta = bag_dir / "metadata.yaml"
+    if not meta.is_file():
         raise InputError(f"{bag_dir}: not a rosbag2 folder (no metadata.yaml)")
+    if meta.stat().st_size > MAX_METADATA_BYTES:
+        raise InputError(f"{meta}: {meta.stat().st_size:,} bytes, not the metadata of a bag (at most "
+                         f"{MAX_METADATA_BYTES:,})")
+    try:   # ours first: rosbags' own YAML loader would expand anchors and aliases (a billion laughs)
+        load_yaml(meta)
+    except ConfigError as exc:
+        raise InputError(f"{bag_dir}: its rosbag2 metadata cannot be read ({exc})") from None
     try:
         reader = Reader(bag_dir)
         reader.open()
