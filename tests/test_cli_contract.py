@@ -18,6 +18,7 @@ import pytest
 import yaml
 
 from cerlp_vln.config import CONFIG_ROOT
+from tests.hostile_files import billion_laughs
 
 REPO = Path(__file__).resolve().parents[1]
 CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
@@ -116,6 +117,8 @@ CASES = [
      ["neg_policy.json", "network.hidden"]),
     (["run", "find a chair", "--scorer", "clip", "--clip-weights", "{d}/evil_clip.pt", "--out", "{out}"],
      ["evil_clip.pt", "refused"]),
+    # named weights that do not load are an error under auto too (not a silent switch to the oracle)
+    (["run", "find a chair", "--clip-weights", "{d}/evil_clip.pt", "--out", "{out}"], ["evil_clip.pt", "refused"]),
     # hostile input: configs (YAML aliases, ranges, physically impossible values)
     (["run", "find a chair", "--vln-config", "{d}/laughs.yaml", "--set", "stop.k=4", "--out", "{out}"],
      ["laughs.yaml:1", "anchors and aliases"]),
@@ -144,7 +147,8 @@ CASES = [
     (["replay", "{d}/foreign.rrd"], ["foreign.rrd", "not an episode log"]),
     (["replay", "{d}/foreign.rrd", "--rescore"], ["foreign.rrd", "not an episode log"]),
     (["eval", "vln", "--logs", "{d}/foreign"], ["foreign.rrd", "not an episode log"]),
-    (["calibrate", "--sim", "--near", "1e6", "--far", "2e6"], ["--far"]),
+    (["calibrate", "--sim", "--near", "1e6", "--far", "2e6"], ["--near", "<= 100"]),
+    (["calibrate", "--sim", "--near", "50", "--far", "90"], ["--far"]),
     (["calibrate", "--sim", "--near", "0.01"], ["--near"]),
     (["calibrate", "--sim", "--test-rooms", "1000000000"], ["--test-rooms"]),
     (["calibrate", "--sim", "--depth-model", "nosuch"], ["--depth-model"]),
@@ -172,6 +176,15 @@ CASES = [
     (["ros", "--robot", "nosuch"], ["parameter robot", "nosuch"]),
     (["sim-ros", "--params-file", "{d}/simwidth.yaml"], ["simwidth.yaml", "render_width"]),
     (["sim-ros", "--real-time-factor", "1e9"], ["--real-time-factor"]),
+    # hostile input: found by the property test and the review
+    (["run", "find a chair", "--planner", "dwa", "--planner-set", "v_min_mps=5", "--out", "{out}"],
+     ["--planner-set", "v_min_mps", "v_max"]),
+    (["calibrate", "--sim", "--marker-size", "1e-300"], ["--marker-size"]),
+    (["calibrate", "--sim", "--edge-blur", "1e9"], ["--edge-blur"]),
+    (["calibrate", "--camera", str(CAMERA), "--images", "{d}/pngbomb", "--marker-size", "0.3", "--rel-depth",
+      "{d}/pngbomb"], ["board.png", "20000 x 20000"]),
+    (["calibrate", "--camera", str(CAMERA), "--images", "{d}/pnghalf", "--marker-size", "0.3", "--rel-depth",
+      "{d}/pnghalf"], ["board.png", "truncated"]),
 ]
 
 
@@ -208,19 +221,30 @@ def _inputs(d: Path) -> None:
     (d / "camtopic.yaml").write_text("cerlp_vln:\n  ros__parameters:\n    image_topic: '{cam}/image_raw'\n")
     (d / "rate.yaml").write_text("cerlp_vln:\n  ros__parameters:\n    rate_hz: 1.0e9\n")
     (d / "simwidth.yaml").write_text("sim_ros:\n  ros__parameters:\n    render_width: 0\n")
-    # Billion laughs: 9 levels of nine aliases each, 9^9 strings once expanded.
-    laughs = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
-    laughs += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 10)]
-    (d / "laughs.yaml").write_text("\n".join(laughs) + "\n")
+    (d / "laughs.yaml").write_text(billion_laughs())
     (d / "cam_w1.yaml").write_text(CAMERA.read_text().replace("image_width: 640", "image_width: 1"))
     (d / "robot_w1.yaml").write_text((CONFIG_ROOT / "robots" / "dmr6.yaml").read_text()
                                      .replace("camera_info: orbbec_femto_bolt_rgb", "camera_info: cam_w1.yaml"))
     (d / "safety_robots.yaml").write_text("robots: {dmr1: 5}\n")
     _hostile_output_inputs(d)
+    _image_inputs(d)
+
+
+def _image_inputs(d: Path) -> None:
+    """Calibration image folders: a PNG whose header claims 20000 x 20000 pixels, and half a PNG."""
+    import cv2
+
+    from tests.hostile_files import png_header
+
+    for name, data in [("pngbomb", png_header(20000, 20000)),
+                       ("pnghalf", cv2.imencode(".png", np.full((48, 64, 3), 90, np.uint8))[1].tobytes()[:60])]:
+        (d / name).mkdir()
+        (d / name / "board.png").write_bytes(data)
+        np.save(d / name / "board.npy", np.ones((48, 64), np.float32))
 
 
 def _hostile_output_inputs(d: Path) -> None:
-    """Slice C's inputs: a user's own page, a forged rows file, a rerun file of someone else, a bag
+    """Inputs of the evaluation, replay and bag cases: a user's own page, a forged rows file, a rerun file of someone else, a bag
     with damaged metadata."""
     import json
 

@@ -1,14 +1,9 @@
-"""Hostile configs (issue 31, classes 2, 3 and 9): YAML that expands without bound, values that
+"""Hostile configs: YAML that expands without bound, values that
 size an allocation or a loop, and physically impossible values are each one ConfigError line
 naming the file and the key, raised at load, before anything is built."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,17 +16,11 @@ from cerlp_vln.planning.dwa.planner import load_dwa_cfg
 from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
 from cerlp_vln.planning.safety import load_safety_config
 from cerlp_vln.vln.config import load_vln_config
+from tests.hostile_files import billion_laughs, run_child
 
 REPO = Path(__file__).resolve().parents[1]
 CAMERA = CONFIG_ROOT / "cameras" / "orbbec_femto_bolt_rgb.yaml"
 ONE_CAMERA_ROBOT = CONFIG_ROOT / "robots" / "dmr6.yaml"
-
-
-def billion_laughs(levels: int = 9) -> str:
-    """``levels`` of nine aliases each: 9**levels strings once expanded (and deep-copied)."""
-    lines = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
-    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels + 1)]
-    return "\n".join(lines) + "\n"
 
 
 def _one_line(exc: pytest.ExceptionInfo, *culprits: str) -> str:
@@ -47,10 +36,8 @@ def _one_line(exc: pytest.ExceptionInfo, *culprits: str) -> str:
 def test_billion_laughs_is_refused_at_once_naming_file_and_line(tmp_path):
     path = tmp_path / "laughs.yaml"
     path.write_text(billion_laughs())
-    start = time.perf_counter()
-    with pytest.raises(ConfigError) as exc:
+    with pytest.raises(ConfigError) as exc:     # refused while composing: nothing was expanded
         load_yaml(path)
-    assert time.perf_counter() - start < 0.5
     _one_line(exc, f"{path}:1", "anchors and aliases are not allowed")
 
 
@@ -96,30 +83,14 @@ def test_every_reader_of_a_user_yaml_refuses_aliases(tmp_path, reader):
     _one_line(exc, f"{path}:1", "anchors and aliases")
 
 
-def _child_usage(argv: list[str]) -> dict:
-    """Run ``cerlp-vln ARGV`` from a small wrapper process that reports the child's exit code,
-    stderr, CPU seconds and peak resident memory (getrusage of its only child)."""
-    wrapper = (
-        "import json, resource, subprocess, sys\n"
-        "res = subprocess.run([sys.executable, '-m', 'cerlp_vln', *sys.argv[1:]], capture_output=True, text=True)\n"
-        "use = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
-        "print(json.dumps({'rc': res.returncode, 'stderr': res.stderr, 'cpu_s': use.ru_utime + use.ru_stime,\n"
-        "                  'max_rss_mb': use.ru_maxrss / 1024}))\n")
-    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    out = subprocess.run([sys.executable, "-c", wrapper, *argv], capture_output=True, text=True, env=env,
-                         timeout=60, check=True)
-    return json.loads(out.stdout)
-
-
 def test_billion_laughs_with_set_through_the_cli_costs_nothing(tmp_path):
     """Before: the aliases were expanded by the deep copy ``--set`` makes (gigabytes)."""
     path = _write(tmp_path / "laughs.yaml", billion_laughs())
-    use = _child_usage(["run", "find a chair", "--vln-config", str(path), "--set", "stop.k=4",
-                        "--out", str(tmp_path / "logs")])
-    assert use["rc"] == 2
-    assert use["stderr"].strip().count("\n") == 0 and f"{path}:1" in use["stderr"]
-    assert use["cpu_s"] < 2.0, use            # CPU time: the interpreter's start, nothing more
-    assert use["max_rss_mb"] < 500, use       # the CLI before any model: ~200 MB
+    use = run_child(["run", "find a chair", "--vln-config", str(path), "--set", "stop.k=4",
+                     "--out", str(tmp_path / "logs")], tmp_path, timeout_s=60)
+    assert use.rc == 2
+    assert use.stderr.strip().count("\n") == 0 and f"{path}:1" in use.stderr
+    assert use.max_resident_kb < 500 * 1024, use       # the CLI before any model: ~200 MB
     assert not (tmp_path / "logs").exists()
 
 

@@ -1,4 +1,4 @@
-"""Loading never runs code (issue 31, class 1): hostile checkpoints, data files, weights and CLIP
+"""Loading never runs code: hostile checkpoints, data files, weights and CLIP
 checkpoints are refused with one line, before anything is written, and a pickle payload never runs.
 
 The payload is real: unpickling it calls ``os.mkdir`` on a marker path, which must not exist
@@ -26,21 +26,7 @@ from cerlp_vln.train.checkpoint import read_checkpoint  # noqa: E402
 from cerlp_vln.train.curriculum import Curriculum, load_curriculum  # noqa: E402
 from cerlp_vln.train.imitation import Counters, Dataset, ImitationConfig, check_resumable, save_checkpoint  # noqa: E402
 from cerlp_vln.train.replay import ReplayBuffer  # noqa: E402
-
-
-class Payload:
-    """Unpickling this makes the folder ``marker`` (relative: in the cwd of whoever loads it)."""
-
-    def __init__(self, marker: str):
-        self.marker = marker
-
-    def __reduce__(self):
-        return (os.mkdir, (self.marker,))
-
-
-def save_payload(path: Path, marker: str, key: str = "actor") -> Path:
-    torch.save({key: Payload(marker)}, path)
-    return path
+from tests.hostile_files import save_payload  # noqa: E402
 
 
 def save_imitation_run(out: Path, n_rows: int = 10) -> None:

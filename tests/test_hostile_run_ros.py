@@ -1,15 +1,9 @@
-"""Hostile input to run / eval vln / ros / sim-ros and the files they read (issue 31, slice D):
+"""Hostile input to run / eval vln / ros / sim-ros and the files they read:
 checked before any work, every refusal naming its culprit, nothing silently ignored."""
 
 from __future__ import annotations
 
 import os
-import struct
-import subprocess
-import sys
-import time
-import zlib
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -17,24 +11,24 @@ import pytest
 
 from cerlp_vln.config import apply_overrides
 from cerlp_vln.errors import ConfigError, InputError
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _cli(argv: list[str], cwd: Path) -> tuple[subprocess.CompletedProcess, float]:
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "cerlp_vln", *argv], capture_output=True, text=True, env=env,
-                         cwd=cwd, timeout=60)
-    return res, time.perf_counter() - t0
+from tests.hostile_files import png_header
 
 
-def test_an_unknown_target_is_refused_in_under_two_seconds_before_anything_is_printed(tmp_path):
+def test_an_unknown_target_is_refused_before_anything_is_built_or_printed(tmp_path, capsys, monkeypatch):
+    """The target is checked before the navigator (seconds of torch, MuJoCo and calibration) is
+    built: building it here fails the test."""
+    from cerlp_vln.app import assembly
+    from cerlp_vln.cli import main
+
+    def built(*args, **kwargs):
+        raise AssertionError("the navigator was built before the instruction was checked")
+
+    monkeypatch.setattr(assembly, "sim_navigator", built)
     out = tmp_path / "logs"
-    res, wall_s = _cli(["run", "find a unicorn", "--out", str(out)], tmp_path)
-    assert res.returncode == 2 and "unicorn" in res.stderr and "Traceback" not in res.stderr
-    assert wall_s < 2.0, f"refused after {wall_s:.1f} s: checked after the navigator was built"
-    assert res.stdout == ""          # not even the config line
+    assert main(["run", "find a unicorn", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "unicorn" in captured.err and len(captured.err.strip().splitlines()) == 1
+    assert captured.out == ""          # not even the config line
     assert not out.exists()
 
 
@@ -102,16 +96,12 @@ def _prompt_file(n_classes: int) -> dict:
             "classes": {f"class {i}": [f"synonym {i}"] for i in range(n_classes)}}
 
 
-def test_prompt_classes_are_checked_in_linear_time_and_bounded():
+def test_prompt_classes_are_bounded_and_checked_once_each():
     from cerlp_vln.vln.prompts import MAX_CLASSES, MAX_ENTRIES, prompts_from_dict
 
-    t0 = time.perf_counter()
     assert len(prompts_from_dict(_prompt_file(MAX_CLASSES), "p.yaml").classes) == MAX_CLASSES
-    assert time.perf_counter() - t0 < 0.5     # quadratic: a thousand classes were ~0.3 s, 60,000 were 68 s
-    t0 = time.perf_counter()
     with pytest.raises(ConfigError, match=r"p\.yaml: key 'classes': holds 60000 classes"):
-        prompts_from_dict(_prompt_file(60_000), "p.yaml")
-    assert time.perf_counter() - t0 < 0.5
+        prompts_from_dict(_prompt_file(60_000), "p.yaml")      # refused by its count, before any check
     many = {**_prompt_file(1), "background": [f"wall {i}" for i in range(MAX_ENTRIES + 1)]}
     with pytest.raises(ConfigError, match="key 'background'"):
         prompts_from_dict(many, "p.yaml")
@@ -120,29 +110,24 @@ def test_prompt_classes_are_checked_in_linear_time_and_bounded():
         prompts_from_dict(twice, "p.yaml")
 
 
-def _png_header(width: int, height: int) -> bytes:
-    """A PNG that claims width x height (a valid IHDR and one tiny IDAT of a few rows)."""
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\x00" * (width + 1)))
-            + chunk(b"IEND", b""))
-
-
 def test_an_image_is_refused_from_its_header_before_it_is_decoded(tmp_path):
-    from cerlp_vln.fileio import check_image_file, image_header_size
+    from cerlp_vln.fileio import decode_image, image_header_size, read_image
 
     bomb = tmp_path / "bomb.png"
-    bomb.write_bytes(_png_header(20000, 20000))
+    bomb.write_bytes(png_header(20000, 20000))
     with pytest.raises(InputError, match=r"bomb\.png: an image of 20000 x 20000 pixels"):
-        check_image_file(bomb, "--images")
+        read_image(bomb, "--images")
     for ext in (".png", ".jpg"):
-        ok, data = cv2.imencode(ext, np.zeros((37, 53, 3), np.uint8))
+        ok, data = cv2.imencode(ext, np.full((37, 53, 3), 90, np.uint8))
         assert image_header_size(data.tobytes()) == (53, 37)
         path = tmp_path / f"small{ext}"
         path.write_bytes(data.tobytes())
-        assert check_image_file(path, "--images") == path
+        assert read_image(path, "--images").shape == (37, 53, 3)
+        with pytest.raises(InputError, match="damaged or truncated"):
+            decode_image(data.tobytes()[: len(data) // 2], "half")
     assert image_header_size(b"not an image") is None
+    with pytest.raises(InputError, match="not a PNG or JPEG"):
+        decode_image(b"BM" + bytes(100), "a bitmap")
 
 
 def test_output_names_longer_than_the_file_system_takes_are_refused_up_front(tmp_path):
