@@ -240,3 +240,26 @@ def test_impossible_training_settings_name_their_key(tmp_path, capsys, argv, cul
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and culprit in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_depth_model_folder_is_bounded_by_its_config_and_never_unpickles(tmp_path):
+    """A Depth Anything checkpoint folder: a config.json asking for a huge network is refused
+    before transformers builds it, and a pickle payload as its weights is refused, never run."""
+    pytest.importorskip("transformers")
+    from cerlp_vln.perception.depth import make_depth_model
+    from cerlp_vln.perception.depth.depth_anything import small_config
+
+    huge = tmp_path / "huge"
+    small_config().save_pretrained(huge)
+    config = json.loads((huge / "config.json").read_text())
+    config["backbone_config"]["hidden_size"] = 10 ** 6
+    (huge / "config.json").write_text(json.dumps(config))
+    with pytest.raises(CerlpError, match=r"key 'backbone_config.hidden_size': 1000000 is no Depth Anything's"):
+        make_depth_model(str(huge))
+    evil = tmp_path / "evil"
+    small_config().save_pretrained(evil)
+    marker = tmp_path / "PWNED"
+    save_payload(evil / "pytorch_model.bin", str(marker), "head.conv1.weight")
+    with pytest.raises(CerlpError, match="refused"):
+        make_depth_model(str(evil))
+    assert not marker.exists()

@@ -56,6 +56,51 @@ def _unreadable_weights(source: str, exc: Exception) -> CerlpError:
     return CerlpError(f"Depth Anything V2 weights {source!r} cannot be read ({first_line(exc)})")
 
 
+def _pickle_refusal(exc: BaseException) -> pickle.UnpicklingError | None:
+    """The refused pickle behind ``exc``, if any: transformers re-raises it as an OSError."""
+    while exc is not None:
+        if isinstance(exc, pickle.UnpicklingError):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+# A checkpoint folder's config.json sets the network's sizes, and transformers allocates what it
+# says before any weight is read. The largest Depth Anything V2 (Giant) has a width of 1536 and 40
+# layers: bounds well above it, far below what exhausts a machine.
+MAX_CONFIG_BYTES = 1024 ** 2
+MAX_WIDTH = 8192
+MAX_COUNT = 128
+
+
+def check_model_config(folder: Path) -> None:
+    """Refuse a checkpoint folder whose ``config.json`` asks for a network no Depth Anything is:
+    any ``*size*`` above MAX_WIDTH or ``num_*`` above MAX_COUNT (nested configs included)."""
+    import json
+
+    path = folder / "config.json"
+    if not path.is_file():
+        return                       # transformers says what is missing
+    if path.stat().st_size > MAX_CONFIG_BYTES:
+        raise CerlpError(f"{path}: {path.stat().st_size:,} bytes, not a model config")
+    try:
+        config = json.loads(path.read_bytes())
+    except (ValueError, RecursionError) as exc:
+        raise CerlpError(f"{path}: not valid JSON ({first_line(exc)})") from None
+    stack = [("", config)]
+    while stack:
+        key, value = stack.pop()
+        if isinstance(value, dict):
+            stack += [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            stack += [(key, v) for v in value]
+        elif isinstance(value, int) and not isinstance(value, bool):
+            name = key.rsplit(".", 1)[-1]
+            limit = MAX_COUNT if name.startswith("num_") else MAX_WIDTH if "size" in name else None
+            if limit is not None and not 0 <= value <= limit:
+                raise CerlpError(f"{path}: key '{key}': {value} is no Depth Anything's (0 to {limit})")
+
+
 class DepthAnythingV2:
     """A loaded ``DepthAnythingForDepthEstimation`` behind the ``DepthModel`` interface.
 
@@ -94,13 +139,16 @@ class DepthAnythingV2:
         if looks_local and not path.is_dir():
             raise _missing_weights(source)
         target = str(path) if looks_local else HUB_IDS.get(source, source)
+        if looks_local:
+            check_model_config(path)
         try:
             # weights_only: a checkpoint folder is untrusted input; a pytorch_model.bin is read as
             # tensors and plain values only (a pickle payload is refused, never run).
             model = DepthAnythingForDepthEstimation.from_pretrained(target, local_files_only=local_files_only,
                                                                     weights_only=True)
         except (OSError, ValueError) as exc:
-            raise _missing_weights(source, exc) from None
+            refused = _pickle_refusal(exc)
+            raise (_unreadable_weights(source, refused) if refused else _missing_weights(source, exc)) from None
         except Exception as exc:  # noqa: BLE001 (a damaged or foreign checkpoint: torch raises many types)
             raise _unreadable_weights(source, exc) from None
         name = source if source in HUB_IDS else f"depth-anything-v2:{path.name if looks_local else source}"
