@@ -261,6 +261,7 @@ def _vln_outputs(args: argparse.Namespace) -> Path | None:
 
 
 def _vln(args: argparse.Namespace) -> int:
+    from cerlp_vln.app.preflight import check_sim_command
     from cerlp_vln.evaluation import vln as ev
 
     _check_backend_args(args)
@@ -277,7 +278,7 @@ def _vln(args: argparse.Namespace) -> int:
         rows = ev.rows_from_logs(args.logs)
         return _vln_results(args, ev, rows, f"{len(rows)} logged episodes in {args.logs}", t0, _backend(args))
     robots = args.robot or ["dmr1"]
-    from cerlp_vln.app.preflight import check_sim_command   # the targets, prompts, weights, ... in milliseconds
+    # The targets, prompts, weights, safety and depth names: checked in milliseconds, before any episode.
     check_sim_command(robots, [f"find a {t}" for t in ev.TARGETS], args.vln_config,
                       [f"policy={args.policy}"] if args.policy else [], args.planner, args.planner_set, args.depth,
                       safety_config(args))
