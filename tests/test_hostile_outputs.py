@@ -103,9 +103,8 @@ def test_a_second_process_on_a_held_rows_file_is_refused_at_once(tmp_path):
                               text=True, env=ENV, cwd=REPO)
     try:
         assert holder.stdout.readline().strip() == "held"
-        t0 = time.perf_counter()
+        # (a second run that waited for the lock would never return: the holder keeps it until the end)
         line = _one_line(_cli("eval", "vln", "--episodes", "1", "--planner", "dwa", "--json", str(tmp_path / "x.json")))
-        assert time.perf_counter() - t0 < 30
         assert "in use by another run" in line and "x.rows.jsonl" in line and "--json" in line
         assert not rows.exists() and not (tmp_path / "x.json").exists()   # nothing created or truncated
         with pytest.raises(InputError, match="in use"):   # in this process too
@@ -321,3 +320,25 @@ def test_a_refused_bag_leaves_no_log(tmp_path):
                           "dwa", "--robot", "jackal", "--scorer", "none", "--out", str(logs)))
     assert "no odometry topic 'robot/odom'" in line
     assert not logs.exists()
+
+
+def test_barn_worlds_of_impossible_size_are_refused_before_they_are_read(tmp_path, barn_dir):
+    """A world of more cylinders than any BARN world (the kernels test each one every tick) and a
+    path file whose header claims millions of cells: refused naming the file."""
+    import numpy as np
+
+    from cerlp_vln.sim.barn import MAX_CYLINDERS, load_world
+    from tests.hostile_files import forged_npy
+
+    (tmp_path / "cylinder_files").mkdir()
+    (tmp_path / "path_files").mkdir()
+    good = (barn_dir / "cylinder_files" / "cylinders_1.csv").read_text().splitlines()
+    rows = good[1:] * (MAX_CYLINDERS // (len(good) - 1) + 1)
+    (tmp_path / "cylinder_files" / "cylinders_1.csv").write_text("\n".join([good[0], *rows]) + "\n")
+    np.save(tmp_path / "path_files" / "path_1.npy", np.zeros((3, 2)))
+    with pytest.raises(InputError, match=r"cylinders_1\.csv: more than 10,000 cylinders"):
+        load_world(tmp_path, 1)
+    (tmp_path / "cylinder_files" / "cylinders_2.csv").write_text("\n".join(good) + "\n")
+    (tmp_path / "path_files" / "path_2.npy").write_bytes(forged_npy((10 ** 7, 2)))
+    with pytest.raises(InputError, match=r"path_2\.npy: 10,000,000 cells"):
+        load_world(tmp_path, 2)

@@ -73,6 +73,12 @@ def parse_world_ids(text: str | None, available: list[int]) -> list[int]:
     return list(dict.fromkeys(ids))
 
 
+# A BARN world holds a few hundred cylinders and its path a few hundred cells; the simulator's
+# kernels test every cylinder on every tick, so a world of millions would stall the evaluation.
+MAX_CYLINDERS = 10_000
+MAX_PATH_CELLS = 100_000
+
+
 def load_cylinders(path: Path) -> np.ndarray:
     """(n, 3) x, y, radius from ``cylinders_N.csv``; a malformed file names itself and the row."""
     if not path.is_file():
@@ -94,6 +100,8 @@ def load_cylinders(path: Path) -> np.ndarray:
                 if not (np.isfinite([x, y, r]).all() and r > 0):
                     raise InputError(f"{path}: line {line_no}: bad cylinder {row}")
                 rows.append((x, y, r))
+                if len(rows) > MAX_CYLINDERS:
+                    raise InputError(f"{path}: more than {MAX_CYLINDERS:,} cylinders: not a BARN world")
     except UnicodeDecodeError as exc:
         raise InputError(f"{path}: not a text (UTF-8) CSV file (byte {exc.start})") from None
     except csv.Error as exc:
@@ -114,6 +122,11 @@ def path_length_m(path_cells: np.ndarray) -> float:
     return float(np.sum(np.hypot(*np.diff(poly, axis=0).T)))
 
 
+def _check_path_header(dtype: np.dtype, shape: tuple[int, ...], where: str) -> None:
+    if len(shape) == 2 and shape[0] > MAX_PATH_CELLS:
+        raise InputError(f"{where}: {shape[0]:,} cells, more than a BARN path has (at most {MAX_PATH_CELLS:,})")
+
+
 def load_world(barn_dir: str | Path, index: int) -> BarnWorld:
     """World ``index`` of ``barn_dir``: obstacles from the CSV, L from ``path_files/path_N.npy``."""
     barn_dir = Path(barn_dir)
@@ -121,7 +134,7 @@ def load_world(barn_dir: str | Path, index: int) -> BarnWorld:
     ppath = barn_dir / "path_files" / f"path_{index}.npy"
     if not ppath.is_file():
         raise InputError(f"{ppath}: file not found (needed for the path length of world {index})")
-    cells = load_npy(ppath, f"world {index}: path file")    # strict: empty, .npz, truncated, ... name the file
+    cells = load_npy(ppath, f"world {index}: path file", _check_path_header)   # strict: empty, .npz, ... named
     if cells.dtype.kind not in "iuf" or cells.ndim != 2 or cells.shape[1] != 2 or len(cells) == 0:
         raise InputError(f"{ppath}: expected an (n, 2) numeric array of cells, got {cells.dtype} {cells.shape}")
     length = path_length_m(cells)
