@@ -432,3 +432,6 @@ def _check_image_dtype_shape(dtype: np.dtype, shape: tuple[int, ...], where: str
         raise InputError(f"{where}: must be an integer or floating-point array, got dtype {dtype}")
     if len(shape) != 2 or min(shape) < 1:
         raise InputError(f"{where}: must be an (H, W) image of at least one pixel, got shape {tuple(shape)}")
+    if shape[0] * shape[1] > MAX_IMAGE_PIXELS:
+        raise InputError(f"{where}: an image of {shape[1]} x {shape[0]} pixels, more than the {MAX_IMAGE_PIXELS:,} "
+                         "this reads")

@@ -263,3 +263,24 @@ def test_a_depth_model_folder_is_bounded_by_its_config_and_never_unpickles(tmp_p
     with pytest.raises(CerlpError, match="refused"):
         make_depth_model(str(evil))
     assert not marker.exists()
+
+
+def test_weights_far_larger_than_their_network_are_refused_before_they_are_read(tmp_path):
+    """The .pt of a small network padded to many times its size (a forged file, or the wrong one):
+    refused by its size against the network its config describes, before hashing or unpickling."""
+    cfg = DclpConfig()
+    path = save_policy(Actor(cfg.network), cfg, tmp_path / "policy.pt")
+    with path.open("ab") as f:
+        f.truncate(path.stat().st_size + 64 * 1024 ** 2)     # sparse: no disk is spent
+    with pytest.raises(CerlpError, match=r"policy\.pt: .* bytes, far more than the .* the network of policy\.json"):
+        load_actor(path)
+
+
+def test_depth_arrays_beyond_the_image_bound_are_refused_from_the_header(tmp_path):
+    from cerlp_vln.fileio import MAX_IMAGE_PIXELS, load_image_npy
+
+    path = tmp_path / "depth.npy"
+    side = int(MAX_IMAGE_PIXELS ** 0.5) + 1
+    np.lib.format.open_memmap(path, mode="w+", dtype=np.float32, shape=(side, side)).flush()   # sparse file
+    with pytest.raises(InputError, match=r"depth\.npy: an image of .* pixels, more than"):
+        load_image_npy(path, "--depth")

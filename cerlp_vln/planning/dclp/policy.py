@@ -77,6 +77,9 @@ def save_policy(actor: Actor, cfg: DclpConfig, path: str | Path, trained: dict[s
     return path
 
 
+MAX_CONFIG_BYTES = 16 * 1024 ** 2     # a weights config is the network's sizes and how it was trained: kB
+
+
 def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
     """Load an actor saved by ``save_policy``; every mismatch is a CerlpError naming the file."""
     path = Path(path)
@@ -85,6 +88,8 @@ def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
         raise CerlpError(f"{path}: DCLP weight file not found")
     if not cfg_file.is_file():
         raise CerlpError(f"{cfg_file}: config of the DCLP weights {path.name} not found (they are saved together)")
+    if cfg_file.stat().st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(str(cfg_file), None, f"{cfg_file.stat().st_size:,} bytes, not the config of DCLP weights")
     try:
         raw = json.loads(cfg_file.read_bytes().decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:   # ValueError: JSON's, and huge integers
@@ -92,12 +97,16 @@ def load_actor(path: str | Path) -> tuple[Actor, DclpConfig, dict]:
     meta = from_dict(_WeightsMeta, raw, str(cfg_file))   # the network's sizes are bounded (NetworkConfig)
     if meta.format != WEIGHTS_FORMAT:
         raise ConfigError(str(cfg_file), "format", f"weights format {meta.format}, this version reads {WEIGHTS_FORMAT}")
+    actor = Actor(meta.config.network)     # small: its sizes are bounded; it bounds the file
+    tensor_bytes = sum(v.numel() * 4 for v in actor.state_dict().values())
+    if path.stat().st_size > 2 * tensor_bytes + 1024 ** 2:
+        raise CerlpError(f"{path}: {path.stat().st_size:,} bytes, far more than the {tensor_bytes:,} the network of "
+                         f"{cfg_file.name} holds: not its weights")
     digest = _sha256(path)
     if digest != meta.sha256:
         raise CerlpError(f"{path}: SHA-256 {digest[:12]}... does not match {cfg_file.name} ({meta.sha256[:12]}...): "
                          "the weights and their config are from different saves")
     state = _read_state_dict(path)
-    actor = Actor(meta.config.network)
     expected = {k: tuple(v.shape) for k, v in actor.state_dict().items()}
     got = {k: tuple(v.shape) for k, v in state.items()}
     if expected != got:
