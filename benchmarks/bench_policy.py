@@ -25,14 +25,16 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's cerlp_vln, not an installed one
 from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.planning.base import PlannerInput  # noqa: E402
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.network import Actor  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, DclpPlanner  # noqa: E402
 from cerlp_vln.planning.global_path import GlobalPathCfg  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402
 from cerlp_vln.timing import median_s  # noqa: E402
 from cerlp_vln.train.env import Obs  # noqa: E402
 from cerlp_vln.train.replay import ReplayBuffer  # noqa: E402
-from cerlp_vln.train.sac import Sac, SacConfig  # noqa: E402
+from cerlp_vln.train.sac import Sac  # noqa: E402
+from cerlp_vln.train.config import SacConfig  # noqa: E402
 
 REPO = NetworkConfig(point_layer="conv1d", head="gmm", shared_critic_encoder=True)
 UPDATE_VARIANTS = {

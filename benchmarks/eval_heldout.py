@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout's
 
 from cerlp_vln.planning.dclp.policy import load_actor  # noqa: E402
 from cerlp_vln.train.imitation import act_student, evaluate, expert_env_kw  # noqa: E402
-from cerlp_vln.train.trainer import load_train_config  # noqa: E402
+from cerlp_vln.train.config import load_train_config  # noqa: E402
 
 
 def main() -> None:

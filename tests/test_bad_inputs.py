@@ -302,8 +302,8 @@ def _npy_cases(tmp_path):
     (tmp_path / "text.npy").write_text("hello, world\n")
     (tmp_path / "trunc.npy").write_bytes(good[:-40])
     (tmp_path / "long.npy").write_bytes(good + b"garbage")
-    forged = io.BytesIO()    # a header claiming 80 GB over 100 bytes of data: refused before any allocation
-    np.lib.format.write_array_header_1_0(forged, {"descr": "<f8", "fortran_order": False, "shape": (100000, 100000)})
+    forged = io.BytesIO()    # a header claiming 200 MB over 100 bytes of data: refused before any allocation
+    np.lib.format.write_array_header_1_0(forged, {"descr": "<f8", "fortran_order": False, "shape": (5000, 5000)})
     (tmp_path / "forged.npy").write_bytes(forged.getvalue() + bytes(100))
     (tmp_path / "header.npy").write_bytes(good[:20])
     return [

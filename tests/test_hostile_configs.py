@@ -104,7 +104,7 @@ def test_every_shipped_robot_and_its_safety_config_still_load(robot):
 
 def test_every_other_shipped_config_still_loads():
     from cerlp_vln.ros.params import NodeConfig, load_params_file
-    from cerlp_vln.train.trainer import load_train_config
+    from cerlp_vln.train.config import load_train_config
 
     for name in list_configs("cameras"):
         assert load_camera_info(CONFIG_ROOT / "cameras" / f"{name}.yaml").width >= 16

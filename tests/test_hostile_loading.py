@@ -8,7 +8,6 @@ afterwards. ``write_hostile_inputs`` also makes the files of the CLI contract's 
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 from pathlib import Path
 
@@ -20,11 +19,13 @@ torch = pytest.importorskip("torch")
 from cerlp_vln.cli import main  # noqa: E402
 from cerlp_vln.errors import CerlpError, ConfigError, InputError  # noqa: E402
 from cerlp_vln.fileio import load_npz, npz_headers  # noqa: E402
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.network import Actor  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, load_actor, save_policy  # noqa: E402
 from cerlp_vln.train.checkpoint import read_checkpoint  # noqa: E402
 from cerlp_vln.train.curriculum import Curriculum, load_curriculum  # noqa: E402
-from cerlp_vln.train.imitation import Counters, Dataset, ImitationConfig, check_resumable, save_checkpoint  # noqa: E402
+from cerlp_vln.train.imitation import Counters, Dataset, check_resumable, save_checkpoint  # noqa: E402
+from cerlp_vln.train.config import ImitationConfig  # noqa: E402
 from cerlp_vln.train.replay import ReplayBuffer  # noqa: E402
 from tests.hostile_files import save_payload  # noqa: E402
 

@@ -86,7 +86,7 @@ def _numeric_keys(cls, prefix: str = "") -> list[str]:
 def _set_options() -> list[tuple[tuple[str, ...], str, str]]:
     """(subcommand path, --set or --planner-set, key) for each numeric config key a command overrides."""
     from cerlp_vln.planning.dwa.planner import DwaCfg
-    from cerlp_vln.train.trainer import TrainConfig
+    from cerlp_vln.train.config import TrainConfig
     from cerlp_vln.vln.config import VlnConfig
 
     vln, train, dwa = _numeric_keys(VlnConfig), _numeric_keys(TrainConfig), _numeric_keys(DwaCfg)

@@ -22,7 +22,7 @@ from cerlp_vln.commands.options import positive, seed
 from cerlp_vln.errors import InputError
 
 if TYPE_CHECKING:
-    from cerlp_vln.train.trainer import TrainConfig
+    from cerlp_vln.train.config import TrainConfig
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -47,20 +47,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    import numba
-    import torch
-
     from cerlp_vln.fileio import atomic_write_json, check_output_dir
-    from cerlp_vln.planning.dclp.network import Actor
-    from cerlp_vln.planning.dclp.policy import DclpConfig
-    from cerlp_vln.train.curriculum import Curriculum
-    from cerlp_vln.train.precision import use_bf16
-    from cerlp_vln.train.trainer import load_train_config
+    from cerlp_vln.train.config import load_train_config
 
     seed_override = [f"seed={args.seed}"] if args.seed is not None else []
     overrides = list(args.set) + seed_override + [f"loop.device={args.device}"]
     with overrides_blamed(args.set), overrides_blamed(seed_override, "--seed"):
-        cfg = load_train_config(args.config, overrides)
+        cfg = load_train_config(args.config, overrides)     # before torch loads (seconds): a bad config is refused at once
+    out = check_output_dir(args.out, "--out")
+    import numba
+    import torch
+
+    from cerlp_vln.planning.dclp.network import Actor
+    from cerlp_vln.planning.dclp.policy import DclpConfig
+    from cerlp_vln.train.curriculum import Curriculum
+    from cerlp_vln.train.precision import use_bf16
+
     if args.init_actor is not None:
         if not Path(args.init_actor).is_file():
             raise InputError(f"--init-actor {args.init_actor}: file not found")
@@ -72,7 +74,6 @@ def _train(args: argparse.Namespace) -> int:
                              f"({cfg.network}); set network.* to match")
     if args.device == "cuda" and not torch.cuda.is_available():
         raise InputError("--device cuda: no CUDA device is available here")
-    out = check_output_dir(args.out, "--out")
     if args.resume:
         _check_resumable(out, args.phase, cfg)
     out.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cerlp_vln.config import CONFIG_ROOT, from_dict, load_yaml, positive
+from cerlp_vln.config import CONFIG_ROOT, from_dict, load_yaml
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.sim.yielding import BEHAVIOURS
 

@@ -27,14 +27,14 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from cerlp_vln.config import from_dict, non_negative, positive
+from cerlp_vln.config import from_dict
 from cerlp_vln.fileio import atomic_write_json, load_npz, npz_headers
 from cerlp_vln.planning.dclp.network import Actor
 from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
 from cerlp_vln.planning.features import point_features
-from cerlp_vln.train.camera_scan import SensorMix
 from cerlp_vln.train.checkpoint import (check_loaded_rows, check_rows, load_module, load_numpy_rng, load_optimizer,
                                         read_checkpoint, restore)
+from cerlp_vln.train.config import ImitationConfig, dataset_rows
 from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, Stage
 from cerlp_vln.train.env import Obs
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
@@ -42,61 +42,6 @@ from cerlp_vln.train.precision import use_bf16
 from cerlp_vln.train.sim_env import SimVecEnv, V_FRACS, W_FRACS
 
 LABEL_CLIP = 0.97     # atanh(0.97) = 2.09: the likelihood stays finite at the action bounds
-# Seeds are offset and multiplied on their way to the worlds (``seed * 100_003``, int64 in the
-# kernels) and to torch's generators (< 2^64): bounded to numpy's classic 32-bit seeds.
-SEED_MAX = 2**32 - 1
-PROBABILITY = {"min": 0.0, "max": 1.0}
-
-
-@dataclass(frozen=True)
-class WorldMix:
-    """Weights of the world kinds of training episodes (``SimVecEnv``); the defaults are the
-    shipped policy's mix (no rooms)."""
-
-    barn_like: float = field(default=0.45, metadata={"min": 0.0})
-    clutter: float = field(default=0.35, metadata={"min": 0.0})
-    corridor: float = field(default=0.1, metadata={"min": 0.0})
-    gaps: float = field(default=0.1, metadata={"min": 0.0})
-    rooms: float = field(default=0.0, metadata={"min": 0.0})     # furnished rooms (sim.rooms), seeds >= 10000
-    apartments: float = field(default=0.0, metadata={"min": 0.0})  # 2-4 rooms and doorways (sim.apartments), same seeds
-
-    def weights(self) -> dict[str, float]:
-        return {k: v for k, v in dataclasses.asdict(self).items() if v > 0}
-
-
-@dataclass(frozen=True)
-class ImitationConfig:
-    # Upper bounds: far above any run of ours, low enough that a typo cannot ask for the machine.
-    n_envs: int = field(default=32, metadata={"min": 1, "max": 4096})
-    n_worlds: int = field(default=48, metadata={"min": 1, "max": 100_000})
-    steps_per_iter: int = field(default=8192, metadata={"min": 1, "max": 10_000_000})  # env steps per iteration
-    updates_per_iter: int = field(default=600, metadata={"min": 1, "max": 1_000_000})  # BC steps per iteration
-    batch_size: int = field(default=256, metadata={"min": 1, "max": 65_536})
-    lr: float = field(default=1e-3, metadata=positive(max=1.0))
-    lr_final: float = field(default=1e-4, metadata=non_negative(max=1.0))   # cosine over max_iters
-    max_iters: int = field(default=200, metadata={"min": 1, "max": 1_000_000})
-    # DAgger's mixing rate (Ross et al.'s beta): the probability that an episode is the expert's
-    expert_prob0: float = field(default=1.0, metadata=PROBABILITY)       # first iteration: expert only (BC)
-    expert_prob_decay: float = field(default=0.7, metadata=PROBABILITY)  # expert_prob_i = prob0 * decay^i ...
-    expert_prob_min: float = field(default=0.1, metadata=PROBABILITY)    # ... never below (expert states stay)
-    student_noise: float = field(default=0.1, metadata=non_negative())   # std of the student's action noise
-    capacity: int = field(default=400_000, metadata={"min": 1, "max": 4_000_000})
-    max_iters_per_stage: int = field(default=8, metadata={"min": 1})
-    eval_every: int = field(default=5, metadata={"min": 1})
-    eval_episodes: int = field(default=64, metadata={"min": 1, "max": 4096})
-    eval_seed: int = field(default=7_000_000, metadata={"min": 0, "max": SEED_MAX})  # never a training seed
-    eval_max_steps: int | None = field(default=None, metadata={"min": 1})  # cap (tests); None: the env's limits
-    margin_m: float = field(default=0.03, metadata=non_negative())  # the expert's clearance margin (m)
-    bf16: bool = True                 # bf16 autocast of the forward pass where native (train.precision)
-    # The expert (train.expert): "xy" point field + full-horizon arcs is the shipped policy's teacher;
-    # "pose" field + shorter holds is the one that fixes its timeouts (benchmarks/eval_expert.py).
-    expert_field: str = field(default="xy", metadata={"choices": ("xy", "pose")})
-    expert_holds: tuple[int, ...] = ()
-    worlds: WorldMix = WorldMix()
-    sensors: SensorMix = SensorMix()
-    # "path": goals are lookahead points on the path (planner dclp-path); "mixed": half the episodes each
-    goal_mode: str = field(default="final", metadata={"choices": ("final", "path", "mixed")})
-    lookahead_m: tuple[float, float] = (1.0, 3.0)
 
 
 def expert_env_kw(cfg: ImitationConfig) -> dict[str, Any]:
@@ -151,12 +96,6 @@ class Dataset:
         for k in self.rows:
             getattr(self, k)[:n] = z[k]
         self.size, self.pos = n, pos
-
-
-def dataset_rows(n_sectors: int, history: int = 1) -> dict[str, tuple[int, ...]]:
-    """The arrays of a ``Dataset`` and the shape of one row of each."""
-    scan = (n_sectors,) if history == 1 else (history, n_sectors)
-    return {"ranges": scan, "body": (3,), "state": (8,), "action": (2,)}
 
 
 def act_student(actor: Actor, obs: Obs) -> np.ndarray:
@@ -314,18 +253,17 @@ def load_checkpoint(out: Path, actor: Actor, opt: torch.optim.Optimizer, curricu
     when there is no checkpoint."""
     if not (out / "imitation.pt").is_file():
         return Counters()
-    counters = _restore_state(out / "imitation.pt", actor, opt, curriculum, rng)
+    path = out / "imitation.pt"
+    counters = _restore_state(read_checkpoint(path, CHECKPOINT_KEYS), f"checkpoint {path}", actor, opt, curriculum, rng)
     if (out / "imitation_data.npz").is_file():
         data.load(out / "imitation_data.npz")
     return counters
 
 
-def _restore_state(path: Path, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
+def _restore_state(ck: dict[str, Any], where: str, actor: Actor, opt: torch.optim.Optimizer, curriculum: Curriculum,
                    rng: np.random.Generator) -> Counters:
-    """The checkpoint at ``path`` restored into the objects, its counters returned. An untrusted
-    file (``train.checkpoint``): a refusal is one InputError / ConfigError naming it."""
-    ck = read_checkpoint(path, CHECKPOINT_KEYS)
-    where = f"checkpoint {path}"
+    """A checkpoint read by ``read_checkpoint`` (``where`` names it) restored into the objects, its
+    counters returned. An untrusted file (``train.checkpoint``): a refusal is one line naming it."""
     counters = from_dict(Counters, {"it": ck["it"], "env_steps": ck["env_steps"], "updates": ck["updates"],
                                     "wall_before": ck["wall_s"], "best": ck["best"]}, where)
     restore(where, "actor", load_module(actor), ck["actor"])
@@ -339,8 +277,10 @@ def check_resumable(out: Path, dclp_cfg: DclpConfig, curriculum_cfg: CurriculumC
     """Refuse, before a resumed run writes anything, a checkpoint or data file in ``out`` that
     ``dagger(resume=True)`` could not restore: the checkpoint restored into throwaway objects
     (they are small), the data checked from its headers (it may be large; ``dagger`` reads it)."""
+    path = out / "imitation.pt"
+    ck = read_checkpoint(path, CHECKPOINT_KEYS)     # a payload is refused before torch's optimiser code loads (s)
     actor = Actor(dclp_cfg.network)
-    _restore_state(out / "imitation.pt", actor, torch.optim.Adam(actor.parameters()), Curriculum(curriculum_cfg),
+    _restore_state(ck, f"checkpoint {path}", actor, torch.optim.Adam(actor.parameters()), Curriculum(curriculum_cfg),
                    np.random.default_rng())
     if (out / "imitation_data.npz").is_file():
         Dataset(cfg.capacity, dclp_cfg.features.n_sectors, 0, dclp_cfg.network.history).check_file(

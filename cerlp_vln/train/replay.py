@@ -9,8 +9,9 @@ from typing import NamedTuple
 import numpy as np
 
 from cerlp_vln.fileio import load_npz, npz_headers
-from cerlp_vln.planning.features import STATE_DIM, point_features
+from cerlp_vln.planning.features import point_features
 from cerlp_vln.train.checkpoint import check_loaded_rows, check_rows, load_numpy_rng, restore
+from cerlp_vln.train.config import replay_rows
 from cerlp_vln.train.env import Obs
 
 
@@ -90,11 +91,3 @@ class ReplayBuffer:
 
 
 _SCALARS = {"pos": "i", "size": "i", "rng": "U"}
-
-
-def replay_rows(n_sectors: int, history: int = 1) -> dict[str, tuple[int, ...]]:
-    """The per-transition arrays of the buffer and the shape of one row of each; the body is
-    stored once (it is fixed within an episode)."""
-    scan = (n_sectors,) if history == 1 else (history, n_sectors)   # a scan history: (H, n), newest first
-    return {"ranges": scan, "body": (3,), "state": (STATE_DIM,), "actions": (2,), "rewards": (),
-            "next_ranges": scan, "next_state": (STATE_DIM,), "terminated": ()}

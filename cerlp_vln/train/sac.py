@@ -13,36 +13,16 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from cerlp_vln.config import positive
-from cerlp_vln.planning.dclp.network import Actor, Critic, NetworkConfig
+from cerlp_vln.planning.dclp.network import Actor, Critic
+from cerlp_vln.planning.dclp.config import NetworkConfig
+from cerlp_vln.train.config import SacConfig
 from cerlp_vln.train.precision import use_bf16
 from cerlp_vln.train.replay import ReplaySamples
-
-
-@dataclass(frozen=True)
-class SacConfig:
-    """SAC hyperparameters (defaults: cleanrl's, except where noted)."""
-
-    gamma: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
-    tau: float = field(default=0.005, metadata=positive(max=1.0))         # polyak (DRL-DCLP 0.005)
-    actor_lr: float = field(default=3e-4, metadata=positive())             # DRL-DCLP: 1e-4
-    critic_lr: float = field(default=3e-4, metadata=positive())            # DRL-DCLP: 1e-4
-    batch_size: int = field(default=256, metadata={"min": 1, "max": 65_536})  # DRL-DCLP: 100
-    alpha: float = field(default=0.01, metadata=positive())                # initial / fixed (DRL-DCLP 0.01, fixed)
-    autotune_alpha: bool = True
-    target_entropy: float = -2.0                                            # -dim(A)
-    actor_l2: float = field(default=0.0, metadata={"min": 0.0})              # DRL-DCLP: 0.001 * sum theta^2
-    # Fine-tuning (--init-actor): the actor loss adds prior_weight * mean|Q| * |pi(s) - pi_0(s)|^2,
-    # pi_0 the frozen warm-start actor (deterministic actions): TD3+BC's term (Fujimoto & Gu 2021,
-    # lambda = 2.5 / mean|Q|, i.e. prior_weight 0.4), which keeps SAC near what imitation taught.
-    prior_weight: float = field(default=0.0, metadata={"min": 0.0})
-    bf16: bool = False                                                      # bf16 autocast of forward passes, where native
 
 
 def to_torch(b: ReplaySamples, device: torch.device) -> ReplaySamples:

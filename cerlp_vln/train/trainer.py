@@ -12,7 +12,6 @@ checkpoint are lost on resume (the environments are reset), transitions are not.
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 from collections import deque
@@ -23,79 +22,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from cerlp_vln.config import apply_overrides, from_dict, load_yaml
+from cerlp_vln.config import from_dict
 from cerlp_vln.errors import ConfigError, InputError
 from cerlp_vln.fileio import atomic_write_json
-from cerlp_vln.planning.dclp.network import NetworkConfig
 from cerlp_vln.planning.dclp.policy import DclpConfig, save_policy
-from cerlp_vln.planning.features import FeatureConfig, point_features
+from cerlp_vln.planning.features import point_features
 from cerlp_vln.train.checkpoint import load_module, load_numpy_rng, load_optimizer, read_checkpoint, restore
-from cerlp_vln.train.curriculum import Curriculum, CurriculumConfig, check_curriculum
+from cerlp_vln.train.config import TrainConfig
+from cerlp_vln.train.curriculum import Curriculum
 from cerlp_vln.train.env import Obs, VecEnv
-from cerlp_vln.train.imitation import SEED_MAX, ImitationConfig, dataset_rows
 from cerlp_vln.train.metrics import CsvMetrics, MetricSink, RerunMetrics
-from cerlp_vln.train.replay import ReplayBuffer, replay_rows
-from cerlp_vln.train.sac import Sac, SacConfig
-
-
-@dataclass(frozen=True)
-class LoopConfig:
-    """Collection schedule (counts are environment steps summed over all environments)."""
-
-    total_env_steps: int = field(default=1_000_000, metadata={"min": 1})
-    warmup_env_steps: int = field(default=10_000, metadata={"min": 0})   # uniform random actions, no updates
-    updates_per_step: float = field(default=0.25, metadata={"min": 0.0})  # gradient updates per transition
-    replay_capacity: int = field(default=1_000_000, metadata={"min": 1, "max": 4_000_000})
-    log_every_env_steps: int = field(default=2_000, metadata={"min": 1})
-    checkpoint_every_env_steps: int = field(default=50_000, metadata={"min": 1})
-    episode_window: int = field(default=100, metadata={"min": 1})       # for the logged means
-    save_replay: bool = True                                           # with each checkpoint (resume keeps data)
-    critic_warmup_updates: int = field(default=0, metadata={"min": 0})   # critic-only updates (after --init-actor)
-    proximity_penalty: float = field(default=0.0, metadata={"min": 0.0})  # grazing cost per step (0: the paper's reward)
-    proximity_margin_m: float = field(default=0.1, metadata={"min": 0.0})  # ... while closer than this
-    device: str = "cpu"
-    torch_threads: int = field(default=2, metadata={"min": 1, "max": 256})
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """``configs/train/dclp.yaml``: everything a run needs, stored beside its outputs."""
-
-    seed: int = field(default=0, metadata={"min": 0, "max": SEED_MAX})
-    features: FeatureConfig = FeatureConfig()
-    network: NetworkConfig = NetworkConfig()
-    sac: SacConfig = SacConfig()
-    loop: LoopConfig = LoopConfig()
-    curriculum: CurriculumConfig = CurriculumConfig(stages=())
-    allow_reverse: bool = True
-    imitation: ImitationConfig = ImitationConfig()
-
-
-def load_train_config(path: str | Path, overrides: list[str] | None = None) -> TrainConfig:
-    """Load and check a training config, with optional ``key.sub=value`` overrides."""
-    data = load_yaml(path)
-    if overrides:
-        data = apply_overrides(data, overrides)
-    cfg = from_dict(TrainConfig, data, str(path))
-    check_curriculum(cfg.curriculum, str(path))
-    check_buffer_sizes(cfg, str(path))
-    return cfg
-
-
-MAX_BUFFER_BYTES = 4 * 2**30     # per buffer; the defaults take 0.17 (DAgger) and 0.8 GiB (SAC replay)
-
-
-def check_buffer_sizes(cfg: TrainConfig, source: str) -> None:
-    """Each data set is allocated whole when a run starts: refuse, from the config alone, one that
-    would not fit (its capacity times the size of a row, which the sectors and history set)."""
-    n_sectors, history = cfg.features.n_sectors, cfg.network.history
-    for key, capacity, rows in (("imitation.capacity", cfg.imitation.capacity, dataset_rows(n_sectors, history)),
-                                ("loop.replay_capacity", cfg.loop.replay_capacity, replay_rows(n_sectors, history))):
-        nbytes = capacity * sum(4 * math.prod(tail) for tail in rows.values())      # float32
-        if nbytes > MAX_BUFFER_BYTES:
-            raise ConfigError(source, key, f"{capacity} rows of {n_sectors} sectors x {history} scans take "
-                                           f"{nbytes / 2**30:.1f} GiB, more than the {MAX_BUFFER_BYTES // 2**30} "
-                                           "GiB a buffer may take")
+from cerlp_vln.train.replay import ReplayBuffer
+from cerlp_vln.train.sac import Sac
 
 
 COLUMNS = ["updates", "stage", "stage_success_rate", "charts/episodic_return", "charts/success_rate",
@@ -137,7 +75,8 @@ def train(cfg: TrainConfig, env: VecEnv, out_dir: str | Path, resume: bool = Fal
         agent.set_prior(pretrained)
     deadline = None if minutes is None else time.perf_counter() + 60.0 * minutes
     if resume:
-        counters = _restore_state(ckpt_path, agent, curriculum, rng)
+        counters = _restore_state(read_checkpoint(ckpt_path, CHECKPOINT_KEYS, agent.device), f"checkpoint {ckpt_path}",
+                                  agent, curriculum, rng)
         env_steps, owed, n_resets = counters.env_steps, counters.owed, counters.n_resets + 1
         if (out / "replay.npz").is_file():
             buffer.load(out / "replay.npz")
@@ -236,11 +175,10 @@ class LoopCounters:
     n_resets: int = field(default=0, metadata={"min": 0})
 
 
-def _restore_state(path: Path, agent: Sac, curriculum: Curriculum, rng: np.random.Generator) -> LoopCounters:
-    """The checkpoint at ``path`` restored into the objects, its counters returned. An untrusted
-    file (``train.checkpoint``): a refusal is one InputError / ConfigError naming it."""
-    ck = read_checkpoint(path, CHECKPOINT_KEYS, agent.device)
-    where = f"checkpoint {path}"
+def _restore_state(ck: dict[str, Any], where: str, agent: Sac, curriculum: Curriculum,
+                   rng: np.random.Generator) -> LoopCounters:
+    """A checkpoint read by ``read_checkpoint`` (``where`` names it) restored into the objects, its
+    counters returned. An untrusted file (``train.checkpoint``): a refusal is one line naming it."""
     counters = from_dict(LoopCounters, {k: ck[k] for k in ("env_steps", "owed", "n_resets")}, where)
     state = ck["agent"]
     if not isinstance(state, dict):
@@ -265,8 +203,9 @@ def check_resumable(out: Path, cfg: TrainConfig) -> None:
     ckpt_path = out / "checkpoint.pt"
     if not ckpt_path.is_file():
         raise InputError(f"--resume: no SAC checkpoint {ckpt_path} to continue from")
+    ck = read_checkpoint(ckpt_path, CHECKPOINT_KEYS, cfg.loop.device)   # refused before the optimisers load (s)
     agent = Sac(cfg.network, cfg.sac, seed=cfg.seed, device=cfg.loop.device)
-    _restore_state(ckpt_path, agent, Curriculum(cfg.curriculum), np.random.default_rng())
+    _restore_state(ck, f"checkpoint {ckpt_path}", agent, Curriculum(cfg.curriculum), np.random.default_rng())
     if (out / "replay.npz").is_file():
         ReplayBuffer(cfg.loop.replay_capacity, cfg.features.n_sectors, history=cfg.network.history).check_file(
             out / "replay.npz")

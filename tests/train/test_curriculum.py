@@ -7,7 +7,7 @@ from cerlp_vln.config import CONFIG_ROOT, list_configs
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.train.curriculum import Curriculum, load_curriculum, sample_bodies, sample_limits
-from cerlp_vln.train.trainer import load_train_config
+from cerlp_vln.train.config import load_train_config
 
 SHIPPED = CONFIG_ROOT / "train" / "dclp.yaml"
 

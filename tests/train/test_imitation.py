@@ -5,10 +5,12 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.network import Actor  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, load_actor  # noqa: E402
 from cerlp_vln.train.curriculum import Curriculum, load_curriculum  # noqa: E402
-from cerlp_vln.train.imitation import ImitationConfig, act_student, dagger, evaluate  # noqa: E402
+from cerlp_vln.train.imitation import act_student, dagger, evaluate  # noqa: E402
+from cerlp_vln.train.config import ImitationConfig  # noqa: E402
 
 NET = NetworkConfig(point_layer="linear")
 torch.set_num_threads(1)     # a shared 2-core machine: one thread is the fastest at these batch sizes

@@ -4,9 +4,10 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from cerlp_vln.planning.dclp.network import NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.train.precision import native_bf16, use_bf16  # noqa: E402
-from cerlp_vln.train.sac import Sac, SacConfig  # noqa: E402
+from cerlp_vln.train.sac import Sac  # noqa: E402
+from cerlp_vln.train.config import SacConfig  # noqa: E402
 
 
 def test_bf16_follows_the_request_and_the_hardware():

@@ -5,9 +5,10 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from cerlp_vln.planning.dclp.network import NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.train.replay import ReplayBuffer  # noqa: E402
-from cerlp_vln.train.sac import Sac, SacConfig  # noqa: E402
+from cerlp_vln.train.sac import Sac  # noqa: E402
+from cerlp_vln.train.config import SacConfig  # noqa: E402
 
 SMALL = NetworkConfig(point_widths=(16, 32), hidden=32, n_hidden=2)
 

@@ -12,10 +12,11 @@ torch = pytest.importorskip("torch")
 from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.errors import ConfigError  # noqa: E402
 from cerlp_vln.planning import PlannerInput, make_planner  # noqa: E402
-from cerlp_vln.planning.dclp.network import NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.scan import ScanGrid  # noqa: E402
-from cerlp_vln.train.sac import SacConfig  # noqa: E402
-from cerlp_vln.train.trainer import LoopConfig, TrainConfig, train  # noqa: E402
+from cerlp_vln.train.config import SacConfig  # noqa: E402
+from cerlp_vln.train.trainer import train  # noqa: E402
+from cerlp_vln.train.config import LoopConfig, TrainConfig  # noqa: E402
 
 
 def _cfg(curriculum, total=400):

@@ -25,45 +25,16 @@ Inputs: ``points [B, N, 6]`` = ``[sin phi, cos phi, d, L_front, L_rear, W/2]`` a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from cerlp_vln.config import positive
+from cerlp_vln.planning.dclp.config import NetworkConfig
 from cerlp_vln.planning.features import POINT_DIM, RANGE_COLUMN, STATE_DIM
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 ACTION_DIM = 2
-# Bounds on the sizes (a weights JSON is untrusted input, and the network is built from it before
-# its weights are read): far above DRL-DCLP's 128 x 4, far below what would exhaust memory.
-MAX_WIDTH = 1024
-MAX_LAYERS = 8
-
-
-@dataclass(frozen=True)
-class NetworkConfig:
-    """Sizes and variants of the DCLP networks; saved with the weights."""
-
-    point_widths: tuple[int, ...] = (32, 64, 128)   # per-point MLP (DRL-DCLP)
-    hidden: int = field(default=128, metadata={"min": 1, "max": MAX_WIDTH})   # width of the MLP after pooling
-    n_hidden: int = field(default=4, metadata={"min": 1, "max": MAX_LAYERS})  # layers after pooling (DRL-DCLP: 4)
-    point_layer: str = "linear"                     # "linear" on [B,N,6] or "conv1d" (repo layout)
-    head: str = "gmm"                               # "gmm" or "gaussian"
-    n_components: int = field(default=4, metadata={"min": 1, "max": 32})  # mixture components (gmm)
-    beta_max: float = field(default=0.025, metadata=positive(max=1.0))    # beta < beta_max; keep below range_min_m
-    shared_critic_encoder: bool = True              # one encoder for Q1 and Q2 (DRL-DCLP)
-    history: int = field(default=1, metadata={"min": 1, "max": 4})  # scans per point (1: the paper's one frame)
-
-    def __post_init__(self) -> None:
-        widths = self.point_widths
-        if not (1 <= len(widths) <= MAX_LAYERS and all(isinstance(w, int) and 1 <= w <= MAX_WIDTH for w in widths)):
-            raise ValueError(f"point_widths must be 1 to {MAX_LAYERS} widths of 1 to {MAX_WIDTH}, got {list(widths)}")
-        if self.point_layer not in ("linear", "conv1d"):
-            raise ValueError(f"point_layer must be 'linear' or 'conv1d', got {self.point_layer!r}")
-        if self.head not in ("gmm", "gaussian"):
-            raise ValueError(f"head must be 'gmm' or 'gaussian', got {self.head!r}")
 
 
 class PointEncoder(nn.Module):

@@ -27,7 +27,8 @@ from cerlp_vln.errors import CerlpError, ConfigError, first_line, refused_pickle
 from cerlp_vln.fileio import atomic_write_json
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import limit_command, scale_action
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig
+from cerlp_vln.planning.dclp.network import Actor
+from cerlp_vln.planning.dclp.config import NetworkConfig
 from cerlp_vln.planning.features import (RANGE_COLUMN, FeatureConfig, ScanHistory, body_vector, limits_vector, observe,
                                          point_features)
 from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower

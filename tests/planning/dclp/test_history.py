@@ -9,7 +9,8 @@ torch = pytest.importorskip("torch")
 
 from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.planning import PlannerInput  # noqa: E402
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.network import Actor  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import DclpConfig, DclpPlanner  # noqa: E402
 from cerlp_vln.planning.features import ScanHistory, point_features  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402

@@ -6,7 +6,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from cerlp_vln.planning.dclp.network import NetworkConfig, PointEncoder  # noqa: E402
+from cerlp_vln.planning.dclp.network import PointEncoder  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 
 
 def _first_layer_input(encoder: PointEncoder, points: torch.Tensor) -> torch.Tensor:

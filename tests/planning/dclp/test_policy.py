@@ -18,7 +18,8 @@ from cerlp_vln.config import list_configs  # noqa: E402
 from cerlp_vln.embodiment import load_embodiment  # noqa: E402
 from cerlp_vln.errors import CerlpError  # noqa: E402
 from cerlp_vln.planning import PlannerInput, make_planner  # noqa: E402
-from cerlp_vln.planning.dclp.network import Actor, NetworkConfig  # noqa: E402
+from cerlp_vln.planning.dclp.network import Actor  # noqa: E402
+from cerlp_vln.planning.dclp.config import NetworkConfig  # noqa: E402
 from cerlp_vln.planning.dclp.policy import SHIPPED_WEIGHTS, DclpConfig, DclpPlanner, load_actor, save_policy  # noqa: E402
 from cerlp_vln.scan import Scan, ScanGrid  # noqa: E402
 
