@@ -13,8 +13,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="The CeRLP/VLN pipeline as a ROS 2 node `cerlp_vln`: subscribes to each camera, "
                                    "odometry, an optional lidar, an instruction (VLN) or a goal pose "
                                    "(point-to-point); publishes cmd_vel, the virtual scan, a status line and "
-                                   "markers. Parameters: the fields of cerlp_vln/ros/params.py:NodeConfig (README, "
-                                   "'ROS 2'). Options given here override the params file.")
+                                   "markers. Parameters: the fields of cerlp_vln/ros/params.py:NodeConfig (docs/ros2.md). "
+                                   "Options given here override the params file.")
     p.add_argument("--params-file", type=Path, help="ROS parameters YAML (cerlp_vln: ros__parameters: ...)")
     p.add_argument("--robot", help="robot config name or YAML")
     p.add_argument("--planner", help="local planner: dclp | dwa")

@@ -67,7 +67,7 @@ class GlobalPathCfg:
     window_m: float = field(default=2.5, metadata=non_negative())   # path up to this far along it feeds the path critic
     # Free cells a beam passed through (false: a hit stays for the episode). An option: it lets DWA
     # through BARN with walkers (67.6% vs 28.8%) and leaves static BARN as it was, but on camera scans
-    # in the VLN rooms it turned both reference episodes into timeouts (README "Pedestrians").
+    # in the VLN rooms it turned both reference episodes into timeouts (docs/pedestrians.md).
     clear_free: bool = False
 
     def __post_init__(self) -> None:

@@ -73,7 +73,7 @@ def test_paper_yaml_stop_rule_is_the_papers():
 
 
 def test_default_yaml_is_the_best_measured_config_explore():
-    # default.yaml is explore.yaml (measured best on rooms 500-509, README); the paper stays at hand.
+    # default.yaml is explore.yaml (measured best on rooms 500-509, docs/results.md); the paper stays at hand.
     assert load_vln_config("default") == load_vln_config("explore")
     assert load_vln_config("default").policy == "explore" and load_vln_config("paper").policy == "paper"
 
