@@ -11,7 +11,7 @@ BARN=${BARN:-../shared/barn}
 mkdir -p "$OUT"
 # "noprog": the shipped safety config with the checker off (movement_time_allowance 0).
 sed 's/^  movement_time_allowance: .*/  movement_time_allowance: 0.0/' configs/safety/default.yaml > "$OUT/safety_noprog.yaml"
-V2="--planner-set weights=benchmarks/results/dclp_v2/policy.pt"
+V2="--planner-set weights=v2"
 WALKERS="--pedestrians 3 --pedestrian-behaviour yielding"
 for prog in noprog prog10; do
   cfg=$([ $prog = prog10 ] && echo default || echo "$OUT/safety_noprog.yaml")

@@ -649,11 +649,11 @@ def test_train_resume_without_a_checkpoint_is_refused(tmp_path, capsys):
 
 def test_train_init_actor_of_another_network_is_refused(tmp_path, capsys):
     pytest.importorskip("torch")
-    v2 = ROOT / "benchmarks/results/dclp_v2/policy.pt"          # history 1
+    v2 = ROOT / "cerlp_vln/planning/dclp/weights/v2.pt"          # history 1
     rc, err = run_cli(["train", "--config", str(ROOT / "configs/train/dclp_v2.yaml"), "--init-actor", str(v2),
                        "--set", "network.history=3", "--out", str(tmp_path / "run")], capsys)
     assert rc == 2
-    assert_one_line(err, "--init-actor", "policy.pt", "network")
+    assert_one_line(err, "--init-actor", "v2.pt", "network")
     assert not (tmp_path / "run").exists()
 
 

@@ -177,6 +177,9 @@ CASES = [
     (["sim-ros", "--params-file", "{d}/simwidth.yaml"], ["simwidth.yaml", "render_width"]),
     (["sim-ros", "--real-time-factor", "1e9"], ["--real-time-factor"]),
     # hostile input: found by the property test and the review
+    (["run", "find a chair", "--planner-set", "weights=v9", "--out", "{out}"], ["--planner-set", "'v9'", "v1, v2"]),
+    (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--planner", "dclp", "--planner-set", "weights=v9"],
+     ["--planner-set", "'v9'", "v1, v2"]),
     (["run", "find a chair", "--planner", "dwa", "--planner-set", "v_min_mps=5", "--out", "{out}"],
      ["--planner-set", "v_min_mps", "v_max"]),
     (["calibrate", "--sim", "--marker-size", "1e-300"], ["--marker-size"]),

@@ -39,7 +39,9 @@ def check_planner(planner: str, overrides: Iterable[str] = (), option: str = "--
     for item in overrides:
         key, _, value = item.partition("=")
         if key.strip() == "weights" and planner.startswith("dclp"):
-            check_weights_file(Path(value.strip()), "--planner-set")
+            from cerlp_vln.planning.dclp.registry import weights_path
+
+            check_weights_file(weights_path(value), "--planner-set")
     if planner == "dwa":
         from cerlp_vln.config import resolve_config
         from cerlp_vln.planning.dwa.planner import load_dwa_cfg

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from cerlp_vln.planning.dclp.policy import SHIPPED_WEIGHTS
 
-V2_WEIGHTS = Path(__file__).resolve().parents[2] / "benchmarks/results/dclp_v2/policy.pt"
+V2_WEIGHTS = Path(__file__).resolve().parents[2] / "cerlp_vln/planning/dclp/weights/v2.pt"
 
 
 def test_an_episode_drives_the_weights_it_was_given():

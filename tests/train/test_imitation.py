@@ -81,7 +81,7 @@ def test_dagger_from_given_weights_starts_from_them(tmp_path):
     from cerlp_vln.cli import main
 
     root = Path(__file__).resolve().parents[2]
-    init = root / "benchmarks/results/dclp_v2/policy.pt"
+    init = root / "cerlp_vln/planning/dclp/weights/v2.pt"
     small = ["imitation.n_envs=4", "imitation.n_worlds=2", "imitation.steps_per_iter=48", "imitation.updates_per_iter=2",
              "imitation.batch_size=32", "imitation.max_iters=1", "imitation.eval_episodes=2",
              "imitation.eval_max_steps=20", "imitation.lr=1e-12", "curriculum.start_stage=3"]

@@ -2,9 +2,10 @@
 
 Weights are saved SB3-style as two files side by side: ``NAME.pt`` (the actor's state_dict,
 float32) and ``NAME.json`` (format version, the feature and network configs, the SHA-256 of
-the ``.pt``, and how it was trained). ``make_dclp()`` loads the shipped
-``cerlp_vln/planning/dclp/weights/dclp.pt`` by default; a missing file, a checksum that does
-not match, or a state_dict that does not fit the config is a ``CerlpError`` naming the file.
+the ``.pt``, and how it was trained). ``make_dclp()`` loads shipped weights by name
+(``planning.dclp.registry``: the default, ``v1``, or ``v2``) or a file of your own; a missing
+file, a checksum that does not match, or a state_dict that does not fit the config is a
+``CerlpError`` naming the file.
 """
 
 from __future__ import annotations
@@ -29,13 +30,14 @@ from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import limit_command, scale_action
 from cerlp_vln.planning.dclp.network import Actor
 from cerlp_vln.planning.dclp.config import NetworkConfig
+from cerlp_vln.planning.dclp.registry import DEFAULT, weights_path
 from cerlp_vln.planning.features import (RANGE_COLUMN, FeatureConfig, ScanHistory, body_vector, limits_vector, observe,
                                          point_features)
 from cerlp_vln.planning.global_path import GlobalPathCfg, PathFollower
 
 WEIGHTS_FORMAT = 1
 DCLP_LOOKAHEAD_M = 2.0     # within the 1-3 m of the training goals and the VLN high level's d_cmd
-SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights" / "dclp.pt"
+SHIPPED_WEIGHTS = weights_path(DEFAULT)      # the default of the registry (planning.dclp.registry)
 
 
 @dataclass(frozen=True)
@@ -230,19 +232,20 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1, 
         global_path: follow the A* path of DWA's ``global_path`` block (``configs/planners/dwa.yaml``:
             the same grid from the same scans) with the lookahead ``DCLP_LOOKAHEAD_M``; overrides
             ``global_path.KEY=VALUE`` change that block (``global_path.enabled=true`` turns it on);
-            ``weights=PATH`` loads other weights (a ``policy.pt`` of ``cerlp-vln train``).
+            ``weights=NAME`` loads shipped weights by name (``planning.dclp.registry``: v1, v2),
+            ``weights=PATH`` a file of your own (a ``policy.pt`` of ``cerlp-vln train``).
         torch_threads: if given, ``torch.set_num_threads`` (process-wide; None leaves it). Default 1:
             the fastest at batch 1, and on this shared 2-core machine two threads per evaluator
             worker made a batch-1 pass ~10x slower (measured during training).
     """
-    # ``weights=PATH`` among the overrides (``--planner-set weights=runs/x/policy.pt``): other weights.
+    # ``weights=NAME|PATH`` among the overrides (``--planner-set weights=v2``, ``weights=runs/x/policy.pt``).
     overrides = list(overrides or [])
     for o in [o for o in overrides if o.split("=", 1)[0].strip() == "weights"]:
         overrides.remove(o)
         weights = o.split("=", 1)[1].strip() if "=" in o else ""
-        if not Path(weights).is_file():
+        if not weights_path(weights).is_file():
             raise ConfigError("--planner-set", "weights", f"{weights!r}: no such weights file")
-    path = Path(weights) if weights is not None else SHIPPED_WEIGHTS
+    path = weights_path(weights)
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
     actor, cfg, _ = load_actor(path)
@@ -253,7 +256,7 @@ def make_dclp(weights: str | Path | None = None, torch_threads: int | None = 1, 
         keys = [o for o in overrides if not o.startswith("global_path.")]
         if keys:
             raise ConfigError("--planner-set", keys[0].split("=")[0],
-                              "dclp takes weights=PATH and global_path.KEY=VALUE only")
+                              "dclp takes weights=NAME|PATH and global_path.KEY=VALUE only")
         base = [f"global_path.lookahead_m={DCLP_LOOKAHEAD_M}"] + (["global_path.enabled=true"] if global_path else [])
         gp = load_dwa_cfg("dwa", base + list(overrides or [])).global_path
     return DclpPlanner(actor, cfg, str(path), gp)

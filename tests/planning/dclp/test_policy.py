@@ -146,7 +146,7 @@ def test_planner_set_weights_loads_other_weights(weights, tmp_path):
     assert not torch.equal(p.actor.deterministic(pts, st), shipped.actor.deterministic(pts, st))
     with pytest.raises(ConfigError, match="weights"):
         make_planner("dclp", overrides=[f"weights={tmp_path / 'none.pt'}"])
-    with pytest.raises(ConfigError, match="weights=PATH"):
+    with pytest.raises(ConfigError, match=r"weights=NAME\|PATH"):
         make_planner("dclp", overrides=["speed=3"])
 
 
