@@ -30,7 +30,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from cerlp_vln.planning.dclp.config import NetworkConfig
+from cerlp_vln.planning.dclp.config import SCAN_KERNEL, NetworkConfig
 from cerlp_vln.planning.features import POINT_DIM, RANGE_COLUMN, STATE_DIM
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
@@ -38,19 +38,22 @@ ACTION_DIM = 2
 
 
 class PointEncoder(nn.Module):
-    """[B, N, 6] points -> [B, width] by a shared per-point MLP and max-pool (PointNet)."""
+    """[B, N, 6] points -> [B, width] by a shared per-point MLP and max-pool (PointNet); with
+    ``pooling: mean_max``, [B, 2 width]: the max and the mean side by side."""
 
     def __init__(self, cfg: NetworkConfig):
         super().__init__()
-        self.conv = cfg.point_layer == "conv1d"
+        self.conv = cfg.point_layer in ("conv1d", "scan_conv")
         # A scan history appends each sector's older ranges to its point (features.point_features).
         dims = (POINT_DIM + cfg.history - 1, *cfg.point_widths)
-        make = (lambda i, o: nn.Conv1d(i, o, 1)) if self.conv else nn.Linear
+        k = SCAN_KERNEL if cfg.point_layer == "scan_conv" else 1
+        make = (lambda i, o: nn.Conv1d(i, o, k, padding=k // 2, padding_mode="circular")) if self.conv else nn.Linear
         self.layers = nn.ModuleList(make(i, o) for i, o in zip(dims[:-1], dims[1:]))
         self.beta_max = cfg.beta_max
         # beta = beta_max - softplus(rho); rho = log(e^beta_max - 1) gives beta = 0 at start (DRL-DCLP: a = 0).
         self.rho = nn.Parameter(torch.tensor(math.log(math.expm1(cfg.beta_max))))
-        self.out_dim = dims[-1]
+        self.mean_too = cfg.pooling == "mean_max"
+        self.out_dim = dims[-1] * (2 if self.mean_too else 1)
 
     @property
     def beta(self) -> torch.Tensor:
@@ -64,12 +67,11 @@ class PointEncoder(nn.Module):
         x = torch.cat(parts, dim=-1)
         if self.conv:
             x = x.transpose(1, 2)                       # [B, 6, N]
-            for layer in self.layers:
-                x = F.leaky_relu(layer(x))
-            return x.amax(dim=2)
         for layer in self.layers:
             x = F.leaky_relu(layer(x))
-        return x.amax(dim=1)
+        axis = 2 if self.conv else 1                    # the points' axis
+        pooled = x.amax(dim=axis)
+        return torch.cat([pooled, x.mean(dim=axis)], dim=-1) if self.mean_too else pooled
 
 
 def _mlp(in_dim: int, hidden: int, n_hidden: int, out_dim: int) -> nn.Sequential:

@@ -46,3 +46,36 @@ def test_beta_starts_at_zero():
     # DRL-DCLP starts its offset at 0: the initial rho must give beta = beta_max - softplus(rho) = 0.
     enc = PointEncoder(NetworkConfig(beta_max=0.025))
     assert enc.beta.item() == pytest.approx(0.0, abs=1e-7)
+
+
+def test_mean_max_pooling_appends_the_mean_and_stays_order_free():
+    """``pooling: mean_max`` (an option): the encoder's output is the max and the mean of the
+    points' features; still invariant to the order of the points; the default stays max-only."""
+    torch.manual_seed(0)
+    cfg = NetworkConfig(pooling="mean_max")
+    enc = PointEncoder(cfg)
+    assert enc.out_dim == 2 * cfg.point_widths[-1] and PointEncoder(NetworkConfig()).out_dim == cfg.point_widths[-1]
+    pts = torch.rand(3, 90, 6) + 0.1
+    out = enc(pts)
+    assert out.shape == (3, 2 * cfg.point_widths[-1])
+    torch.testing.assert_close(enc(pts[:, torch.randperm(90)]), out)
+    mx = PointEncoder(NetworkConfig())
+    mx.load_state_dict(enc.state_dict())               # same parameters: only the pooling differs
+    torch.testing.assert_close(out[:, : cfg.point_widths[-1]], mx(pts))
+    from cerlp_vln.planning.dclp.network import Actor
+
+    assert Actor(cfg).deterministic(pts, torch.randn(3, 8)).shape == (3, 2)
+
+
+def test_scan_conv_sees_neighbouring_sectors_and_a_turned_scan_the_same():
+    """``point_layer: scan_conv`` (an option): convolutions along the ordered scan. Pooled, it is
+    invariant to turning the whole scan (a circular shift) but, unlike the PointNet, not to
+    shuffling the sectors: it reads which sectors lie next to which."""
+    torch.manual_seed(0)
+    enc = PointEncoder(NetworkConfig(point_layer="scan_conv"))
+    pts = torch.rand(2, 90, 6) + 0.1
+    out = enc(pts)
+    torch.testing.assert_close(enc(torch.roll(pts, 7, dims=1)), out)
+    assert not torch.allclose(enc(pts[:, torch.randperm(90)]), out, atol=1e-4)
+    point_net = PointEncoder(NetworkConfig())
+    torch.testing.assert_close(point_net(pts[:, torch.randperm(90)]), point_net(pts))
