@@ -177,6 +177,10 @@ CASES = [
     (["sim-ros", "--params-file", "{d}/simwidth.yaml"], ["simwidth.yaml", "render_width"]),
     (["sim-ros", "--real-time-factor", "1e9"], ["--real-time-factor"]),
     # hostile input: found by the property test and the review
+    (["eval", "student", "--weights", "v9"], ["--weights", "'v9'", "v1, v2"]),
+    (["eval", "student", "--episodes", "0"], ["--episodes"]),
+    (["eval", "student", "--config", "{d}/bad.yaml"], ["bad.yaml:3"]),
+    (["eval", "student", "--json", "{d}/adir"], ["--json", "adir"]),
     (["run", "find a chair", "--planner-set", "weights=v9", "--out", "{out}"], ["--planner-set", "'v9'", "v1, v2"]),
     (["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1", "--planner", "dclp", "--planner-set", "weights=v9"],
      ["--planner-set", "'v9'", "v1, v2"]),

@@ -44,6 +44,7 @@ BASE = {
     ("eval", "vln"): ["eval", "vln", "--episodes", "1", "--planner", "dwa", "--depth", "ground-truth",
                       "--max-time", "0.2"],
     ("eval", "barn"): ["eval", "barn", "--barn-dir", "{barn}", "--worlds", "1"],
+    ("eval", "student"): ["eval", "student", "--episodes", "1"],
     ("scan",): ["scan", "--robot", "dmr6", "--example"],
     ("calibrate",): ["calibrate", "--sim", "--test-rooms", "1"],
     ("train",): ["train", "--out", "run", "--minutes", "0.05"],

@@ -9,8 +9,10 @@ import sys
 import time
 from pathlib import Path
 
-from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, non_negative, people_count,
-                                       positive, positive_int, safety_config, scan_width, seed, trial_count)
+from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, integer, non_negative,
+                                       people_count, positive, positive_int, safety_config, scan_width, seed,
+                                       trial_count)
+from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.perception.depth import RENDERER_DEPTHS
 from cerlp_vln.evaluation.resumable import Interrupted
@@ -95,6 +97,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "recorded in DIR/episodes unless --log-dir or --logs)")
     add_force_arg(v)
     v.set_defaults(func=_vln)
+    s = sub.add_parser("student", help="a DCLP policy against the teacher it imitates, on its own states: "
+                                       "agreement and behaviour-cloning loss per situation")
+    s.add_argument("--weights", default="v1", help="a shipped policy (v1, v2) or a policy.pt (default: %(default)s)")
+    s.add_argument("--config", default=str(CONFIG_ROOT / "train" / "dclp_v2.yaml"),
+                   help="training config whose teacher, worlds, sensors and last curriculum stage are used "
+                        "(default: configs/train/dclp_v2.yaml)")
+    s.add_argument("--episodes", type=integer(minimum=1, maximum=4096), default=64,
+                   help="one episode per environment (default: %(default)s)")
+    s.add_argument("--seed", type=seed, default=7_000_000,
+                   help="episode seed; 7000000 is DAgger's held-out set, never a training seed (default: %(default)s)")
+    s.add_argument("--json", default=None, metavar="OUT.json", help="also write the figures as JSON")
+    s.set_defaults(func=_student)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
 
@@ -346,3 +360,37 @@ def _vln_results(args: argparse.Namespace, ev, rows: list[dict], what: str, t0: 
         page = report.write(report.vln_report(summary, rows, title, [chart]), out_dir)
         print(f"report: {page}")
     return 0
+
+
+def _student(args: argparse.Namespace) -> int:
+    """``eval student``: the inputs checked first, then ``train.diagnose`` and its table."""
+    from cerlp_vln.fileio import atomic_write_json, check_output_file
+    from cerlp_vln.planning.dclp.registry import weights_path
+    from cerlp_vln.train.config import load_train_config
+
+    cfg = load_train_config(args.config)
+    path = weights_path(args.weights, "--weights")
+    if args.json:
+        check_output_file(args.json, "--json")
+    from cerlp_vln.planning.dclp.policy import load_actor
+    from cerlp_vln.train.diagnose import SITUATIONS, diagnose
+    from cerlp_vln.train.imitation import expert_env_kw
+
+    actor, pcfg, _ = load_actor(path)
+    env_kw = dict(allow_reverse=pcfg.allow_reverse, features=pcfg.features, margin_m=cfg.imitation.margin_m,
+                  history=pcfg.network.history, **expert_env_kw(cfg.imitation))
+    t0 = time.perf_counter()
+    out = diagnose(actor, cfg.curriculum.stages[-1], args.episodes, args.seed, **env_kw)
+    e = out["episodes"]
+    print(f"eval student: {args.weights} on {args.episodes} episodes of {cfg.curriculum.stages[-1].name} ({args.config}), "
+          f"seed {args.seed}: success {e['success']:.1%}, collision {e['collision']:.1%}, timeout {e['timeout']:.1%}; "
+          f"{out['states']} states ({time.perf_counter() - t0:.0f} s)")
+    print(f"{'situation':<10} {'share':>6} {'agree':>6} {'|dv|':>6} {'|dw|':>6} {'BC loss':>8}")
+    for name in (*SITUATIONS, "all"):
+        r = out["situations"][name] if name != "all" else out["all"]
+        print(f"{name:<10} {r['share']:>6.1%} {r['agreement']:>6.1%} {r['dv']:>6.3f} {r['dw']:>6.3f} {r['bc_loss']:>8.3f}")
+    if args.json:
+        atomic_write_json(args.json, {"command": "cerlp-vln " + " ".join(sys.argv[1:]), "weights": args.weights,
+                                      "config": args.config, "seed": args.seed, **out})
+    return 0
+
