@@ -29,7 +29,7 @@ from cerlp_vln.planning.features import point_features
 from cerlp_vln.scan import ScanGrid
 from cerlp_vln.train.curriculum import Stage
 from cerlp_vln.train.env import Obs
-from cerlp_vln.train.imitation import LABEL_CLIP, act_student
+from cerlp_vln.train.imitation import LABEL_CLIP, act_student, outcome_rates, rollout
 from cerlp_vln.train.sim_env import SimVecEnv
 
 SITUATIONS = ("open", "near_wall", "gap", "dead_end")
@@ -85,29 +85,18 @@ def diagnose(actor: Actor, stage: Stage, n_episodes: int, seed: int, n_worlds: i
     visits. Returns the episodes' outcome rates and, per situation and over all states: the
     share of states, the agreement rate, the mean |dv| and |dw| (actions in [-1, 1]) and the
     mean BC loss."""
-    env = SimVecEnv(n_episodes, seed=seed, n_worlds=n_worlds, **env_kw)
-    env.set_stage(stage)
-    obs = env.reset(seed)
-    outcome = np.zeros(n_episodes, dtype=np.int64)      # 0 running, 1 success, 2 collision, 3 timeout
     rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    steps = 0
-    actor.eval()
-    while (outcome == 0).any():
-        run = outcome == 0
-        teacher, student = env.expert_actions(), act_student(actor, obs)
+
+    def label(env: SimVecEnv, obs: Obs, run: np.ndarray, student: np.ndarray) -> None:
+        teacher = env.expert_actions()
         sub = Obs(obs.ranges[run], obs.body[run], obs.state[run])
         rows.append((situations(sub), np.abs(student[run] - teacher[run]), bc_loss(actor, sub, teacher[run])))
-        res = env.step(student)
-        steps += 1
-        if max_steps is not None and steps >= max_steps:
-            res = res._replace(truncated=res.truncated | ~res.terminated)
-        outcome[run & res.reached] = 1
-        outcome[run & res.terminated & ~res.reached] = 2
-        outcome[run & res.truncated & (outcome == 0)] = 3
-        obs = res.obs
+
+    actor.eval()
+    outcome, _ = rollout(lambda env, obs: act_student(actor, obs), stage, n_episodes, seed, n_worlds, max_steps,
+                         label, **env_kw)
     sit, diff, loss = (np.concatenate(x) for x in zip(*rows))
-    return {"episodes": {"success": float(np.mean(outcome == 1)), "collision": float(np.mean(outcome == 2)),
-                         "timeout": float(np.mean(outcome == 3))},
+    return {"episodes": outcome_rates(outcome),
             "states": int(len(sit)),
             "situations": {name: _summary(diff[sit == i], loss[sit == i], len(sit)) for i, name in enumerate(SITUATIONS)},
             "all": _summary(diff, loss, len(sit))}

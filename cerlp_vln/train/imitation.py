@@ -109,11 +109,14 @@ def jitter_labels(a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.clip(a + rng.uniform(-half, half, a.shape).astype(np.float32), -LABEL_CLIP, LABEL_CLIP)
 
 
-def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_episodes: int, seed: int,
-             n_worlds: int = 32, max_steps: int | None = None, **env_kw) -> dict[str, float]:
-    """One seeded episode per env (same worlds, bodies, starts for every policy given the seed):
-    success / collision / timeout rates and the mean episode length (steps). ``max_steps``
-    shortens every episode's time limit (a timeout) when given."""
+def rollout(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_episodes: int, seed: int,
+            n_worlds: int = 32, max_steps: int | None = None,
+            on_step: Callable[[SimVecEnv, Obs, np.ndarray, np.ndarray], None] | None = None,
+            **env_kw) -> tuple[np.ndarray, np.ndarray]:
+    """One seeded episode per env (same worlds, bodies, starts for every policy given the seed);
+    returns each episode's outcome (1 success, 2 collision, 3 timeout) and length (steps).
+    ``max_steps`` shortens every episode's time limit (a timeout) when given; ``on_step(env, obs,
+    running, action)`` sees every step before it is taken."""
     env = SimVecEnv(n_episodes, seed=seed, n_worlds=n_worlds, **env_kw)
     env.set_stage(stage)
     obs = env.reset(seed)
@@ -121,18 +124,32 @@ def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_epi
     length = np.zeros(n_episodes, dtype=np.int64)
     steps = 0
     while (outcome == 0).any():
-        res = env.step(policy(env, obs))
+        run = outcome == 0
+        action = policy(env, obs)
+        if on_step is not None:
+            on_step(env, obs, run, action)
+        res = env.step(action)
         steps += 1
         if max_steps is not None and steps >= max_steps:
             res = res._replace(truncated=res.truncated | ~res.terminated)
-        run = outcome == 0
         length[run] += 1
         outcome[run & res.reached] = 1
         outcome[run & res.terminated & ~res.reached] = 2
         outcome[run & res.truncated] = 3
         obs = res.obs
+    return outcome, length
+
+
+def outcome_rates(outcome: np.ndarray) -> dict[str, float]:
     return {"success": float(np.mean(outcome == 1)), "collision": float(np.mean(outcome == 2)),
-            "timeout": float(np.mean(outcome == 3)), "length": float(length.mean())}
+            "timeout": float(np.mean(outcome == 3))}
+
+
+def evaluate(policy: Callable[[SimVecEnv, Obs], np.ndarray], stage: Stage, n_episodes: int, seed: int,
+             n_worlds: int = 32, max_steps: int | None = None, **env_kw) -> dict[str, float]:
+    """``rollout``'s success / collision / timeout rates and the mean episode length (steps)."""
+    outcome, length = rollout(policy, stage, n_episodes, seed, n_worlds, max_steps, **env_kw)
+    return {**outcome_rates(outcome), "length": float(length.mean())}
 
 
 COLUMNS = ["iter", "expert_prob", "stage", "env_steps", "updates", "wall_s", "bc_loss", "student_success",
