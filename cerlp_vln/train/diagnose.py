@@ -30,7 +30,7 @@ from cerlp_vln.scan import ScanGrid
 from cerlp_vln.train.curriculum import Stage
 from cerlp_vln.train.env import Obs
 from cerlp_vln.train.imitation import LABEL_CLIP, act_student, outcome_rates, rollout
-from cerlp_vln.train.sim_env import SimVecEnv
+from cerlp_vln.train.sim_env import SimVecEnv, footprint_clearance
 
 SITUATIONS = ("open", "near_wall", "gap", "dead_end")
 NEAR_M = 0.25
@@ -39,23 +39,14 @@ GAP_SIDE_M = 1.5
 AGREE = 0.1          # |a_student - a_teacher| below this in both v and w (actions in [-1, 1]): agreement
 
 
-def footprint_reach(theta: np.ndarray, body: np.ndarray) -> np.ndarray:
-    """(n, S) distance from the base to the edge of each rectangle along each bearing ``theta``
-    (REP-103, CCW from forward); ``body`` (n, 3) is ``[L_front, L_rear, W/2]``."""
-    c, s = np.cos(theta)[None], np.abs(np.sin(theta))[None]
-    along = np.where(c >= 0, body[:, :1], body[:, 1:2]) / np.maximum(np.abs(c), 1e-9)
-    across = body[:, 2:3] / np.maximum(s, 1e-9)
-    return np.minimum(along, across)
-
-
 def situations(obs: Obs) -> np.ndarray:
     """(n,) index into SITUATIONS of each observation."""
     n_sectors = obs.ranges.shape[-1]
     theta = ScanGrid(n_sectors).angles()
     ranges = obs.ranges if obs.ranges.ndim == 2 else obs.ranges[:, 0]      # a scan history: the newest
-    clearance = ranges - footprint_reach(theta, obs.body)
+    full_width = obs.body * np.array([1.0, 1.0, 2.0], np.float32)      # footprint_clearance takes W, not W/2
+    near = footprint_clearance(ranges, np.cos(theta)[None], np.sin(theta)[None], full_width) < NEAR_M
     deg = np.degrees(np.abs(theta))[None]
-    near = (clearance < NEAR_M).any(axis=1)
     ahead = np.abs(obs.state[:, 1]) < np.radians(60.0)
     front_blocked = np.where(deg <= 45.0, ranges - obs.body[:, :1] < BLOCKED_M, True).all(axis=1)
     left = (np.degrees(theta)[None] >= 15) & (np.degrees(theta)[None] <= 75)

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("torch")
 
 from cerlp_vln.scan import ScanGrid  # noqa: E402
-from cerlp_vln.train.diagnose import SITUATIONS, diagnose, footprint_reach, situations  # noqa: E402
+from cerlp_vln.train.diagnose import SITUATIONS, diagnose, situations  # noqa: E402
 from cerlp_vln.train.env import Obs  # noqa: E402
 
 N = 90
@@ -21,11 +21,6 @@ BODY = np.array([[0.3, 0.2, 0.25]], np.float32)          # L_front, L_rear, W/2
 def _obs(ranges: np.ndarray, goal_angle: float = 0.0) -> Obs:
     state = np.array([[5.0, goal_angle, 0, 0, 1, 1, 1, 1]], np.float32)
     return Obs(ranges[None].astype(np.float32), BODY, state)
-
-
-def test_the_footprint_reach_is_the_rectangle_along_each_bearing():
-    reach = footprint_reach(np.array([0.0, math.pi, math.pi / 2, math.atan2(0.25, 0.3)]), BODY)[0]
-    np.testing.assert_allclose(reach, [0.3, 0.2, 0.25, math.hypot(0.3, 0.25)], rtol=1e-5)
 
 
 def test_situations_read_off_what_the_student_sees():
