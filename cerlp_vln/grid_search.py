@@ -32,20 +32,20 @@ _SQRT2 = math.sqrt(2.0)
 
 
 @numba.njit(cache=True)
-def _search(cost, start_i, start_j, goal, target_i, target_j, resolution_m, mean_cost, heuristic):
-    """Dijkstra (A* towards ``target`` when ``heuristic``) from one cell until a ``goal`` cell is
-    closed, or over everything reachable. Returns the flat cost array (final where closed), the
-    flat parent of each cell (-1: none) and the goal cell reached (-1: none)."""
+def _search(cost, g0, goal, target_i, target_j, resolution_m, mean_cost, heuristic):
+    """Dijkstra (A* towards ``target`` when ``heuristic``) from the cells of finite ``g0`` (flat
+    start costs: one cell at 0 for a single start) until a ``goal`` cell is closed, or over
+    everything reachable. Returns the flat cost array (final where closed), the flat parent of
+    each cell (-1: none) and the goal cell reached (-1: none)."""
     ny, nx = cost.shape
     flat = cost.ravel()
-    g = np.full(ny * nx, np.inf)
+    g = g0.copy()
     parent = np.full(ny * nx, -1, dtype=np.int64)
     closed = np.zeros(ny * nx, dtype=np.bool_)
-    s = start_j * nx + start_i
-    g[s] = 0.0
     diagonal_m = resolution_m * _SQRT2
     to_weight = 0.5 if mean_cost else 1.0
-    heap = [(0.0, s)]
+    heap = [(g[s], s) for s in np.flatnonzero(np.isfinite(g))]
+    heapq.heapify(heap)
     while len(heap) > 0:
         _, u = heapq.heappop(heap)
         if closed[u]:
@@ -108,9 +108,16 @@ def _run(cost: np.ndarray, start_ij, goal: np.ndarray, target_ij, resolution_m: 
     _check_cell(cost.shape, start_ij)
     if goal.shape != cost.shape:
         raise ValueError(f"goal mask {goal.shape} and cost grid {cost.shape} differ in shape")
+    g0 = np.full(cost.size, np.inf)
+    g0[int(start_ij[1]) * cost.shape[1] + int(start_ij[0])] = 0.0
+    return _seeded(cost, g0, goal, target_ij, resolution_m, mean_cost, heuristic)
+
+
+def _seeded(cost: np.ndarray, g0: np.ndarray, goal: np.ndarray, target_ij, resolution_m: float, mean_cost: bool,
+            heuristic: bool):
     # One dtype per argument, so numba compiles (and caches) the kernel once.
     cost = np.ascontiguousarray(cost, dtype=np.float64)
-    return _search(cost, int(start_ij[0]), int(start_ij[1]), np.ascontiguousarray(goal, dtype=np.bool_),
+    return _search(cost, np.ascontiguousarray(g0, dtype=np.float64).ravel(), np.ascontiguousarray(goal, dtype=np.bool_),
                    int(target_ij[0]), int(target_ij[1]), float(resolution_m), bool(mean_cost), bool(heuristic))
 
 
@@ -129,6 +136,16 @@ def distance_to_region(cost: np.ndarray, start_ij, goal: np.ndarray, resolution_
     ``goal`` mask (ny, nx); inf if none can be reached. The search stops at the first goal cell."""
     g, _, end = _run(cost, start_ij, goal, start_ij, resolution_m, False, False)
     return math.inf if end < 0 else float(g[end])
+
+
+def distance_from(cost: np.ndarray, start_cost: np.ndarray, resolution_m: float = 1.0) -> np.ndarray:
+    """(ny, nx) cost under the entry model of the cheapest path to every cell from any cell of
+    finite ``start_cost`` (ny, nx), that cell's own cost added (inf where unreachable): the leg
+    after a region reached at those costs (an errand's shortest path through its targets)."""
+    if start_cost.shape != cost.shape:
+        raise ValueError(f"start costs {start_cost.shape} and cost grid {cost.shape} differ in shape")
+    g, _, _ = _seeded(cost, start_cost, np.zeros(cost.shape, dtype=np.bool_), (0, 0), resolution_m, False, False)
+    return g.reshape(cost.shape)
 
 
 def cost_to_go(cost: np.ndarray, source_ij, resolution_m: float = 1.0) -> np.ndarray:

@@ -99,3 +99,20 @@ def goal_at(cost: np.ndarray, ij) -> np.ndarray:
     m = np.zeros(cost.shape, dtype=bool)
     m[ij[1], ij[0]] = True
     return m
+
+
+def test_a_search_from_seeds_adds_each_seeds_own_cost():
+    # A corridor of 11 cells: seeds at both ends, the left one 0.3 m "already driven".
+    cost = np.ones((1, 11))
+    start = np.full(cost.shape, np.inf)
+    start[0, 0], start[0, 10] = 0.3, 0.0
+    f = grid_search.distance_from(cost, start, 0.1)
+    assert f[0, 0] == pytest.approx(0.3) and f[0, 10] == 0.0
+    assert f[0, 2] == pytest.approx(0.5)          # 0.3 + 2 steps from the left
+    assert f[0, 7] == pytest.approx(0.3)          # 3 steps from the right seed
+    # One seed at 0: the single-start search, cell for cell.
+    one = np.full(cost.shape, np.inf)
+    one[0, 4] = 0.0
+    np.testing.assert_allclose(grid_search.distance_from(cost, one, 0.1), grid_search.cost_to_go(cost, (4, 0), 0.1))
+    with pytest.raises(ValueError, match="differ in shape"):
+        grid_search.distance_from(cost, np.zeros((2, 2)), 0.1)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from cerlp_vln.grid_search import distance_to_region
+from cerlp_vln.grid_search import distance_from, distance_to_region
 from cerlp_vln.sim.world_spec import WorldSpec
 
 
@@ -52,3 +52,28 @@ def shortest_path_m(world: WorldSpec, start_xy: np.ndarray, goal_mask_fn, radius
     # the entry model its own cost never counts).
     cost = np.where(free, 1.0, np.inf)
     return distance_to_region(cost, (i0, j0), goal, resolution_m) + start_offset
+
+
+def errand_shortest_m(world: WorldSpec, start_xy: np.ndarray, goal_mask_fns: list, radius_m: float,
+                      resolution_m: float = 0.1) -> float:
+    """Length of the shortest grid path from ``start_xy`` through a cell of each goal region in
+    order (``goal_mask_fns``, as ``shortest_path_m`` takes one): each leg's distance field starts
+    from the cells of the previous region at the cost of reaching them; inf if any is out of reach."""
+    x0, y0, x1, y1 = world.bounds()
+    xs = np.arange(x0, x1 + resolution_m, resolution_m)
+    ys = np.arange(y0, y1 + resolution_m, resolution_m)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    free = (clearance_m(world, pts) >= radius_m).reshape(gx.shape)
+    cost = np.where(free, 1.0, np.inf)
+    j0 = int(np.clip(round((start_xy[1] - y0) / resolution_m), 0, len(ys) - 1))
+    i0 = int(np.clip(round((start_xy[0] - x0) / resolution_m), 0, len(xs) - 1))
+    g = np.full(cost.shape, np.inf)
+    g[j0, i0] = math.hypot(xs[i0] - start_xy[0], ys[j0] - start_xy[1])
+    for fn in goal_mask_fns:
+        g = distance_from(cost, g, resolution_m)
+        goal = fn(pts).reshape(gx.shape) & free
+        g = np.where(goal, g, np.inf)
+        if not np.isfinite(g).any():
+            return math.inf
+    return float(g.min())
