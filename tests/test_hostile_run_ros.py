@@ -46,9 +46,10 @@ def test_preflight_checks_camera_weights_depth_and_target():
     with pytest.raises(InputError, match="parameter depth 'nosuch'"):
         preflight.check_depth("nosuch", "parameter depth")
     preflight.check_depth("ground-truth")
-    with pytest.raises(InputError, match="rooms hold no 'unicorn'"):
+    with pytest.raises(InputError, match="'unicorn' is not a known class"):
         preflight.check_sim_target("go to the unicorn", load_prompts())
-    assert preflight.check_sim_target("find a chair", load_prompts()).class_name == "chair"
+    assert [t.class_name for t in preflight.check_sim_target("find a chair, then a sofa", load_prompts())] == \
+        ["chair", "sofa"]
 
 
 def test_weights_that_are_not_a_checkpoint_or_lack_their_config(tmp_path):

@@ -44,3 +44,12 @@ def test_status_line_writes_nothing_to_a_pipe():
     line.update(0.0, np.zeros(3), decision([0.9, 0.9, 0.9], reached=True))
     line.close()
     assert pipe.getvalue() == "" and line.decision == "STOP" and line.decisions == 1
+
+
+def test_status_line_names_the_target_of_an_errand_as_it_changes():
+    term = Terminal()
+    line = StatusLine(term, max_time_s=90, min_interval_s=0.0)
+    line.update(0.0, np.zeros(3), SimpleNamespace(high_level=None, target="1/2 chair"))
+    assert "| target 1/2 chair | decision 0" in term.getvalue().split("\r")[-1]
+    line.update(0.1, np.zeros(3), SimpleNamespace(high_level=None, target="2/2 sofa"))
+    assert "| target 2/2 sofa |" in term.getvalue().split("\r")[-1]

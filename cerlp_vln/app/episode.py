@@ -4,7 +4,10 @@ simulated time, everything recorded.
 
 Outcomes: ``reached`` (the stop rule fired with some part of an object of the named class
 within ``reach_m`` and ``facing_deg`` of the heading: ``judge_stop``), ``wrong_object`` (it
-fired anywhere else), ``collision``, ``timeout``.
+fired anywhere else), ``collision``, ``timeout``. An errand ("find a chair, then a sofa") goes on
+to the next target after each stop judged ``reached``, with the same episode map; it is
+``reached`` when every target is, and each target's outcome, time and path are in
+``EpisodeSummary.targets`` (those never sought: ``skipped``).
 With ``pedestrians``, people of the paper's "pedestrians who suddenly appear" scenarios walk the
 room (``sim/pedestrians.py``): the 2D world collides with them and the cameras see them, at the
 same place every tick; a collision says whether it was with a person (``extra["hit"]``).
@@ -156,11 +159,12 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
     room_seed, t_wall = scene_cfg.seed, time.perf_counter()
     if hasattr(nav.depth_model, "reseed_noise"):   # same frames whatever ran before in this process
         nav.depth_model.reseed_noise([room_seed, 1])
-    target, room = _episode_scene(instruction, scene_cfg, embodiment, nav, recorder)
+    targets, room = _episode_scene(instruction, scene_cfg, embodiment, nav, recorder)
     world, crowd, res = _episode_world(room, embodiment, cfg, room_seed)
     pose, vel = res.pose[0].copy(), res.velocity[0].copy()
     poses, decisions, stage_ms = [pose.copy()], [], {}
     outcome, stop_pose, tick, hit = "timeout", None, 0, ""
+    legs = Legs(targets, cfg.control_period_s)
     scan_shapes = _scan_shapes(embodiment, cfg, nav)
     # One robot in the 2D world: numba's thread pool costs more than the step (measured 7 ms a
     # step under load against 0.015 ms on one thread), and the renderer wants the cores.
@@ -183,9 +187,10 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                 _add_stages(stage_ms, {"render": (t1 - t0) * 1e3, **out.timings_ms,
                                        "logging": (time.perf_counter() - t2) * 1e3})
                 if out.reached:
-                    stop_pose = pose.copy()
-                    outcome = judge_stop(room.world, target.class_name, pose, cfg)
-                    break
+                    stop_pose, ended = pose.copy(), legs.judge(nav, room.world, pose, tick, poses, cfg, recorder)
+                    if ended is not None:
+                        outcome = ended
+                        break
                 t3 = time.perf_counter()
                 res = world.step(np.array([out.cmd[0]]), np.array([out.cmd[1]]))
                 pose, vel = res.pose[0].copy(), res.velocity[0].copy()
@@ -197,46 +202,87 @@ def run_vln_episode(instruction: str, scene, embodiment: Embodiment, nav: Naviga
                     outcome = "collision"
                     hit = "person" if res.collided_person[0] else "scene"
                     break
-    except KeyboardInterrupt:
-        outcome = "interrupted"
-        raise
-    except Exception:
-        outcome = "error"
+    except BaseException as exc:
+        outcome = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
         raise
     finally:
         numba.set_num_threads(threads)
         # Written on every exit (Ctrl-C included), so the log says how the episode ended.
         poses_arr = np.asarray(poses)
         summary = EpisodeSummary(outcome, tick + 1, (tick + 1) * cfg.control_period_s, path_length_m(poses_arr),
-                                 scorer_label, str(recorder.path) if recorder is not None else "")
+                                 scorer_label, str(recorder.path) if recorder is not None else "",
+                                 legs.finish(outcome, tick, poses))
         if recorder is not None:
             recorder.finish(summary)
     extra = {"recoveries": nav.safety.recovery.count} if nav.safety is not None else {}
     extra.update({} if crowd is None else {"pedestrians": len(crowd), "hit": hit})
-    return EpisodeResult(summary, target.class_name, room_seed, embodiment.name, poses_arr, stop_pose,
+    return EpisodeResult(summary, targets[0].class_name, room_seed, embodiment.name, poses_arr, stop_pose,
                          time.perf_counter() - t_wall, extra, np.asarray(decisions, dtype=float).reshape(-1, 2),
                          room=room, scene_kind=room.kind, stage_ms=stage_ms)
 
 
+class Legs:
+    """An errand's targets as the episode goes: each one's outcome, time and path (``EpisodeSummary.targets``)."""
+
+    def __init__(self, targets, control_period_s: float):
+        self.targets, self.dt = targets, control_period_s
+        self.rows: list[dict] = []
+        self._start_tick, self._start_pose = 0, 0
+
+    def judge(self, nav: Navigator, world: WorldSpec, pose: np.ndarray, tick: int, poses: list, cfg: EpisodeConfig,
+              recorder=None) -> str | None:
+        """The stop rule fired at ``pose``: judge it for the target sought (``judge_stop``); the
+        episode's outcome when it ends here, None when it goes on to the next target."""
+        outcome = judge_stop(world, nav.high_level.target.class_name, pose, cfg)
+        self.end(outcome, tick, poses, recorder)
+        return None if outcome == "reached" and nav.next_target() is not None else outcome
+
+    def end(self, outcome: str, tick: int, poses: list, recorder=None) -> None:
+        """The target sought now ended with ``outcome`` at ``tick``; the next leg starts here."""
+        t = self.targets[len(self.rows)]
+        self.rows.append({"text": t.text, "class": t.class_name, "outcome": outcome,
+                          "time_s": round((tick + 1 - self._start_tick) * self.dt, 3),
+                          "path_m": round(path_length_m(np.asarray(poses[self._start_pose:])), 3)})
+        self._start_tick, self._start_pose = tick + 1, len(poses) - 1
+        if recorder is not None:
+            recorder.log_target(len(self.rows), len(self.targets), self.rows[-1])
+
+    def finish(self, outcome: str, tick: int, poses: list) -> tuple[dict, ...]:
+        """Every target's row: the one sought when the episode ended gets its outcome (a
+        collision, a timeout), those after it ``skipped``."""
+        if outcome not in ("reached", "wrong_object") and len(self.rows) < len(self.targets):
+            self.end(outcome, tick, poses)
+        skipped = [{"text": t.text, "class": t.class_name, "outcome": "skipped", "time_s": 0.0, "path_m": 0.0}
+                   for t in self.targets[len(self.rows):]]
+        return tuple(self.rows + skipped)
+
+
 def _episode_scene(instruction: str, scene_cfg, embodiment: Embodiment, nav: Navigator, recorder):
-    """The instruction's target and the scene generated for it (the scorer told its objects, the
-    recorder its document); an instruction or a door the episode cannot use is one InputError."""
+    """The instruction's targets and the scene generated for the first (the scorer told its
+    objects, the recorder its document); an instruction the scene cannot serve (a class it does
+    not hold) or a door the robot cannot pass is one InputError."""
     from cerlp_vln.sim.scenes import generate, scene_document
 
-    target = nav.set_instruction(instruction)
-    if not target.known:
-        raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {target.text!r} "
+    targets = nav.set_instruction(instruction)
+    unknown = [t.text for t in targets if not t.known]
+    if unknown:
+        raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {unknown[0]!r} "
                          f"(known: {', '.join(nav.high_level.prompts.class_names)})")
-    room = generate(scene_cfg, target.class_name, body_width_m=embodiment.body.width)
+    room = generate(scene_cfg, targets[0].class_name, body_width_m=embodiment.body.width)
+    missing = [t.class_name for t in targets[1:] if t.class_name not in room.world.labels]
+    if missing:
+        held = sorted(set(room.world.labels) - {"wall", "clutter"})
+        raise InputError(f"instruction {instruction!r}: scene {scene_cfg.kind} {scene_cfg.seed} holds no "
+                         f"{missing[0]!r} (it holds: {', '.join(held)}); try another --scene")
     width = room.options.get("door_width_m")
     if width is not None and width < embodiment.body.width:
         raise InputError(f"scene door_width_m {width:g}: narrower than robot {embodiment.name} "
                          f"({embodiment.body.width:g} m wide), which could not leave its room")
     if recorder is not None:
-        recorder.log_document("scene", scene_document(room, target.class_name))
+        recorder.log_document("scene", scene_document(room, targets[0].class_name))
     if hasattr(nav.high_level.scorer, "set_scene"):
         nav.high_level.scorer.set_scene(dict(enumerate(room.world.labels)))
-    return target, room
+    return targets, room
 
 
 def _episode_world(room, embodiment: Embodiment, cfg: EpisodeConfig, room_seed: int):

@@ -21,6 +21,7 @@ WALL_COLOUR = "#2c3e50"
 OBJECT_COLOUR = "#d0d3d4"
 CLUTTER_COLOUR = "#e5e8e8"
 TRAJECTORY_CMAP = "viridis"    # time along the path: dark blue (start) to yellow (end)
+LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf")   # one per target of an errand
 OUTCOME_MARKERS = {            # where it ended: marker, colour
     "reached": ("*", "#27ae60"), "wrong_object": ("*", "#f39c12"), "collision": ("X", "#c0392b"),
     "timeout": ("s", "#7f8c8d"), "truncated": ("s", "#7f8c8d"), "interrupted": ("s", "#7f8c8d"),
@@ -53,7 +54,7 @@ def _pyplot():
     return plt
 
 
-def _draw_world(ax, world, target: str) -> None:
+def _draw_world(ax, world, target: str | set[str]) -> None:
     from matplotlib.patches import Circle, Polygon
 
     labels = list(world.labels) or ["object"] * world.n_objects
@@ -65,18 +66,25 @@ def _draw_world(ax, world, target: str) -> None:
         _object(ax, Polygon(corners, closed=True), label, target, tuple(world.boxes[j, :2]))
 
 
-def _object(ax, patch, label: str, target: str, centre) -> None:
+def _object(ax, patch, label: str, target: str | set[str], centre) -> None:
     if label == "wall":
         patch.set(facecolor=WALL_COLOUR, edgecolor=WALL_COLOUR, zorder=2)
         ax.add_patch(patch)
         return
-    is_target = label == target
+    is_target = label in target if isinstance(target, set) else label == target
     colour = TARGET_COLOUR if is_target else (CLUTTER_COLOUR if label == "clutter" else OBJECT_COLOUR)
     patch.set(facecolor=colour, edgecolor="#7b7d7d" if not is_target else "#7a0044", lw=0.8, zorder=2)
     ax.add_patch(patch)
     if label != "clutter":
         ax.annotate(label, centre, fontsize=7, ha="center", va="center", zorder=6,
                     color="white" if is_target else "#1b2631", fontweight="bold" if is_target else "normal")
+
+
+def leg_of_pose(targets, sim_time_s: np.ndarray) -> np.ndarray:
+    """(n,) index of the errand's target each pose was on its way to, from the targets' own leg
+    times (``EpisodeSummary.targets``)."""
+    ends = np.cumsum([float(row.get("time_s", 0.0)) for row in targets])
+    return np.minimum(np.searchsorted(ends, np.asarray(sim_time_s, dtype=float), side="left"), len(targets) - 1)
 
 
 def _bounds(world, poses: np.ndarray) -> tuple[float, float, float, float]:
@@ -103,14 +111,36 @@ def _draw_people(ax, people: np.ndarray) -> None:
         ax.add_patch(Circle((x, y), r, facecolor=PEOPLE_COLOUR, edgecolor="black", alpha=0.6, zorder=3))
 
 
+def _draw_path(fig, ax, cax, poses: np.ndarray, t: np.ndarray, legs: np.ndarray | None, targets) -> None:
+    """The path: coloured by simulated time, or on an errand by the target each leg went to."""
+    from matplotlib.collections import LineCollection
+
+    if len(poses) < 2:
+        cax.set_axis_off()
+        return
+    seg = np.stack([poses[:-1, :2], poses[1:, :2]], axis=1)
+    if legs is not None:    # an errand: one colour per target's leg
+        ax.add_collection(LineCollection(seg, colors=[LEG_COLOURS[k % len(LEG_COLOURS)] for k in legs[:-1]],
+                                         linewidths=3.0, zorder=4))
+        for k, row in enumerate(targets):
+            ax.plot([], [], "-", lw=3, color=LEG_COLOURS[k % len(LEG_COLOURS)],
+                    label=f"{k + 1}: {row.get('text')} ({str(row.get('outcome')).replace('_', ' ')})")
+        cax.set_axis_off()
+        return
+    tt = t if np.isfinite(t).all() and len(t) == len(poses) else np.arange(len(poses), dtype=float)
+    lc = LineCollection(seg, cmap=TRAJECTORY_CMAP, linewidths=3.0, zorder=4)
+    lc.set_array(0.5 * (tt[:-1] + tt[1:]))
+    lc.set_clim(float(tt[0]), float(max(tt[-1], tt[0] + 1e-6)))
+    ax.add_collection(lc)
+    fig.colorbar(lc, cax=cax, label="simulated time (s)")
+
+
 def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | None = None) -> Picture:
     """Write the picture of ``trace`` to ``out`` (PNG, atomically) and return where things lie on it.
 
     ``world``: the labelled ``WorldSpec`` to draw; by default rebuilt from the trace's scene
     document (nothing but the path where there is none, as in a rosbag replay).
     """
-    from matplotlib.collections import LineCollection
-
     from cerlp_vln.app.scene_document import world_of_scene_document
 
     plt = _pyplot()
@@ -118,6 +148,7 @@ def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | 
         world = world_of_scene_document(trace.scene)
     target = str(trace.scene.get("target", ""))
     poses, t = np.asarray(trace.poses_world, dtype=float), np.asarray(trace.sim_time_s, dtype=float)
+    legs = leg_of_pose(trace.targets, t) if len(trace.targets) > 1 and len(t) == len(poses) else None
     x0, x1, y0, y1 = _bounds(world, poses)
     # A fixed layout (no bbox_inches="tight"), so the axes' transform is the picture's.
     span = max(x1 - x0, y1 - y0)
@@ -125,17 +156,8 @@ def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | 
     ax = fig.add_axes((0.08, 0.13, 0.74, 0.8))
     cax = fig.add_axes((0.86, 0.13, 0.025, 0.8))
     if world is not None:
-        _draw_world(ax, world, target)
-    if len(poses) >= 2:
-        seg = np.stack([poses[:-1, :2], poses[1:, :2]], axis=1)
-        tt = t if np.isfinite(t).all() and len(t) == len(poses) else np.arange(len(poses), dtype=float)
-        lc = LineCollection(seg, cmap=TRAJECTORY_CMAP, linewidths=3.0, zorder=4)
-        lc.set_array(0.5 * (tt[:-1] + tt[1:]))
-        lc.set_clim(float(tt[0]), float(max(tt[-1], tt[0] + 1e-6)))
-        ax.add_collection(lc)
-        fig.colorbar(lc, cax=cax, label="simulated time (s)")
-    else:
-        cax.set_axis_off()
+        _draw_world(ax, world, {str(row.get("class")) for row in trace.targets} if legs is not None else target)
+    _draw_path(fig, ax, cax, poses, t, legs, trace.targets)
     if len(poses):
         ax.plot(*poses[0, :2], "o", ms=9, mfc="white", mec="black", zorder=7, label="start")
     if trace.people is not None and len(trace.people):
@@ -158,7 +180,8 @@ def draw_episode(trace: EpisodeTrace, out: str | Path, world=None, title: str | 
         marker, colour = OUTCOME_MARKERS.get(outcome, ("s", "#7f8c8d"))
         ax.plot(*poses[-1, :2], marker, ms=16, mfc=colour, mec="black", zorder=9, label=outcome.replace("_", " "))
     ax.plot([], [], "->", color="#566573", label="decision: goal (S_max)")
-    ax.plot([], [], "s", color=TARGET_COLOUR, label=f"target: {target}" if target else "target")
+    ax.plot([], [], "s", color=TARGET_COLOUR, label="targets" if legs is not None else
+            (f"target: {target}" if target else "target"))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")

@@ -73,6 +73,7 @@ class TickOutput:
     # (``scan`` is what the planner got): logs keep this one, so ``replay --rescore`` rebuilds the map
     # the navigator built. None: the same as ``scan``.
     sensor_scan: Scan | None = None
+    target: str = ""    # the target sought, "chair" or for an errand "2/3 sofa" ("" outside VLN mode)
 
 
 class Navigator:
@@ -139,7 +140,7 @@ class Navigator:
         self._hold = False
 
     def set_instruction(self, instruction: str):
-        """VLN mode: a new instruction (needs a high-level planner)."""
+        """VLN mode: a new instruction (needs a high-level planner); returns its targets, in order."""
         if self.high_level is None:
             raise ValueError("this navigator has no high-level planner (VLN mode)")
         self.reached = False
@@ -150,6 +151,37 @@ class Navigator:
         self._approach_until_s = None
         self._hold = False
         return self.high_level.set_instruction(instruction)
+
+    def next_target(self):
+        """After the stop of a target (``reached``): on to the instruction's next one, keeping the
+        episode map; returns it, or None (nothing changes) when that was the last."""
+        if self.high_level is None or not self._vln:
+            return None
+        target = self.high_level.next_target()
+        if target is not None:
+            self.reached = False
+            self.goal_world = None
+            self.path_world = None
+            self._next_decision_s = -math.inf
+            self._approach_until_s = None
+            self._hold = False
+        return target
+
+    @property
+    def target_progress(self) -> tuple[int, int]:
+        """(k, n): target k (1-based) of the instruction's n is sought now; (0, 0) without one."""
+        hl = self.high_level
+        if hl is None or not self._vln or not hl.targets:
+            return 0, 0
+        return min(hl.leg + 1, len(hl.targets)), len(hl.targets)
+
+    @property
+    def target_label(self) -> str:
+        """The target sought now for a status line: "chair", or "2/3 sofa" on an errand."""
+        k, n = self.target_progress
+        if n == 0 or self.high_level.target is None:
+            return ""
+        return self.high_level.target.text if n == 1 else f"{k}/{n} {self.high_level.target.text}"
 
     def set_camera_intrinsics(self, name: str, intrinsics) -> None:
         """Replace one camera's intrinsics (a robot's ``camera_info`` overrides the configured ones)."""
@@ -295,7 +327,7 @@ class Navigator:
             self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety,
-                          sensor_scan)
+                          sensor_scan, self.target_label)
 
     def _scan_seen_from(self, scan: Scan) -> np.ndarray | None:
         """Per bin of the planner's scan, how far along it no camera sees the scan's lowest height

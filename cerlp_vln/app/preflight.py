@@ -102,14 +102,10 @@ def check_navigation(emb: Embodiment, vln_cfg: Any, vln_source: str, planner: st
 
 
 def check_sim_target(instruction: str, prompts) -> Any:
-    """The instruction's target, which must be a class the simulator's scenes hold."""
-    from cerlp_vln.vln.instruction import parse_instruction
+    """The instruction's targets, in order: each must name a class the simulator's scenes hold."""
+    from cerlp_vln.vln.instruction import parse_targets
 
-    target = parse_instruction(instruction, prompts)
-    if not target.known:
-        raise InputError(f"instruction {instruction!r}: the simulator's rooms hold no {target.text!r} "
-                         f"(known: {', '.join(prompts.class_names)})")
-    return target
+    return parse_targets(instruction, prompts, free_text=False)
 
 
 def check_sim_command(robots: Iterable[str], instructions: Iterable[str], vln_config: str,

@@ -15,6 +15,7 @@ Entity tree (after rerun's rgbd / ros_node examples; frames REP-103):
     world/people                Points3D of the walking people (radius as drawn), per tick, when any walk
     vln/score/{left,center,right}, cmd/{v_mps,w_radps}, timing/<stage>_ms   Scalars
     decisions                   TextLog
+    targets                     TextLog: each target of an errand as it ends (outcome, time, path)
     map/{occupancy,value}       PNG images of the explore policy's maps at each decision (north up),
                                 with frontiers / chosen Points2D below; map/grid their world geometry
     world/frontiers, world/frontier_goal, world/frontier_path   the same in the world
@@ -292,13 +293,21 @@ class EpisodeRecorder:
         self._documents[entity] = _jsonable(obj)
         self.rec.log(entity, self._rr.TextDocument(json.dumps(_jsonable(obj))), static=True)
 
-    def trace(self, outcome: str = "") -> EpisodeTrace:
+    def log_target(self, k: int, n: int, row: dict) -> None:
+        """Target ``k`` of ``n`` ended (``EpisodeSummary.targets``' row): a line of the ``targets`` log,
+        at the tick it ended on (the last one logged)."""
+        self.rec.log("targets", self._rr.TextLog(
+            f"target {k}/{n} {row['text']!r} ({row['class']}): {row['outcome']} after {row['time_s']:.1f} s, "
+            f"{row['path_m']:.2f} m"))
+
+    def trace(self, outcome: str = "", targets: tuple = ()) -> EpisodeTrace:
         """What the episode picture draws, from what was logged so far."""
         scene = self._documents.get("scene")
         return EpisodeTrace(np.asarray(self._poses, dtype=float).reshape(-1, 3), np.asarray(self._times, dtype=float),
                             np.asarray(self._decisions, dtype=float).reshape(-1, 7), outcome, self._instruction,
                             scene if isinstance(scene, dict) else {}, self._robot,
-                            np.stack(self._people) if self._people and len(self._people) == len(self._poses) else None)
+                            np.stack(self._people) if self._people and len(self._people) == len(self._poses) else None,
+                            tuple(targets))
 
     def finish(self, summary: EpisodeSummary) -> None:
         """Write the summary (static) and flush; the file is complete after this."""
@@ -309,4 +318,5 @@ class EpisodeRecorder:
         if self.picture and self._poses:
             from cerlp_vln.app.episode_picture import draw_episode
 
-            self.picture_path = draw_episode(self.trace(summary.outcome), self.path.with_suffix(".png")).path
+            self.picture_path = draw_episode(self.trace(summary.outcome, summary.targets),
+                                             self.path.with_suffix(".png")).path

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from cerlp_vln.errors import InputError
 from cerlp_vln.scan import Scan
 
 REGIONS = ("left", "center", "right")   # the paper's three image regions, in logged order
@@ -45,10 +47,14 @@ class EpisodeSummary:
     path_length_m: float
     scorer: str
     log: str
+    # Per target of the instruction, in order: {text, class, outcome, time_s, path_m} (time and path
+    # of its own leg; ``outcome`` above is reached only if every one is). Empty: not recorded.
+    targets: tuple[dict, ...] = ()
 
     def to_dict(self) -> dict:
-        return {"outcome": self.outcome, "steps": self.steps, "sim_time_s": round(self.sim_time_s, 3),
-                "path_length_m": round(self.path_length_m, 3), "scorer": self.scorer, "log": self.log}
+        d = {"outcome": self.outcome, "steps": self.steps, "sim_time_s": round(self.sim_time_s, 3),
+             "path_length_m": round(self.path_length_m, 3), "scorer": self.scorer, "log": self.log}
+        return {**d, "targets": [dict(t) for t in self.targets]} if self.targets else d
 
 
 @dataclass
@@ -63,6 +69,7 @@ class EpisodeTrace:
     scene: dict = field(default_factory=dict)   # the log's "scene" document (room seed, target, ...)
     robot: str = ""
     people: np.ndarray | None = None          # (n, P, 3) x, y, radius of the walking people per tick (None: nobody)
+    targets: tuple = ()                       # EpisodeSummary.targets (an errand: one colour per leg)
 
     @staticmethod
     def decision_row(pose_world, theta_cmd_rad: float, d_cmd_m: float, s_max: float, stop: bool) -> list[float]:
@@ -75,3 +82,22 @@ def path_length_m(poses_world: np.ndarray) -> float:
     if len(poses_world) < 2:
         return 0.0
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(poses_world)[:, :2], axis=0), axis=1)))
+
+
+MAX_TARGETS = 64     # an errand's targets in a log's summary: more is a damaged (or hostile) file
+
+
+def summary_targets(rows, source) -> tuple[dict, ...]:
+    """The summary's per-target rows, checked (a log is untrusted): a list of at most
+    ``MAX_TARGETS`` objects of text, class, outcome (short strings) and time_s, path_m (finite
+    numbers), else an InputError naming the file."""
+    keys = {"text": str, "class": (str, type(None)), "outcome": str, "time_s": (int, float), "path_m": (int, float)}
+    ok = isinstance(rows, list) and len(rows) <= MAX_TARGETS and all(
+        isinstance(r, dict) and set(r) == set(keys) and all(isinstance(r[k], t) and not isinstance(r[k], bool)
+                                                          for k, t in keys.items())
+        and all(len(r[k]) <= 200 for k in ("text", "outcome")) and (r["class"] is None or len(r["class"]) <= 200)
+        and all(math.isfinite(r[k]) and r[k] >= 0 for k in ("time_s", "path_m")) for r in rows)
+    if not ok:
+        raise InputError(f"{source}: the summary's 'targets' is damaged (a list of at most {MAX_TARGETS} "
+                         "{text, class, outcome, time_s, path_m} rows)")
+    return tuple(dict(r) for r in rows)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cerlp_vln.app.records import REGIONS, EpisodeSummary, EpisodeTrace, path_length_m
+from cerlp_vln.app.records import REGIONS, EpisodeSummary, EpisodeTrace, path_length_m, summary_targets
 from cerlp_vln.errors import InputError
 from cerlp_vln.fileio import decode_image
 
@@ -358,7 +358,7 @@ def summarize(log: EpisodeLog) -> EpisodeSummary:
     if log.summary:
         s = log.summary
         return EpisodeSummary(s["outcome"], int(s["steps"]), float(s["sim_time_s"]), float(s["path_length_m"]),
-                              s["scorer"], str(log.path))
+                              s["scorer"], str(log.path), summary_targets(s.get("targets", []), log.path))
     sim = log.sim_time_s[np.isfinite(log.sim_time_s)]
     return EpisodeSummary("truncated", int(len(log.ticks)), float(sim.max()) if sim.size else 0.0,
                           path_length_m(poses), str(log.config.get("scorer", "?")), str(log.path))
@@ -374,5 +374,7 @@ def trace_of(log: EpisodeLog) -> EpisodeTrace:
         s_max = float(np.max(scores)) if np.isfinite(scores).all() else float("nan")
         rows.append(EpisodeTrace.decision_row(log.poses_world[i], theta, d, s_max, bool(stop)))
     people = log.people[ok] if log.people is not None and len(log.people) == len(ok) else None
+    summary = summarize(log)
     return EpisodeTrace(log.poses_world[ok], log.sim_time_s[ok], np.asarray(rows, dtype=float).reshape(-1, 7),
-                        summarize(log).outcome, log.instruction, log.scene, str(log.config.get("robot", "")), people)
+                        summary.outcome, log.instruction, log.scene, str(log.config.get("robot", "")), people,
+                        summary.targets)

@@ -1,7 +1,9 @@
 """Re-run the high-level planner on a logged episode's frames with other prompts, scorer or
 thresholds, and list where its decisions differ (how a user tunes prompts on recorded runs).
 
-Open loop: the recorded trajectory stays as it was; only the decisions are recomputed.
+Open loop: the recorded trajectory stays as it was; only the decisions are recomputed. On an
+errand ("find a chair, then a sofa") each decision is re-scored for the target the episode sought
+then: the planner goes on to the next target after each logged stop, as the episode did.
 """
 
 from __future__ import annotations
@@ -25,11 +27,23 @@ class DecisionDiff:
     old: str          # "center, d 1.28 m" / "... STOP"
     new: str
     differs: bool
+    target: str = ""  # the target sought at this decision (its text)
 
     def to_dict(self) -> dict:
-        return {"tick": self.tick, "old_scores": [round(v, 4) for v in self.old_scores],
+        return {"tick": self.tick, "target": self.target, "old_scores": [round(v, 4) for v in self.old_scores],
                 "new_scores": [round(v, 4) for v in self.new_scores], "old": self.old, "new": self.new,
                 "differs": self.differs}
+
+
+def stops_by_target(diffs: list[DecisionDiff], targets) -> list[dict]:
+    """Per target of the instruction: the first tick the logged and the re-scored decisions
+    stopped at (None: never, while that target was sought)."""
+    def first(k: int, which: str):
+        return next((d.tick for d in diffs if d.target == targets[k].text and getattr(d, which).endswith("STOP")),
+                    None)
+
+    return [{"text": t.text, "class": t.class_name, "old_stop_tick": first(k, "old"),
+             "new_stop_tick": first(k, "new")} for k, t in enumerate(targets)]
 
 
 def _describe(best: int, d_m: float, stop: bool) -> str:
@@ -86,9 +100,12 @@ def rescore(log: EpisodeLog, high_level, camera: str, scan_grid: ScanGrid | None
         if not np.isfinite(dv).all() or tick not in frames:
             continue
         rgb, seg, depth = _frames(log, cameras, int(tick))
+        target = high_level.target
         step = high_level.step_views(rgb, log.poses_world[i], seg, scan, depth)
         old = _describe(int(dv[2]), float(dv[1]), bool(dv[3]))
         new = _describe(REGIONS.index(step.command.best_region), step.command.d_cmd_m, step.reached)
         out.append(DecisionDiff(int(tick), tuple(float(v) for v in log.region_scores[i]),
-                                tuple(float(v) for v in step.scores.scores), old, new, old != new))
+                                tuple(float(v) for v in step.scores.scores), old, new, old != new, target.text))
+        if bool(dv[3]) and high_level.leg + 1 < len(high_level.targets):
+            high_level.next_target()    # the episode went on to the next target after this stop
     return out

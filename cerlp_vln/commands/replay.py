@@ -70,16 +70,12 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(summary.to_dict()))
         else:
-            d = summary.to_dict()
-            print(f'{args.log}: "{log.instruction}" -> {d["outcome"].upper()}')
-            print(f'  {d["steps"]} ticks, {d["sim_time_s"]:.1f} s, path {d["path_length_m"]:.2f} m, scorer: {d["scorer"]}')
-            print(f"  {len(log.decisions)} high-level decisions; robot {log.config.get('robot', '?')}, "
-                  f"planner {log.config.get('planner', '?')}")
+            _print_summary(args, log, summary)
         return 0
 
     from cerlp_vln.app.assembly import build_high_level
     from cerlp_vln.app.episode import scaled_embodiment
-    from cerlp_vln.app.rescore import rescore
+    from cerlp_vln.app.rescore import rescore, stops_by_target
     from cerlp_vln.config import overrides_blamed
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import load_vln_config
@@ -116,14 +112,37 @@ def run(args: argparse.Namespace) -> int:
     changed = [d for d in diffs if d.differs]
     if args.json:
         print(json.dumps({"log": str(args.log), "scorer": scorer.label, "decisions": len(diffs),
-                          "changed": len(changed), "rows": [d.to_dict() for d in diffs]}))
+                          "changed": len(changed), "targets": stops_by_target(diffs, high_level.targets),
+                          "rows": [d.to_dict() for d in diffs]}))
         return 0
     print(f"re-scored {len(diffs)} decisions of {args.log} with {scorer.label}: {len(changed)} change")
+    _print_diffs(diffs, high_level.targets)
+    return 0
+
+
+def _print_summary(args: argparse.Namespace, log, summary) -> None:
+    d = summary.to_dict()
+    print(f'{args.log}: "{log.instruction}" -> {d["outcome"].upper()}')
+    print(f'  {d["steps"]} ticks, {d["sim_time_s"]:.1f} s, path {d["path_length_m"]:.2f} m, scorer: {d["scorer"]}')
+    print(f"  {len(log.decisions)} high-level decisions; robot {log.config.get('robot', '?')}, "
+          f"planner {log.config.get('planner', '?')}")
+    for k, row in enumerate(summary.targets if len(summary.targets) > 1 else (), start=1):
+        print(f"  target {k}. {row['text']!r} ({row['class']}): {row['outcome']}"
+              + (f" after {row['time_s']:.1f} s, {row['path_m']:.2f} m" if row["outcome"] != "skipped" else ""))
+
+
+def _print_diffs(diffs: list, targets) -> None:
+    """Every re-scored decision (an errand's with the target it was for), then each target's stops."""
+    from cerlp_vln.app.rescore import stops_by_target
+
+    errand = len(targets) > 1
     for d in diffs:
         mark = "*" if d.differs else " "
-        print(f" {mark} tick {d.tick:4d}: {d.old:<26} -> {d.new:<26} "
+        print(f" {mark} tick {d.tick:4d}: " + (f"[{d.target}] " if errand else "") + f"{d.old:<26} -> {d.new:<26} "
               f"scores {tuple(round(v, 2) for v in d.old_scores)} -> {tuple(round(v, 2) for v in d.new_scores)}")
-    return 0
+    for k, row in enumerate(stops_by_target(diffs, targets) if errand else (), start=1):
+        print(f"  target {k}. {row['text']!r}: stop at tick {row['old_stop_tick']} logged, "
+              f"{row['new_stop_tick']} re-scored")
 
 
 def replay_bag_dir(args: argparse.Namespace) -> int:

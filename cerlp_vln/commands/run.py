@@ -156,7 +156,13 @@ def _print_summary(args: argparse.Namespace, res, scorer_label: str, recorder, p
     s = res.summary
     rt = s.sim_time_s / res.wall_time_s if res.wall_time_s > 0 else float("nan")
     hit = f" (with a {res.extra['hit'] if res.extra['hit'] == 'person' else 'scene object'})" if res.extra.get("hit") else ""
-    print(f'"{args.instruction}" -> target {res.target!r}: {s.outcome.upper()}{hit}')
+    if len(s.targets) > 1:
+        print(f'"{args.instruction}" -> {len(s.targets)} targets: {s.outcome.upper()}{hit}')
+        for k, row in enumerate(s.targets, start=1):
+            print(f"  {k}. {row['text']!r} ({row['class']}): {row['outcome']}"
+                  + (f" after {row['time_s']:.1f} s, {row['path_m']:.2f} m" if row["outcome"] != "skipped" else ""))
+    else:
+        print(f'"{args.instruction}" -> target {res.target!r}: {s.outcome.upper()}{hit}')
     print(f"  {s.steps} ticks, {s.sim_time_s:.1f} s simulated in {res.wall_time_s:.1f} s wall ({rt:.1f}x real time), "
           f"path {s.path_length_m:.2f} m")
     print(f"  scorer: {scorer_label}")

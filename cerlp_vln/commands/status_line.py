@@ -25,6 +25,7 @@ class StatusLine:
         self.decisions = 0
         self.s_max: float | None = None
         self.decision = ""
+        self.target = ""
         self._last_pose: np.ndarray | None = None
         self._last_write = -math.inf
         self._shown = False
@@ -35,6 +36,7 @@ class StatusLine:
         if self._last_pose is not None:
             self.driven_m += float(np.hypot(*(pose[:2] - self._last_pose[:2])))
         self._last_pose = pose.copy()
+        self.target = getattr(out, "target", "") or self.target
         hl = getattr(out, "high_level", None)
         if hl is not None:
             self.decisions += 1
@@ -49,7 +51,8 @@ class StatusLine:
     def text(self, t_s: float) -> str:
         total = f"/{self.max_time_s:.0f}" if self.max_time_s else ""
         s_max = "-" if self.s_max is None else f"{self.s_max:.2f}"
-        return (f"t {t_s:5.1f}{total} s | decision {self.decisions}: {self.decision or '-'} | S_max {s_max} | "
+        target = f"target {self.target} | " if self.target else ""
+        return (f"t {t_s:5.1f}{total} s | {target}decision {self.decisions}: {self.decision or '-'} | S_max {s_max} | "
                 f"driven {self.driven_m:.2f} m")
 
     def _write(self, text: str) -> None:

@@ -193,6 +193,8 @@ class _Ticker:
         try:
             out = self.nav.tick(inp)
             cmd = safe_command(out.cmd, self.limits.v_max, self.limits.w_max)
+            if out.reached:
+                self.nav.next_target()     # an errand goes on after each stop, as the node does
         except Exception as exc:  # as the node: a failing tick is a zero command, named
             cmd = (0.0, 0.0)
             self.res.stopped[f"pipeline raised {type(exc).__name__}"] += 1

@@ -27,6 +27,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray, String
 
+from cerlp_vln.errors import CerlpError
 from cerlp_vln.planning.command import safe_command
 from cerlp_vln.ros import convert
 from cerlp_vln.ros.params import NodeConfig, declare
@@ -52,6 +53,7 @@ class NavigatorNode(Node):
             self.bag = BagRecorder(cfg.bag)
         self.inputs = LatestInputs(required_inputs(nav, cfg), cfg.stale_timeout_s)
         self.instruction_error = ""
+        self.targets_said = 0          # an errand's targets said reached on the status topic
         reliable = QoSProfile(depth=10)
         sensor = qos_profile_sensor_data
         self.pub_cmd = self.create_publisher(TwistStamped if cfg.twist_stamped else Twist, cfg.cmd_vel_topic, reliable)
@@ -105,9 +107,13 @@ class NavigatorNode(Node):
     def _on_instruction(self, msg: String) -> None:
         self._record(self.cfg.instruction_topic, msg)
         try:
-            target = self.nav.set_instruction(msg.data)
+            targets = self.nav.set_instruction(msg.data)
             self.instruction_error = ""
-            self.get_logger().info(f"instruction {msg.data!r} -> target {target.text!r}")
+            self.targets_said = 0
+            self.get_logger().info(f"instruction {msg.data!r} -> target{'s' if len(targets) > 1 else ''} "
+                                   + ", then ".join(repr(t.text) for t in targets))
+        except CerlpError as exc:   # not understood (a negation, an unknown class): the robot keeps its task
+            self.instruction_error = f"instruction {msg.data!r} refused: {exc}"
         except ValueError as exc:
             self.instruction_error = f"VLN unavailable ({exc}); send a goal_pose instead"
 
@@ -151,6 +157,14 @@ class NavigatorNode(Node):
             detail["image_stamp_s"] = min(self.image_stamps.values())
         if out.goal_world is not None:
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
+        if out.target:
+            detail["target"] = out.target
+        k, n = self.nav.target_progress
+        if out.reached and n > 1 and k > self.targets_said:
+            # An errand's target reached: said once on the status topic, then on to the next one.
+            detail["target_reached"] = f"{k}/{n} {self.nav.high_level.target.text}"
+            self.targets_said = k
+            self.nav.next_target()
         if out.safety is not None and out.safety.action != "none":
             detail["safety"] = out.safety.to_dict()
         if self.instruction_error:  # a rejected instruction or goal: the robot keeps its current task

@@ -163,26 +163,34 @@ class ClipScorer(RegionScorer):
     def score_batch(self, rgbs: list[np.ndarray], target: Target,
                     segmentations: list[np.ndarray | None] | None = None) -> list[RegionScores]:
         """Every image's three crops through the image encoder as one batch (3 n crops)."""
+        return self.score_targets(rgbs, (target,), segmentations)[0]
+
+    def score_targets(self, rgbs: list[np.ndarray], targets: tuple[Target, ...],
+                      segmentations: list[np.ndarray | None] | None = None) -> list[list[RegionScores]]:
+        """The crops encoded once, then scored against each target's text embeddings."""
         torch = self._torch
         t0 = time.perf_counter()
-        text = self.text_embeddings(target)
+        texts = [self.text_embeddings(t) for t in targets]
         t1 = time.perf_counter()
+        out = []
         with torch.inference_mode():
             x = torch.cat([self.crops_tensor(rgb) for rgb in rgbs])
             t2 = time.perf_counter()
             img = self.model.encode_image(x).float()
             img = img / img.norm(dim=-1, keepdim=True)
-            logits = self.model.logit_scale.exp().float() * img @ text.T   # (3 n, 1 + n_background)
             bias = getattr(self.model, "logit_bias", None)
-            if bias is not None:
-                p = torch.sigmoid(logits[:, 0] + bias.float())
-            else:
-                p = logits.softmax(dim=-1)[:, 0]
-            scores = p.cpu().numpy().astype(np.float64).reshape(len(rgbs), 3)
+            for text in texts:
+                logits = self.model.logit_scale.exp().float() * img @ text.T   # (3 n, 1 + n_background)
+                if bias is not None:
+                    p = torch.sigmoid(logits[:, 0] + bias.float())
+                else:
+                    p = logits.softmax(dim=-1)[:, 0]
+                scores = p.cpu().numpy().astype(np.float64).reshape(len(rgbs), 3)
+                out.append([RegionScores(np.clip(s, 0.0, 1.0), self.label) for s in scores])
         t3 = time.perf_counter()
         self.last_timing_ms = {"text_ms": 1e3 * (t1 - t0), "preprocess_ms": 1e3 * (t2 - t1),
                                "image_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}
-        return [RegionScores(np.clip(s, 0.0, 1.0), self.label) for s in scores]
+        return out
 
 
 def _weights_error(pretrained: str | None, model_name: str, exc: Exception) -> CerlpError:

@@ -119,7 +119,9 @@ class ExploreChoice:
 
 
 class EpisodeMemory:
-    """The episode's occupancy grid and value map, and the frontier choice on them."""
+    """The episode's occupancy grid and one value map per target of its instruction (an errand's
+    later targets are scored on the way), and the frontier choice on the grid and the value map
+    of the target sought now (``leg``)."""
 
     def __init__(self, cfg: ExploreConfig, body_width_m: float, cameras: tuple[Camera, ...],
                  all_beams_seen: bool = False, floor_h_m: float = 0.0):
@@ -130,15 +132,29 @@ class EpisodeMemory:
         self.wedges = {c.name: camera_wedges(c) for c in cameras}
         self.all_beams_seen = all_beams_seen     # a lidar covers every bin
         self.grid: OccupancyGrid | None = None
-        self.values: ValueMap | None = None
+        self.value_maps: list[ValueMap] = []     # per target, made with the grid
+        self.n_targets = 1
+        self.leg = 0
         self._seen_from: np.ndarray | None = None   # per bin, where the cameras see the floor (seen_from_m)
         self._fill_from: np.ndarray | None = None   # ... where a camera's horizontal field holds the bearing
         self._sighting: np.ndarray | None = None   # world goal of the last decision that saw the target
         self._unseen = 0                           # decisions since, in which nothing saw it
 
-    def reset(self) -> None:
+    def reset(self, n_targets: int = 1) -> None:
         self.grid = None
-        self.values = None
+        self.value_maps = []
+        self.n_targets, self.leg = n_targets, 0
+        self._sighting, self._unseen = None, 0
+
+    @property
+    def values(self) -> ValueMap | None:
+        """The value map of the target sought now (None before the first scan)."""
+        return self.value_maps[self.leg] if self.value_maps else None
+
+    def next_leg(self, leg: int) -> None:
+        """The errand goes on to target ``leg``: the grid and its value map are kept, the last
+        sighting (of the previous target) is forgotten."""
+        self.leg = min(leg, self.n_targets - 1)
         self._sighting, self._unseen = None, 0
 
     def sighted(self, goal_world: np.ndarray) -> None:
@@ -163,7 +179,7 @@ class EpisodeMemory:
         """Ray cast one fused scan (every tick); the first one centres the grid on the robot."""
         if self.grid is None:
             self.grid = OccupancyGrid(self.cfg.occupancy, np.asarray(pose_world)[:2])
-            self.values = ValueMap(self.grid, self.cfg.value)
+            self.value_maps = [ValueMap(self.grid, self.cfg.value) for _ in range(self.n_targets)]
         if self._seen_from is None or len(self._seen_from) != scan.grid.bins:
             a, zero = scan.grid.angles(), np.zeros(scan.grid.bins)
             self._seen_from = zero if self.all_beams_seen else seen_from_m(a, self.cameras, self.floor_h_m, scan.range_max)
@@ -187,8 +203,10 @@ class EpisodeMemory:
         ranges[blind] = np.where(held < limit, np.minimum(ranges[blind], held), ranges[blind])
         return Scan(scan.grid, ranges.astype(np.float32))
 
-    def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan) -> None:
-        self.values.update(scores, self.wedges[camera], pose_world, scan)
+    def write_scores(self, camera: str, scores: np.ndarray, pose_world: np.ndarray, scan: Scan,
+                     leg: int | None = None) -> None:
+        """One camera's scores of target ``leg`` (None: the one sought now) into its value map."""
+        self.value_maps[self.leg if leg is None else leg].update(scores, self.wedges[camera], pose_world, scan)
 
     def route(self, pose_world: np.ndarray, goal_world: np.ndarray) -> np.ndarray | None:
         """``route_goals``: the A* path from the robot to the open cell nearest ``goal_world`` (within

@@ -18,7 +18,7 @@ from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.scan import Scan
 from cerlp_vln.vln.config import VlnConfig
 from cerlp_vln.vln.explore import EpisodeMemory, camera_wedges, side_command
-from cerlp_vln.vln.instruction import Target, parse_instruction
+from cerlp_vln.vln.instruction import Target, parse_targets
 from cerlp_vln.vln.prompts import PromptSet, load_prompts
 from cerlp_vln.vln.rules import (HighLevelCommand, StopRule, best_region, make_policy, region_columns,
                                  region_headings_rad)
@@ -58,7 +58,9 @@ class HighLevelPlanner:
         self.headings_rad = region_headings_rad(camera)
         self.policy = make_policy(cfg.policy if cfg.policy != "explore" else "paper", cfg.rules, cfg.look_around)
         self.stop_rule = StopRule(cfg.stop)
-        self.target: Target | None = None
+        self.targets: tuple[Target, ...] = ()   # the instruction's, in order
+        self.leg = 0                            # the index of the one sought now
+        self.seen_ahead = np.zeros(0)           # per target: its best score while an earlier one was sought
         others = tuple(c for c in cameras if c.name != camera.name)
         # The cameras each decision scores: the configured one, and with ``explore`` every other.
         self.cameras = (camera, *others) if cfg.policy == "explore" else (camera,)
@@ -83,17 +85,36 @@ class HighLevelPlanner:
         kwargs.update(scorer_kwargs)
         return cls(cfg, camera, make_scorer(cfg.scorer, **kwargs), prompts)
 
-    def set_instruction(self, instruction: str) -> Target:
-        """Parse a new instruction; the policy, the stop rule and the map start afresh."""
-        self.target = parse_instruction(instruction, self.prompts)
+    @property
+    def target(self) -> Target | None:
+        """The target sought now (None before an instruction, or after the last one's stop)."""
+        return self.targets[self.leg] if self.leg < len(self.targets) else None
+
+    def set_instruction(self, instruction: str) -> tuple[Target, ...]:
+        """Parse a new instruction into its targets, in order (``parse_targets``: free text only for
+        a scorer that reads images); the policy, the stop rule and the map start afresh."""
+        self.targets = parse_targets(instruction, self.prompts, free_text=self.scorer.reads_rgb)
         self.reset()
-        return self.target
+        return self.targets
 
     def reset(self) -> None:
+        self.leg = 0
+        self.seen_ahead = np.zeros(len(self.targets))
         self.policy.reset()
         self.stop_rule.reset()
         if self.memory is not None:
-            self.memory.reset()
+            self.memory.reset(max(1, len(self.targets)))
+
+    def next_target(self) -> Target | None:
+        """After a target's stop: the next one (None when that was the last). The episode map and
+        every target's value map are kept (what was seen on the way counts); the policy and the
+        stop rule start afresh."""
+        self.leg += 1
+        self.policy.reset()
+        self.stop_rule.reset()
+        if self.memory is not None:
+            self.memory.next_leg(self.leg)
+        return self.target
 
     def map_view(self, step: HighLevelStep):
         """The episode maps after ``step`` as a ``mapping.view.MapView`` (None without a map)."""
@@ -166,7 +187,8 @@ class HighLevelPlanner:
         if near_view is not None:
             images.append(near_view[0])
             segs.append(near_view[1])
-        scored = self.scorer.score_batch(images, self.target, segs)
+        later = self.targets[self.leg + 1:] if self.memory is not None and scan is not None else ()
+        scored, *ahead = self.scorer.score_targets(images, (self.target, *later), segs)
         near_ok = near_view is None or scored.pop().scores.max() > self.cfg.rules.s_turn
         third = best_region(scored.pop().scores) if locate else None
         views = dict(zip(names, scored))
@@ -176,6 +198,10 @@ class HighLevelPlanner:
                                         self.center_range_m(scan, getattr(np, stop.depth_statistic), third))
         if self.memory is not None and scan is not None:
             self._remember(views, pose_world, scan)
+            for k, sc in enumerate(ahead, start=self.leg + 1):   # the later targets' value maps
+                seen = dict(zip(names, sc))
+                self._remember(seen, pose_world, scan, k)
+                self.seen_ahead[k] = max(self.seen_ahead[k], max(float(v.scores.max()) for v in seen.values()))
         if self.memory is None or cmd.rule != "explore":
             # The paper's decision, exactly, whenever its rules see the target (S_max > s_turn).
             goal = cmd.goal_world(pose_world)
@@ -209,13 +235,15 @@ class HighLevelPlanner:
         nobody = -1 if np.issubdtype(s.dtype, np.signedinteger) else np.iinfo(s.dtype).max
         return crop_rgb, np.where(far, np.asarray(nobody, dtype=s.dtype), s)
 
-    def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan) -> None:
-        """Every decision, whatever decides it: every camera's scores into the value map (VLFM
-        writes each step; a sighting the front camera's rules acted on is then not forgotten)."""
+    def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan,
+                  leg: int | None = None) -> None:
+        """Every decision, whatever decides it: every camera's scores into the value map of target
+        ``leg`` (None: the one sought now) (VLFM writes each step; a sighting the front camera's
+        rules acted on is then not forgotten)."""
         if self.memory.grid is None:
             self.memory.observe(scan, pose_world)
         for name, sc in views.items():
-            self.memory.write_scores(name, sc.scores, pose_world, scan)
+            self.memory.write_scores(name, sc.scores, pose_world, scan, leg)
 
     def _explore(self, cmd: HighLevelCommand, views: dict[str, RegionScores], pose_world: np.ndarray,
                  scan: Scan | None, reached: bool) -> HighLevelStep:

@@ -80,6 +80,12 @@ class RegionScorer(abc.ABC):
             raise InputError(f"{len(rgbs)} images but {len(segs)} segmentations")
         return [self.score(rgb, target, seg) for rgb, seg in zip(rgbs, segs)]
 
+    def score_targets(self, rgbs: list[np.ndarray], targets: tuple[Target, ...],
+                      segmentations: list[np.ndarray | None] | None = None) -> list[list[RegionScores]]:
+        """``score_batch`` of the same images for each target (an errand's later targets fill their
+        value maps on the way); a model scorer encodes the images once (``ClipScorer``)."""
+        return [self.score_batch(rgbs, t, segmentations) for t in targets]
+
 
 def check_rgb(rgb: np.ndarray) -> np.ndarray:
     """An (H, W, 3) uint8 array with W >= 3, or an InputError naming what is wrong."""

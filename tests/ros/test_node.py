@@ -346,3 +346,57 @@ def test_twist_stamped_by_parameter(ros_env):
         client.executor.remove_node(node)
         node.destroy_node()
         client.close()
+
+
+def test_an_errand_on_the_instruction_topic_reports_each_target_reached(ros_env):
+    """The instruction topic takes an errand; the status names the target sought (k/n) and says
+    once when each is reached, then the node goes on to the next. No CLIP weights here: the node
+    gets the oracle high level (which scores no image, so its stops are set by hand)."""
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from cerlp_vln.app.assembly import build_high_level
+    from cerlp_vln.ros import convert
+    from cerlp_vln.ros.node import NavigatorNode
+    from cerlp_vln.vln.config import load_vln_config
+    from cerlp_vln.vln.oracle import OracleScorer
+
+    client = GraphClient({"cerlp/status": String}, {"instruction": String})
+    node = NavigatorNode(parameter_overrides=[
+        Parameter("robot", value="jackal"), Parameter("planner", value="dwa"), Parameter("depth", value="ground-truth"),
+        Parameter("scorer", value="none"), Parameter("use_lidar", value=False)])
+    node.nav.high_level = build_high_level(node.nav.embodiment, load_vln_config("default", ["scorer=oracle"]),
+                                           OracleScorer({1: "chair", 2: "sofa"}))
+    client.executor.add_node(node)
+    rgb, depth = frames()
+    odom = convert.fill_odometry(Odometry(), POSE, VEL)
+
+    def feed():
+        now = node._now_s()
+        node.inputs.put("odom", convert.odometry_to_state, odom, now)
+        node.inputs.put("image/front", lambda _: rgb, None, now)
+        node.inputs.put("depth/front", lambda _: depth, None, now)
+
+    def said(text: str, start: int = 0) -> bool:
+        return any(text in s for s in _fresh_status(client, start))
+
+    try:
+        assert client.wait_matched("instruction", 30.0)
+        client.pub("instruction", String(data="go to the chair, then the sofa"))
+        assert client.wait_for(lambda: said('"target": "1/2 chair"'), 20.0, every=feed), _status(client)
+        node.nav.reached = True                       # the stop rule fired at the chair
+        assert client.wait_for(lambda: said('"target_reached": "1/2 chair"'), 10.0, every=feed)
+        assert client.wait_for(lambda: said('"target": "2/2 sofa"'), 10.0, every=feed)
+        node.nav.reached = True                       # ... and at the sofa: the errand is done
+        assert client.wait_for(lambda: said('"target_reached": "2/2 sofa"'), 10.0, every=feed)
+        n = len(client.received["cerlp/status"])
+        client.wait_for(lambda: len(client.received["cerlp/status"]) > n + 5, 10.0, every=feed)
+        assert not said("target_reached", n)           # said once
+        # An instruction it does not understand is refused in the status; the task is kept.
+        client.pub("instruction", String(data="find the chair, not the sofa"))
+        assert client.wait_for(lambda: said("'not' is a negation", n), 10.0, every=feed)
+    finally:
+        client.executor.remove_node(node)
+        node.destroy_node()
+        client.close()

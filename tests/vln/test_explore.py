@@ -366,3 +366,29 @@ def test_route_goals_takes_a_wide_body_round_a_gap_it_cannot_pass():
     g2.logodds[:, g2.cell(np.array([2.5, 0.0]))[0]] = g2.cfg.l_max
     on.grid = g2
     assert on.route(robot, np.array([3.0, 0.0])) is None
+
+
+def test_an_errand_fills_the_later_targets_value_maps_on_the_way_and_keeps_them():
+    """"find a chair, then a sofa": a sofa seen while the chair is sought goes into the sofa's value
+    map (not the chair's); after the chair's stop the sofa is sought on the same map."""
+    hl = planner("explore")
+    targets = hl.set_instruction("find a chair, then a sofa")
+    assert [t.class_name for t in targets] == ["chair", "sofa"] and hl.target.class_name == "chair"
+    scan, pose = room_scan(), np.array([0.0, 0.0, 0.0])
+    hl.observe(scan, pose)
+    seg = {c.name: np.zeros((H, W), np.int32) for c in EMB.cameras}
+    seg["left"][:, :] = 2                                   # the sofa fills the left camera
+    rgb = {n: np.zeros((H, W, 3), np.uint8) for n in seg}
+    step = hl.step_views(rgb, pose, seg, scan)
+    assert step.command.rule != "side"                      # the chair is sought: a sofa is no sighting
+    left = hl.memory.grid.cell([-0.5, 1.5])
+    chair_map, sofa_map = hl.memory.value_maps
+    assert chair_map.value[left[1], left[0]] == 0.0 and sofa_map.value[left[1], left[0]] > 0.99
+    assert hl.seen_ahead[1] > hl.cfg.rules.s_turn and hl.seen_ahead[0] == 0.0
+    grid = hl.memory.grid
+    assert hl.next_target().class_name == "sofa"
+    assert hl.memory.grid is grid and hl.memory.values is sofa_map    # the map and what it learned are kept
+    assert hl.stop_rule.count == 0
+    assert hl.next_target() is None and hl.target is None
+    hl.set_instruction("find a sofa")                       # a new instruction starts afresh
+    assert hl.memory.grid is None and hl.leg == 0

@@ -11,6 +11,7 @@ from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.errors import CerlpError
 from cerlp_vln.vln.config import load_vln_config
 from cerlp_vln.vln.high_level import HighLevelPlanner
+from cerlp_vln.vln.instruction import Target
 
 W, H = 320, 240   # flea3_75deg
 
@@ -58,6 +59,8 @@ def test_episode_turn_approach_stop(planner):
 
 
 def test_oracle_refuses_free_text(planner):
-    planner.set_instruction("find a unicorn")
+    # The oracle knows only classes: free text is refused with the instruction, before any decision.
+    with pytest.raises(CerlpError, match="'unicorn' is not a known class"):
+        planner.set_instruction("find a unicorn")
     with pytest.raises(CerlpError, match="known target class"):
-        planner.step(np.zeros((H, W, 3), np.uint8), np.zeros(3), frame(None, 0))
+        planner.scorer.score(np.zeros((H, W, 3), np.uint8), Target("unicorn", None), frame(None, 0))
