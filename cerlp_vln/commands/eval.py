@@ -86,6 +86,10 @@ def _register_vln(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--scene-kind", default="room", choices=["room", "apartment"],
                    help="the kind of every episode's scene: one room, or an apartment of 2-4 rooms joined by "
                         "doorways (default: %(default)s)")
+    v.add_argument("--targets", type=integer(minimum=1, maximum=6), default=1, metavar="N",
+                   help="targets per episode, in order: the episode's class, then N - 1 other classes its scene "
+                        "holds (seeded by the scene), as one instruction ('find a chair, then a sofa'); reach = "
+                        "every target reached, SPL over the whole errand (default: %(default)s)")
     v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
     v.add_argument("--pedestrians", type=people_count, default=0, metavar="N",
                    help="N people per episode stepping into the robot's way: crossing in front, walking towards it, "
@@ -315,7 +319,7 @@ def _vln(args: argparse.Namespace) -> int:
                              max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
                              pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
                              log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args),
-                             planner_overrides=tuple(args.planner_set))
+                             planner_overrides=tuple(args.planner_set), targets=args.targets)
     backend = _backend(args)
     with _held(rows_path):
         try:
@@ -327,8 +331,9 @@ def _vln(args: argparse.Namespace) -> int:
 
         vln_cfg = load_vln_config(args.vln_config, [f"policy={args.policy}"] if args.policy else [])
         what = (f"{args.episodes} {args.scene_kind}s x {len(robots)} robots, seed {args.seed}, planner {args.planner}, "
+                + (f"{args.targets} targets each, " if args.targets > 1 else "") +
                 f"{describe_vln_config(args.vln_config, vln_cfg)}"
-                + f", depth {args.depth}, safety {args.safety}")
+                f", depth {args.depth}, safety {args.safety}")
         return _vln_results(args, ev, rows, what, t0, backend)
 
 

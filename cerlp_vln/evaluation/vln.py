@@ -1,7 +1,10 @@
 """Goal-reach evaluation of the VLN application over seeded scenes (``cerlp-vln eval vln``).
 
 Episode k of a run with seed S: scene seed S + k (of the run's scene kind: room or apartment),
-target class TARGETS[k % 6], instruction "find a <target>", one episode per robot. Rows are appended to a JSONL file as they finish
+target class TARGETS[k % 6], instruction "find a <target>", one episode per robot. With
+``targets`` N > 1 the instruction is an errand: that class, then N - 1 other classes the scene
+holds (drawn in an order seeded by the scene), "find a chair, then a sofa"; the episode is
+reached when every target is, and its SPL is over the shortest path through them in order. Rows are appended to a JSONL file as they finish
 (a crash or Ctrl-C keeps what was done); the summary is written atomically at the end.
 """
 
@@ -41,10 +44,33 @@ class EpisodeSpec:
     pedestrians: int = 0             # EpisodeConfig.pedestrians: people stepping into the robot's way
     pedestrian_behaviour: str = "yielding"   # EpisodeConfig.pedestrian_behaviour
     planner_overrides: tuple[str, ...] = ()   # --planner-set KEY=VALUE (e.g. weights=runs/x/policy.pt)
+    targets: int = 1                 # classes per episode, in order (an errand): ``target`` first
 
     @property
     def instruction(self) -> str:
         return f"find a {self.target}"
+
+
+def errand_classes(room, first: str, n: int, room_seed: int) -> tuple[str, ...]:
+    """``first``, then up to n - 1 other target classes the scene holds, in an order seeded by the
+    scene (fewer where it holds fewer)."""
+    held = [t for t in TARGETS if t != first and t in set(room.world.labels)]
+    rng = np.random.default_rng([room_seed, 33])
+    return (first, *(held[i] for i in rng.permutation(len(held))[: n - 1]))
+
+
+def errand_instruction(classes: tuple[str, ...]) -> str:
+    return "find a " + ", then a ".join(classes)
+
+
+def _errand(spec: EpisodeSpec, scene, body_width_m: float) -> tuple[tuple[str, ...], str]:
+    """The episode's target classes and its instruction (one target: the spec's own)."""
+    if spec.targets == 1:
+        return (spec.target,), spec.instruction
+    from cerlp_vln.sim.scenes import generate
+
+    classes = errand_classes(generate(scene, spec.target, body_width_m), spec.target, spec.targets, spec.room_seed)
+    return classes, errand_instruction(classes)
 
 
 def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[EpisodeSpec]:
@@ -96,21 +122,40 @@ def episode_specs(episodes: int, seed: int, robots: list[str], **kw) -> list[Epi
         raise InputError(f"--scene-kind {kw['scene_kind']!r}: not one of {', '.join(SCENE_KINDS)}")
     policy = kw.get("policy")
     load_vln_config(kw.get("vln_config", "default"), [f"policy={policy}"] if policy else [])
+    n = kw.get("targets", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= len(TARGETS):
+        raise InputError(f"--targets {n!r}: must be an integer within 1-{len(TARGETS)}")
     return [EpisodeSpec(r, seed + k, TARGETS[k % len(TARGETS)], **kw) for r in robots for k in range(episodes)]
 
 
 def shortest_to_target(room, target: str, width_m: float, reach_m: float) -> float:
     """Shortest collision-free path from the scene's start to within ``reach_m`` of a target object
     (through doorways in an apartment: the walls are obstacles, the openings free space)."""
-    from cerlp_vln.sim.shortest_path import clearance_m, shortest_path_m
+    from cerlp_vln.sim.shortest_path import shortest_path_m
+
+    return shortest_path_m(room.world, np.asarray(room.start_pose[:2]), _within(room, target, reach_m),
+                           radius_m=width_m / 2.0)
+
+
+def shortest_errand(room, targets: tuple[str, ...], width_m: float, reach_m: float) -> float:
+    """Shortest collision-free path from the scene's start to within ``reach_m`` of an object of
+    each target class in turn (``sim.shortest_path.errand_shortest_m``)."""
+    from cerlp_vln.sim.shortest_path import errand_shortest_m
+
+    return errand_shortest_m(room.world, np.asarray(room.start_pose[:2]), [_within(room, t, reach_m) for t in targets],
+                             radius_m=width_m / 2.0)
+
+
+def _within(room, target: str, reach_m: float):
+    """points (n, 2) -> (n,) bool: within ``reach_m`` of an object of class ``target``."""
+    from cerlp_vln.sim.shortest_path import clearance_m
     from cerlp_vln.sim.world_spec import WorldSpec
 
     w = room.world
     labels = np.asarray(w.labels)
     nc = len(w.circles)
     tgt = WorldSpec(circles=w.circles[labels[:nc] == target], boxes=w.boxes[labels[nc:] == target])
-    return shortest_path_m(w, np.asarray(room.start_pose[:2]), lambda p: clearance_m(tgt, p) <= reach_m,
-                           radius_m=width_m / 2.0)
+    return lambda p: clearance_m(tgt, p) <= reach_m
 
 
 _NAV_CACHE: dict = {}
@@ -138,6 +183,8 @@ def run_one(spec: EpisodeSpec) -> dict:
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label, vln_cfg)
     emb, nav, scorer_label, depth_label, vln_cfg = _NAV_CACHE[key]
     nav.reset()
+    scene = SceneConfig(kind=spec.scene_kind, seed=spec.room_seed)
+    classes, instruction = _errand(spec, scene, emb.body.width)
     recorder = None
     if spec.log_dir:
         from cerlp_vln.app.recorder import EpisodeRecorder, log_path
@@ -145,14 +192,22 @@ def run_one(spec: EpisodeSpec) -> dict:
         name = spec.room_seed if spec.scene_kind == "room" else f"{spec.scene_kind}-{spec.room_seed}"
         recorder = EpisodeRecorder(log_path(spec.log_dir, "eval", emb.name, name), emb,
                                    {**asdict(spec), "scorer": scorer_label, "depth": depth_label,
-                                    "episode": cfg, "vln": vln_cfg}, spec.instruction)
-    res = run_vln_episode(spec.instruction, SceneConfig(kind=spec.scene_kind, seed=spec.room_seed), emb, nav, cfg,
-                          recorder, scorer_label)
+                                    "episode": cfg, "vln": vln_cfg}, instruction)
+    res = run_vln_episode(instruction, scene, emb, nav, cfg, recorder, scorer_label)
     room = res.room
-    shortest = shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m)
+    shortest = (shortest_to_target(room, spec.target, emb.body.width, cfg.reach_m) if spec.targets == 1 else
+                shortest_errand(room, classes, emb.body.width, cfg.reach_m))
     row = row_of(asdict(spec), res.summary.to_dict(), shortest, res.wall_time_s, scorer_label, depth_label, room)
-    features = episode_features(res.decisions[:, 0], res.decisions[:, 1], res.poses, room.world, spec.target,
+    # The cause is read from the leg that failed (an errand's decisions then scored its target).
+    leg = next((k for k, t in enumerate(res.summary.targets) if t["outcome"] != "reached"), 0)
+    t0 = sum(t["time_s"] for t in res.summary.targets[:leg])
+    since = res.decisions[:, 0] >= t0 - 1e-9
+    features = episode_features(res.decisions[since, 0], res.decisions[since, 1], res.poses, room.world, classes[leg],
                                 nav.high_level.cfg.rules.s_turn, cfg)
+    if spec.targets > 1:
+        row.update(instruction=instruction, targets=[dict(t) for t in res.summary.targets],
+                   failed_target=None if res.summary.outcome == "reached" else leg + 1,
+                   seen_before=[bool(v > nav.high_level.cfg.rules.s_turn) for v in nav.high_level.seen_ahead])
     row = {**row, "safety": spec.safety, "recoveries": res.extra.get("recoveries", 0),
            "cause": failure_cause(res.summary.outcome, features), **features}
     if spec.scan_width is not None:
@@ -210,9 +265,50 @@ def summarize(rows: list[dict]) -> dict:
         from cerlp_vln.evaluation.failures import cause_table
 
         s["causes"] = cause_table(rows)
+    errands = [x for x in rows if len(x.get("targets") or ()) > 1]
+    if errands:
+        s["errand"] = errand_summary(errands)
     s["scorer"] = sorted({x["scorer"] for x in rows})
     s["safety"] = sorted({str(x.get("safety")) for x in rows})
     return s
+
+
+def errand_summary(rows: list[dict]) -> dict:
+    """What the errands' rows say per target: per position k in the instruction, how often target
+    k was reached and how the rest ended; per class, how often it was reached where it was sought;
+    and the second target's leg split by whether it was seen on the way to the first (its best
+    score then above ``s_turn``)."""
+    from cerlp_vln.app.records import summary_targets
+
+    legs = [summary_targets(r["targets"], f"row of room {r.get('room_seed')}") for r in rows]
+    seen = [list(r.get("seen_before") or []) for r in rows]
+    n = len(rows)
+    per_leg = []
+    for k in range(max(len(t) for t in legs)):
+        ends = [t[k]["outcome"] for t in legs if len(t) > k]
+        per_leg.append({"reached": ends.count("reached") / n,
+                        "outcomes": {o: ends.count(o) for o in (*OUTCOMES, "skipped") if ends.count(o)}})
+    per_class: dict[str, list[bool]] = {}
+    for t in legs:
+        for row in t:
+            if row["outcome"] != "skipped":
+                per_class.setdefault(str(row["class"]), []).append(row["outcome"] == "reached")
+    split = {}
+    for name, flag in (("seen on the way", True), ("not seen", False)):
+        second = [t[1] for t, v in zip(legs, seen) if len(t) > 1 and t[0]["outcome"] == "reached"
+                  and len(v) > 1 and v[1] is flag]
+        done = [row for row in second if row["outcome"] == "reached"]
+        split[name] = {"episodes": len(second), "reached": len(done) / len(second) if second else None,
+                       "time_s": float(np.mean([r["time_s"] for r in done])) if done else None,
+                       "path_m": float(np.mean([r["path_m"] for r in done])) if done else None}
+    causes: dict[str, dict[str, int]] = {}   # target k (1-based) that failed -> its cause -> episodes
+    for r in rows:
+        if r.get("failed_target") and r.get("cause"):
+            by = causes.setdefault(str(r["failed_target"]), {})
+            by[r["cause"]] = by.get(r["cause"], 0) + 1
+    return {"episodes": n, "every_target": sum(all(r["outcome"] == "reached" for r in t) for t in legs) / n,
+            "per_leg": per_leg, "per_class": {c: sum(v) / len(v) for c, v in per_class.items()},
+            "second_target": split, "causes_by_target": causes}
 
 
 def format_table(summary: dict, title: str) -> str:
@@ -235,6 +331,18 @@ def format_table(summary: dict, title: str) -> str:
         lines.append(f"  collisions: {summary['cr_person']:.1%} with people, {summary['cr_scene']:.1%} with the scene")
     if "causes" in summary:
         lines.append("  causes: " + ", ".join(f"{k} {v}" for k, v in summary["causes"].items() if v))
+    if "errand" in summary:
+        e = summary["errand"]
+        lines.append(f"  every target reached: {e['every_target']:.1%} of {e['episodes']} errands")
+        for k, leg in enumerate(e["per_leg"], start=1):
+            why = e["causes_by_target"].get(str(k), {})
+            lines.append(f"  target {k}: reached {leg['reached']:.1%} ("
+                         + ", ".join(f"{o} {c}" for o, c in leg["outcomes"].items()) + ")"
+                         + ("; failed: " + ", ".join(f"{c} {v}" for c, v in why.items()) if why else ""))
+        for name, v in e["second_target"].items():
+            if v["episodes"]:
+                lines.append(f"  target 2, {name}: {v['episodes']} episodes, reached {v['reached']:.1%}"
+                             + (f", {v['time_s']:.1f} s, {v['path_m']:.2f} m" if v["time_s"] is not None else ""))
     lines.append("  scorer: " + "; ".join(summary["scorer"]))
     return "\n".join(lines)
 
@@ -271,6 +379,8 @@ def config_of(specs: list[EpisodeSpec]) -> dict:
     d = asdict(specs[0])
     for k in ("robot", "room_seed", "target", "log_dir"):
         d.pop(k)
+    if d["targets"] == 1:    # the header of a one-target run is as it was before errands
+        d.pop("targets")
     return d
 
 
