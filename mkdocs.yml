@@ -28,6 +28,7 @@ nav:
       - Local planners: planners.md
       - Safety layer: safety.md
       - High level and exploration: high-level.md
+      - Instructions and errands: instructions.md
   - Training the planner: training.md
   - Robots and cameras: robots.md
   - Worlds:

@@ -46,7 +46,8 @@ def summarize(result: dict, name: str, command: str, labels: dict[str, str], com
     if "episodes" in result and "summary" in result and "goal_reach" in result["summary"]:   # eval vln
         seeds = sorted({e["room_seed"] for e in result["episodes"]})
         kinds = {e.get("scene_kind", "room") for e in result["episodes"]}
-        keep = ("episodes", "goal_reach", "spl", "cr", "to", "wrong_object", "per_robot", "causes", "scorer", "safety")
+        keep = ("episodes", "goal_reach", "spl", "cr", "to", "wrong_object", "per_robot", "causes", "scorer", "safety",
+                "errand")
         out.update(section="vln", scenes=f"{'apartments' if kinds == {'apartment'} else 'rooms'} {seeds[0]}-{seeds[-1]}",
                    planners=sorted({e["planner"] for e in result["episodes"]}),
                    summary={k: result["summary"][k] for k in keep if k in result["summary"]})
@@ -73,6 +74,23 @@ def _vln_table(rows: list[dict]) -> list[str]:
             lines.append(f"| {s['scenes']} | {robot.upper()} | {lab.get('planner', '')} | {lab.get('high_level', 'default')} "
                          f"| {r['episodes']} | {_pct(r['goal_reach'])} | {r['spl']:.3f} | {_pct(r['cr'])} | {_pct(r['to'])} "
                          f"| {_pct(r['wrong_object'])} | {command} |")
+    return lines
+
+
+def _errand_table(rows: list[dict]) -> list[str]:
+    lines = ["| scenes | robot | targets | episodes | every target | target 1 | target 2 | SPL | collision "
+             "| 2nd seen on the way: reached, time | 2nd not seen: reached, time | command |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in rows:
+        m, e = s["summary"], s["summary"]["errand"]
+        seen, unseen = e["second_target"]["seen on the way"], e["second_target"]["not seen"]
+
+        def split(v: dict) -> str:
+            return f"{v['episodes']}: {_pct(v['reached'])}, {v['time_s']:.1f} s" if v["episodes"] else "-"
+        robot = ", ".join(r.upper() for r in m["per_robot"])
+        lines.append(f"| {s['scenes']} | {robot} | {len(e['per_leg'])} | {e['episodes']} | {_pct(e['every_target'])} "
+                     f"| {_pct(e['per_leg'][0]['reached'])} | {_pct(e['per_leg'][1]['reached'])} | {m['spl']:.3f} "
+                     f"| {_pct(m['cr'])} | {split(seen)} | {split(unseen)} | `{s['command']}` |")
     return lines
 
 
@@ -103,13 +121,21 @@ def _bodies_table(s: dict) -> list[str]:
 
 def render(summaries: list[dict]) -> str:
     intro = (REPO / "benchmarks" / "results_intro.md").read_text().rstrip()
-    sections = {"vln": [], "barn": [], "bodies": [], "measured": []}
+    sections = {"vln": [], "errand": [], "barn": [], "bodies": [], "measured": []}
     for s in sorted(summaries, key=lambda s: s.get("order", 0)):
-        sections[s["section"]].append(s)
+        sections["errand" if "errand" in s.get("summary", {}) else s["section"]].append(s)
     out = [intro, "", "## Vision-language navigation", "",
            "Oracle scorer (PRIVILEGED: the renderer's segmentation), simulated depth (ground truth through a hidden "
            "affine map and noise, not a depth model), safety layer on, 90 s per episode.", ""]
     out += _vln_table(sections["vln"])
+    if sections["errand"]:
+        out += ["", "### Errands: several targets in order (`eval vln --targets N`)", "",
+                "One instruction per episode, \"find a chair, then a sofa\": the episode's class, then other classes "
+                "its scene holds (seeded); every target reached counts as reached, SPL is over the shortest path "
+                "through the targets in order, 90 s for the whole errand. The second target's leg (in the episodes "
+                "whose first target was reached: how many, how often reached, its mean time) is split by whether "
+                "it was seen (best score over s_turn) on the way to the first.", ""]
+        out += _errand_table(sections["errand"])
     out += ["", "## BARN", "",
             "Jackal in this project's 2D simulator (perfect odometry, exact collision at 10 Hz, 360-beam lidar: easier "
             "than the paper's Gazebo, so compare rows here with each other, not with the paper's Table II). "
