@@ -116,15 +116,19 @@ class Navigator:
         self._hold = False      # the last decision said stand still (stop.hold_m)
         self._seen_from: np.ndarray | None = None    # per scan bin, for the planner's map (seen_from_m)
 
-    def reset(self) -> None:
-        self.planner.reset()
-        self.goal_world = None
+    def _new_task(self, goal_world: np.ndarray | None, vln: bool) -> None:
+        """Forget the last goal, stop and decision: a new goal, instruction or errand target follows."""
+        self.goal_world = goal_world
         self.path_world = None
         self.reached = False
+        self._vln = vln
+        self._next_decision_s = -math.inf
         self._approach_until_s = None
         self._hold = False
-        self._vln = False
-        self._next_decision_s = -math.inf
+
+    def reset(self) -> None:
+        self.planner.reset()
+        self._new_task(None, False)
         if self.high_level is not None:
             self.high_level.reset()
         if self.safety is not None:
@@ -132,25 +136,16 @@ class Navigator:
 
     def set_goal_world(self, goal_xy: np.ndarray) -> None:
         """Point-to-point mode: drive to this world-frame goal (ends VLN mode: the high level stops deciding)."""
-        self.goal_world = np.asarray(goal_xy, dtype=float).reshape(2)
-        self.path_world = None
-        self.reached = False
-        self._vln = False
-        self._approach_until_s = None
-        self._hold = False
+        self._new_task(np.asarray(goal_xy, dtype=float).reshape(2), False)
 
     def set_instruction(self, instruction: str):
-        """VLN mode: a new instruction (needs a high-level planner); returns its targets, in order."""
+        """VLN mode: a new instruction (needs a high-level planner); returns its targets, in order.
+        One that is not understood raises before anything changes: the robot keeps its task."""
         if self.high_level is None:
             raise ValueError("this navigator has no high-level planner (VLN mode)")
-        self.reached = False
-        self.goal_world = None
-        self.path_world = None
-        self._vln = True
-        self._next_decision_s = -math.inf
-        self._approach_until_s = None
-        self._hold = False
-        return self.high_level.set_instruction(instruction)
+        targets = self.high_level.set_instruction(instruction)
+        self._new_task(None, True)
+        return targets
 
     def next_target(self):
         """After the stop of a target (``reached``): on to the instruction's next one, keeping the
@@ -159,12 +154,7 @@ class Navigator:
             return None
         target = self.high_level.next_target()
         if target is not None:
-            self.reached = False
-            self.goal_world = None
-            self.path_world = None
-            self._next_decision_s = -math.inf
-            self._approach_until_s = None
-            self._hold = False
+            self._new_task(None, True)
         return target
 
     @property

@@ -106,6 +106,6 @@ def rescore(log: EpisodeLog, high_level, camera: str, scan_grid: ScanGrid | None
         new = _describe(REGIONS.index(step.command.best_region), step.command.d_cmd_m, step.reached)
         out.append(DecisionDiff(int(tick), tuple(float(v) for v in log.region_scores[i]),
                                 tuple(float(v) for v in step.scores.scores), old, new, old != new, target.text))
-        if bool(dv[3]) and high_level.leg + 1 < len(high_level.targets):
+        if bool(dv[3]):
             high_level.next_target()    # the episode went on to the next target after this stop
     return out

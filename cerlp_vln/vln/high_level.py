@@ -87,13 +87,13 @@ class HighLevelPlanner:
 
     @property
     def target(self) -> Target | None:
-        """The target sought now (None before an instruction, or after the last one's stop)."""
+        """The target sought now (None before an instruction)."""
         return self.targets[self.leg] if self.leg < len(self.targets) else None
 
     def set_instruction(self, instruction: str) -> tuple[Target, ...]:
         """Parse a new instruction into its targets, in order (``parse_targets``: free text only for
         a scorer that reads images); the policy, the stop rule and the map start afresh."""
-        self.targets = parse_targets(instruction, self.prompts, free_text=self.scorer.reads_rgb)
+        self.targets = parse_targets(instruction, self.prompts, free_text=self.scorer.reads_rgb)  # raises first
         self.reset()
         return self.targets
 
@@ -106,9 +106,11 @@ class HighLevelPlanner:
             self.memory.reset(max(1, len(self.targets)))
 
     def next_target(self) -> Target | None:
-        """After a target's stop: the next one (None when that was the last). The episode map and
-        every target's value map are kept (what was seen on the way counts); the policy and the
-        stop rule start afresh."""
+        """After a target's stop: the next one (None, and nothing changes, when that was the last).
+        The episode map and every target's value map are kept (what was seen on the way counts);
+        the policy and the stop rule start afresh."""
+        if self.leg + 1 >= len(self.targets):
+            return None
         self.leg += 1
         self.policy.reset()
         self.stop_rule.reset()

@@ -94,25 +94,20 @@ def parse_targets(instruction: str, prompts: PromptSet, free_text: bool = True) 
     steps = [part for part in steps if part]
     if not steps:
         raise InputError(f"instruction {instruction!r} names no target (e.g. 'find a chair')")
-    try:
-        targets = tuple(parse_instruction(part, prompts) for part in steps)
-    except InputError:
-        bad = next(part for part in steps if not _names_something(part, prompts))
-        raise InputError(f"instruction {instruction!r}: {bad!r} names no target (e.g. 'find a chair, then a sofa')") from None
+    targets = []
+    for part in steps:
+        try:
+            targets.append(parse_instruction(part, prompts))
+        except InputError:
+            raise InputError(f"instruction {instruction!r}: {part!r} names no target "
+                             "(e.g. 'find a chair, then a sofa')") from None
     unknown = [t.text for t in targets if not t.known]
     if unknown and not free_text:
         words = ", ".join(repr(u) for u in unknown)
-        raise InputError(f"instruction {instruction!r}: {words} {'is not a known class' if len(unknown) == 1 else 'are not known classes'} "
-                         f"(known: {', '.join(prompts.class_names)}; add a class or a synonym to the prompt file)")
-    return targets
-
-
-def _names_something(step: str, prompts: PromptSet) -> bool:
-    try:
-        parse_instruction(step, prompts)
-    except InputError:
-        return False
-    return True
+        what = "is not a known class" if len(unknown) == 1 else "are not known classes"
+        raise InputError(f"instruction {instruction!r}: {words} {what} (known: {', '.join(prompts.class_names)}; "
+                         "add a class or a synonym to the prompt file)")
+    return tuple(targets)
 
 
 def _strip_fillers(part: str) -> str:

@@ -4,7 +4,6 @@ and its JSON, its log, its picture, replay and replay --rescore all say so, targ
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 

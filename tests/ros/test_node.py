@@ -75,6 +75,23 @@ def _publish_inputs(client, rgb=None, depth=None, image_msg=None):
     client.pub("odom", convert.fill_odometry(Odometry(), POSE, VEL))
 
 
+def feeder(node):
+    """Fresh inputs put straight into an in-process node (no transport to wait for)."""
+    from nav_msgs.msg import Odometry
+
+    from cerlp_vln.ros import convert
+
+    rgb, depth = frames()
+    odom = convert.fill_odometry(Odometry(), POSE, VEL)
+
+    def feed():
+        now = node._now_s()
+        node.inputs.put("odom", convert.odometry_to_state, odom, now)
+        node.inputs.put("image/front", lambda _: rgb, None, now)
+        node.inputs.put("depth/front", lambda _: depth, None, now)
+    return feed
+
+
 def _status(client) -> str:
     s = client.received["cerlp/status"]
     return s[-1].data if s else ""
@@ -267,11 +284,9 @@ def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
     """In this process (no transport to wait for): the planner answers NaN, then far over the
     limits, then the pipeline raises. cmd_vel must be zero, clipped, zero; the status says which."""
     from geometry_msgs.msg import Twist
-    from nav_msgs.msg import Odometry
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
-    from cerlp_vln.ros import convert
     from cerlp_vln.ros.node import NavigatorNode
 
     client = GraphClient({"cmd_vel": Twist, "cerlp/status": String}, {})
@@ -280,14 +295,7 @@ def test_raising_pipeline_nan_and_over_limit_commands_are_made_safe(ros_env):
         Parameter("scorer", value="none"), Parameter("use_lidar", value=False),
         Parameter("safety", value="off")])   # the node's own last clip, without the smoother's ramp
     client.executor.add_node(node)
-    rgb, depth = frames()
-    odom = convert.fill_odometry(Odometry(), POSE, VEL)
-
-    def feed():
-        now = node._now_s()
-        node.inputs.put("odom", convert.odometry_to_state, odom, now)
-        node.inputs.put("image/front", lambda _: rgb, None, now)
-        node.inputs.put("depth/front", lambda _: depth, None, now)
+    feed = feeder(node)
 
     def last_cmd():
         m = client.received["cmd_vel"][-1]
@@ -352,12 +360,10 @@ def test_an_errand_on_the_instruction_topic_reports_each_target_reached(ros_env)
     """The instruction topic takes an errand; the status names the target sought (k/n) and says
     once when each is reached, then the node goes on to the next. No CLIP weights here: the node
     gets the oracle high level (which scores no image, so its stops are set by hand)."""
-    from nav_msgs.msg import Odometry
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
     from cerlp_vln.app.assembly import build_high_level
-    from cerlp_vln.ros import convert
     from cerlp_vln.ros.node import NavigatorNode
     from cerlp_vln.vln.config import load_vln_config
     from cerlp_vln.vln.oracle import OracleScorer
@@ -369,14 +375,7 @@ def test_an_errand_on_the_instruction_topic_reports_each_target_reached(ros_env)
     node.nav.high_level = build_high_level(node.nav.embodiment, load_vln_config("default", ["scorer=oracle"]),
                                            OracleScorer({1: "chair", 2: "sofa"}))
     client.executor.add_node(node)
-    rgb, depth = frames()
-    odom = convert.fill_odometry(Odometry(), POSE, VEL)
-
-    def feed():
-        now = node._now_s()
-        node.inputs.put("odom", convert.odometry_to_state, odom, now)
-        node.inputs.put("image/front", lambda _: rgb, None, now)
-        node.inputs.put("depth/front", lambda _: depth, None, now)
+    feed = feeder(node)
 
     def said(text: str, start: int = 0) -> bool:
         return any(text in s for s in _fresh_status(client, start))
