@@ -6,8 +6,8 @@ at, one file per headline row:
 
     python benchmarks/results_page.py add OUT.json --name barn_dwa_v0.5 --command "cerlp-vln eval barn ..." \\
         --label planner=DWA [--label weights=v2 ...]
-    python benchmarks/results_page.py render            # rewrites docs/results.md
-    python benchmarks/results_page.py render --check    # exit 1 if docs/results.md is not what render writes
+    python benchmarks/results_page.py render            # rewrites docs/results.md and the README's table
+    python benchmarks/results_page.py render --check    # exit 1 if either is not what render writes
 
 ``tests/test_results_page.py`` runs the check, so a summary added without re-rendering fails CI.
 """
@@ -23,6 +23,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 SUMMARIES = REPO / "benchmarks" / "summaries"
 PAGE = REPO / "docs" / "results.md"
+README = REPO / "README.md"
+# The README's headline table lies between these two lines, written by ``render`` (never by hand).
+README_BEGIN, README_END = "<!-- headline table: benchmarks/results_page.py render -->", "<!-- end of headline table -->"
 
 _BARN_CONFIG = ("planner", "robot", "v_max", "seed", "sensor", "depth", "safety", "pedestrians",
                 "pedestrian_behaviour", "runs")
@@ -155,6 +158,53 @@ def render(summaries: list[dict]) -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
+def headline(summaries: list[dict]) -> list[str]:
+    """The README's table: VLN reach, BARN and bodies, DCLP (shipped) beside DWA, each row's command."""
+    by = {s["name"]: s for s in summaries}
+
+    def vln(name: str) -> str:
+        r = by[name]["summary"]
+        return f"{_pct(r['goal_reach'])} / {r['spl']:.3f}"
+
+    def barn(name: str) -> str:
+        m = by[name]["summary"]
+        return f"{_pct(m['sr'])} / {_pct(m['cr'])}"
+
+    def commands(dclp: str, dwa: str) -> str:
+        a, b = by[dclp]["command"], by[dwa]["command"]
+        return f"`{a} [--planner dwa]`" if b == f"{a} --planner dwa" else f"`{a}`; DWA: `{b}`"
+
+    def span(values) -> str:
+        lo, hi = min(values), max(values)
+        return _pct(lo) if lo == hi else f"{100 * lo:.1f}-{_pct(hi)}"
+
+    bodies = by["bodies_procedural"]
+    success = {p: [r["success"] for r in bodies["results"] if r["planner"] == p] for p in ("dclp", "dwa")}
+    others = by["vln_rooms_dmr2-7_dclp"]["summary"]["per_robot"]
+    dwa_barn = by["barn_dwa_v0.5"]
+    return ["| what | DCLP (shipped) | DWA | command |", "|---|---|---|---|",
+            f"| VLN, DMR1, rooms 0-99: reach / SPL | {vln('vln_rooms_dmr1_dclp')} | {vln('vln_rooms_dmr1_dwa')} "
+            f"| {commands('vln_rooms_dmr1_dclp', 'vln_rooms_dmr1_dwa')} |",
+            f"| VLN, DMR1, apartments 0-49: reach / SPL | {vln('vln_apartments_dmr1_dclp')} "
+            f"| {vln('vln_apartments_dmr1_dwa')} | {commands('vln_apartments_dmr1_dclp', 'vln_apartments_dmr1_dwa')} |",
+            f"| VLN, DMR1, rooms 0-99, two targets in order: every target | "
+            f"{_pct(by['vln_errands_rooms_dmr1_dclp']['summary']['errand']['every_target'])} | "
+            f"| `{by['vln_errands_rooms_dmr1_dclp']['command']}` |",
+            f"| VLN, DMR2-DMR7, rooms 0-29: reach | {span([r['goal_reach'] for r in others.values()])} | "
+            f"| `{by['vln_rooms_dmr2-7_dclp']['command']}` |",
+            f"| BARN, Jackal, 250 worlds, v_max 0.5, raw: SR / CR | {barn('barn_dclp_v1_v0.5')} "
+            f"| {barn('barn_dwa_v0.5')} (`--runs {dwa_barn['config']['runs']}`) "
+            f"| {commands('barn_dclp_v1_v0.5', 'barn_dwa_v0.5')} |",
+            f"| {len(success['dclp'])} robots, procedural worlds, point to point: success | {span(success['dclp'])} "
+            f"(`weights={bodies['labels'].get('planner', 'v1')}`) | {span(success['dwa'])} | `{bodies['command']}` |"]
+
+
+def readme_with(summaries: list[dict], text: str) -> str:
+    """``text`` (the README) with its headline table rewritten from ``summaries``."""
+    begin, end = text.index(README_BEGIN), text.index(README_END)
+    return text[:begin] + README_BEGIN + "\n" + "\n".join(headline(summaries)) + "\n" + text[end:]
+
+
 def load_summaries(folder: Path = SUMMARIES) -> list[dict]:
     return [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
 
@@ -180,13 +230,15 @@ def main(argv: list[str] | None = None) -> int:
         SUMMARIES.mkdir(exist_ok=True)
         (SUMMARIES / f"{args.name}.json").write_text(json.dumps(summary, indent=1) + "\n")
         return 0
-    page = render(load_summaries())
+    summaries = load_summaries()
+    outputs = {PAGE: render(summaries), README: readme_with(summaries, README.read_text())}
     if args.check:
-        if PAGE.read_text() != page:
-            print(f"{PAGE}: stale; run python benchmarks/results_page.py render", file=sys.stderr)
-            return 1
-        return 0
-    PAGE.write_text(page)
+        stale = [path for path, text in outputs.items() if path.read_text() != text]
+        for path in stale:
+            print(f"{path}: stale; run python benchmarks/results_page.py render", file=sys.stderr)
+        return 1 if stale else 0
+    for path, text in outputs.items():
+        path.write_text(text)
     return 0
 
 

@@ -38,6 +38,9 @@ def test_the_results_page_is_what_its_summaries_render():
     assert summaries, "no summary files"
     assert (REPO / "docs" / "results.md").read_text() == page.render(summaries), \
         "docs/results.md is stale: python benchmarks/results_page.py render"
+    readme = (REPO / "README.md").read_text()
+    assert readme == page.readme_with(summaries, readme), \
+        "README.md's headline table is stale: python benchmarks/results_page.py render"
     for s in summaries:
         assert s["command"] and re.fullmatch(r"[0-9a-f]{7,40}", s["commit"]), s["name"]
         assert not {"trials", "episodes_rows"} & set(s) and "trials" not in s.get("summary", {}), s["name"]
