@@ -40,6 +40,11 @@ CASES = [
     (["run", "find a chair", "--robot", "some/dir/jackal.yaml", "--out", "{out}"], ["some/dir/jackal.yaml"]),
     (["run", "find a chair", "--set", "stop.k=abc", "--out", "{out}"], ["--set stop.k=abc"]),
     (["run", "find a chair", "--vln-config", "{d}/bad.yaml", "--out", "{out}"], ["bad.yaml:3"]),
+    (["run", "find a chair", "--decision-latency-s", "0.5", "--out", "{out}"], ["--decision-latency-s", "async"]),
+    (["run", "find a chair", "--decisions", "async", "--decision-latency-s", "5", "--out", "{out}"],
+     ["--decision-latency-s 5"]),
+    (["run", "find a chair, not the sofa", "--out", "{out}"], ["negation"]),
+    (["eval", "vln", "--targets", "7", "--json", "{out}/e.json"], ["--targets"]),
     # replay
     (["replay", "{d}/garbage.rrd"], ["garbage.rrd"]),
     (["replay", "{d}/text.rrd"], ["text.rrd", "RRF2"]),

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from cerlp_vln.app.navigator import Navigator
+from cerlp_vln.app.navigator import DecisionTiming, Navigator
 from cerlp_vln.embodiment import Camera, Embodiment
 from cerlp_vln.errors import CerlpError, InputError
 from cerlp_vln.perception.scale import ScaleCorrection
@@ -200,20 +200,22 @@ def build_safety(emb: Embodiment, safety: str | None):
 def build_navigator(emb: Embodiment, planner_name: str, depth: DepthSource, high_level=None,
                     decision_rate_hz: float = 1.0, control_period_s: float = 0.1,
                     goal_tolerance_m: float = 0.3, safety: str | None = None,
-                    planner_overrides: tuple[str, ...] = ()) -> Navigator:
+                    planner_overrides: tuple[str, ...] = (), decisions: DecisionTiming = DecisionTiming()) -> Navigator:
     """A Navigator for ``emb`` with the named local planner (``planner_overrides``: its KEY=VALUE
     overrides, e.g. ``weights=PATH``), the depth source, the high level (or None) and the safety
     layer of the safety config ``safety`` names (None: the planner's command as is)."""
     from cerlp_vln.planning import make_planner
 
     return Navigator(emb, make_planner(planner_name, planner_overrides), depth.model, depth.corrections, high_level,
-                     1.0 / decision_rate_hz, control_period_s, goal_tolerance_m, build_safety(emb, safety))
+                     1.0 / decision_rate_hz, control_period_s, goal_tolerance_m, build_safety(emb, safety), decisions)
 
 
 def sim_navigator(emb: Embodiment, planner_name: str, depth: str, scorer, vln_cfg, depth_noise: float = 0.01,
                   seed: int = 0, control_period_s: float = 0.1, safety: str | None = None,
-                  planner_overrides: tuple[str, ...] = ()) -> tuple[Navigator, str]:
+                  planner_overrides: tuple[str, ...] = (),
+                  decisions: DecisionTiming = DecisionTiming()) -> tuple[Navigator, str]:
     """The simulator's VLN navigator (``run``, ``eval vln``): returns it and the depth label."""
     src = build_depth(emb, depth, depth_noise, seed)
     return build_navigator(emb, planner_name, src, build_high_level(emb, vln_cfg, scorer), vln_cfg.decision_rate_hz,
-                           control_period_s, safety=safety, planner_overrides=planner_overrides), src.label
+                           control_period_s, safety=safety, planner_overrides=planner_overrides,
+                           decisions=decisions), src.label

@@ -58,6 +58,35 @@ class FrameNeeds:
     segmentation: bool = False
 
 
+@dataclass(frozen=True)
+class DecisionTiming:
+    """When a high-level decision takes effect (ours; the paper's loop waits for each one).
+
+    lockstep: the tick that asks for a decision waits for it and applies it at once (what every
+        evaluation did before; rows do not depend on the machine).
+    async: the tick asks and goes on with the goal it has; the decision is applied by the first
+        tick at or after ``latency_s`` (None: the decision's measured wall time) past the time of
+        the frames it was taken from, so a slow model's cost on the robot's behaviour can be
+        measured in simulation. One older than ``max_age_s`` by then is dropped (and said), and a
+        new one is asked for at once.
+    """
+
+    mode: str = field(default="lockstep", metadata={"choices": ("lockstep", "async")})
+    latency_s: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
+    max_age_s: float = field(default=2.0, metadata={"min": 0.0, "exclusive_min": True, "max": 600.0})
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A decision taken (async) and not yet applied: what it was taken from, and when it arrives."""
+
+    step: "HighLevelStep"
+    pose_world: np.ndarray
+    scan: Scan
+    taken_s: float
+    arrives_s: float
+
+
 @dataclass
 class TickOutput:
     cmd: tuple[float, float]
@@ -74,6 +103,9 @@ class TickOutput:
     # the navigator built. None: the same as ``scan``.
     sensor_scan: Scan | None = None
     target: str = ""    # the target sought, "chair" or for an errand "2/3 sofa" ("" outside VLN mode)
+    # async decisions: how old the decision applied on this tick was (s), or what became of it
+    decision_age_s: float | None = None
+    decision_note: str = ""
 
 
 class Navigator:
@@ -87,12 +119,13 @@ class Navigator:
         decision_period_s: time between high-level decisions.
         goal_tolerance_m: point-to-point goals count as reached within this distance.
         safety: the safety layer between the planner and the motors (None: the planner's command as is).
+        decisions: when a high-level decision takes effect (``DecisionTiming``: lockstep by default).
     """
 
     def __init__(self, embodiment: Embodiment, planner: LocalPlanner, depth_model: Any = None,
                  corrections: dict[str, ScaleCorrection] | None = None, high_level: "HighLevelPlanner | None" = None,
                  decision_period_s: float = 1.0, control_period_s: float = 0.1, goal_tolerance_m: float = 0.3,
-                 safety: "SafetyLayer | None" = None):
+                 safety: "SafetyLayer | None" = None, decisions: DecisionTiming = DecisionTiming()):
         self.embodiment = embodiment
         self.planner = planner
         self.depth_model = depth_model
@@ -106,6 +139,8 @@ class Navigator:
         self.control_period_s = control_period_s
         self.goal_tolerance_m = goal_tolerance_m
         self.safety = safety
+        self.decisions = decisions
+        self._pending: _Pending | None = None       # an async decision on its way
         self.v2s = VisualToScan(embodiment)
         self.goal_world: np.ndarray | None = None
         self.reached = False
@@ -125,6 +160,7 @@ class Navigator:
         self._next_decision_s = -math.inf
         self._approach_until_s = None
         self._hold = False
+        self._pending = None
 
     def reset(self) -> None:
         self.planner.reset()
@@ -190,7 +226,7 @@ class Navigator:
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
         return (self.high_level is not None and self._vln and not self.reached and self._approach_until_s is None
-                and time_s >= self._next_decision_s)
+                and self._pending is None and time_s >= self._next_decision_s)
 
     def _start_approach(self, inp: "TickInput", scan: Scan) -> bool:
         """After the stop rule fired: a goal straight ahead, up to ``stop.approach_m``, held back
@@ -265,20 +301,12 @@ class Navigator:
         sensor_scan = scan
         if self.high_level is not None and self._vln and not self.reached:
             scan = self.high_level.observe(scan, inp.pose_world)   # the episode map (explore), every tick
+        age, note = None, ""
         if self.decision_due(inp.time_s):
-            cam = self.high_level.camera.name
-            # The views to score: the images, or for a scorer that reads none (the oracle) the segmentations.
-            views = inp.rgb if self.high_level.scorer.reads_rgb else {n: inp.rgb.get(n) for n in inp.segmentation}
-            if cam in views:
-                hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan, depths)
-                self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
-                self.path_world = hl_step.path_world
-                self._hold = hl_step.hold
-                if self.path_world is None:
-                    self.goal_world = self._clear_goal(hl_step.goal_world, inp.pose_world, scan)
-                    self.path_world = self.high_level.route(inp.pose_world, self.goal_world)
-                self.reached = hl_step.reached and not self._start_approach(inp, scan)
+            hl_step = self._decide(inp, scan, depths)
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
+        elif self._pending is not None and inp.time_s >= self._pending.arrives_s - 1e-9:
+            age, note = self._arrive(inp, scan)
         if self._approach_until_s is not None and not self.reached and self._approach_done(inp, scan):
             self.reached = True           # the approach after the stop is over: now it counts
         if self.path_world is not None and self._vln:
@@ -317,7 +345,50 @@ class Navigator:
             self.safety.reset_recovery()   # nothing to recover from
         timings.setdefault("planner", (time.perf_counter() - t3) * 1e3)
         return TickOutput(cmd, scan, self.goal_world, self.reached, hl_step, depths, timings, status, safety,
-                          sensor_scan, self.target_label)
+                          sensor_scan, self.target_label, age, note)
+
+    def _decide(self, inp: TickInput, scan: Scan, depths: dict[str, np.ndarray]) -> "HighLevelStep | None":
+        """A decision from this tick's frames: applied now (lockstep), or sent on its way (async)."""
+        cam = self.high_level.camera.name
+        # The views to score: the images, or for a scorer that reads none (the oracle) the segmentations.
+        views = inp.rgb if self.high_level.scorer.reads_rgb else {n: inp.rgb.get(n) for n in inp.segmentation}
+        if cam not in views:
+            return None
+        t0 = time.perf_counter()
+        hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan, depths)
+        self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
+        latency = 0.0
+        if self.decisions.mode == "async":
+            latency = self.decisions.latency_s if self.decisions.latency_s is not None else time.perf_counter() - t0
+        if latency <= 0.0:       # lockstep (or async with no latency: the same)
+            self._apply(hl_step, inp.pose_world, scan, inp, scan)
+        else:
+            self._pending = _Pending(hl_step, np.array(inp.pose_world, dtype=float), scan, inp.time_s,
+                                     inp.time_s + latency)
+        return hl_step
+
+    def _arrive(self, inp: TickInput, scan: Scan) -> tuple[float, str]:
+        """The async decision on its way arrives: applied if still fresh, else dropped (and a new one
+        asked for at once). Returns its age and what became of it."""
+        p, self._pending = self._pending, None
+        age = inp.time_s - p.taken_s
+        if age > self.decisions.max_age_s:
+            self._next_decision_s = -math.inf
+            return age, f"decision of {age:.2f} s ago dropped (older than {self.decisions.max_age_s:g} s)"
+        self._apply(p.step, p.pose_world, p.scan, inp, scan)
+        return age, "applied"
+
+    def _apply(self, hl_step: "HighLevelStep", decided_pose: np.ndarray, decided_scan: Scan, inp: TickInput,
+               scan: Scan) -> None:
+        """Take a decision's goal, path, hold and stop. Its goal is in the world frame and was cleared
+        against the scan it was decided on, from the pose it was decided at; the route to it and the
+        approach after a stop start from where the robot is now."""
+        self.path_world = hl_step.path_world
+        self._hold = hl_step.hold
+        if self.path_world is None:
+            self.goal_world = self._clear_goal(hl_step.goal_world, decided_pose, decided_scan)
+            self.path_world = self.high_level.route(inp.pose_world, self.goal_world)
+        self.reached = hl_step.reached and not self._start_approach(inp, scan)
 
     def _scan_seen_from(self, scan: Scan) -> np.ndarray | None:
         """Per bin of the planner's scan, how far along it no camera sees the scan's lowest height

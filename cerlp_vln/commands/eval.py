@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 
 from cerlp_vln.commands.eval_bodies import register_bodies
-from cerlp_vln.commands.options import (add_pedestrian_behaviour, add_safety_args, integer, non_negative,
+from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_safety_args, decision_timing,
+                                       integer, non_negative,
                                        people_count, positive, positive_int, safety_config, scan_width, seed,
                                        trial_count)
 from cerlp_vln.config import CONFIG_ROOT
@@ -90,6 +91,7 @@ def _register_vln(sub: argparse._SubParsersAction) -> None:
                    help="targets per episode, in order: the episode's class, then N - 1 other classes its scene "
                         "holds (seeded by the scene), as one instruction ('find a chair, then a sofa'); reach = "
                         "every target reached, SPL over the whole errand (default: %(default)s)")
+    add_decision_args(v, "lockstep")
     v.add_argument("--max-time", type=positive, default=90.0, help="simulated seconds per episode (default: %(default)s)")
     v.add_argument("--pedestrians", type=people_count, default=0, metavar="N",
                    help="N people per episode stepping into the robot's way: crossing in front, walking towards it, "
@@ -319,7 +321,8 @@ def _vln(args: argparse.Namespace) -> int:
                              max_time_s=args.max_time, scene_kind=args.scene_kind, scan_width=args.scan_width,
                              pedestrians=args.pedestrians, pedestrian_behaviour=args.pedestrian_behaviour,
                              log_dir=args.log_dir, clip_weights=args.clip_weights, safety=safety_config(args),
-                             planner_overrides=tuple(args.planner_set), targets=args.targets)
+                             planner_overrides=tuple(args.planner_set), targets=args.targets,
+                             decisions=decision_timing(args).mode, decision_latency_s=args.decision_latency_s)
     backend = _backend(args)
     with _held(rows_path):
         try:

@@ -94,6 +94,31 @@ def add_pedestrian_behaviour(p: argparse.ArgumentParser, default: str) -> None:
                         "is in the way, as DynaBARN's moving obstacles (default: %(default)s)")
 
 
+def add_decision_args(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--decisions", choices=["lockstep", "async"], default=default,
+                   help="lockstep: each high-level decision is applied on the tick that asks for it (rows do not "
+                        "depend on the machine); async: the robot drives on with its last goal until the decision "
+                        "arrives, --decision-latency-s after the frames it was taken from, as on a robot whose "
+                        "model runs beside the control loop (default: %(default)s)")
+    p.add_argument("--decision-latency-s", type=number(minimum=0.0, maximum=60.0), default=None, metavar="S",
+                   help="with --decisions async: simulated seconds from a decision's frames to its effect "
+                        "(default: the decision's measured wall time on this machine)")
+
+
+def decision_timing(args: argparse.Namespace):
+    """The navigator's ``DecisionTiming`` of ``--decisions`` / ``--decision-latency-s`` (refused alone)."""
+    from cerlp_vln.app.navigator import DecisionTiming
+    from cerlp_vln.errors import InputError
+
+    if args.decision_latency_s is not None and args.decisions != "async":
+        raise InputError("--decision-latency-s applies to --decisions async")
+    timing = DecisionTiming(args.decisions, args.decision_latency_s)
+    if args.decision_latency_s is not None and args.decision_latency_s > timing.max_age_s:
+        raise InputError(f"--decision-latency-s {args.decision_latency_s:g}: over the {timing.max_age_s:g} s after which "
+                         "a decision is too old to use; every decision would be dropped")
+    return timing
+
+
 def safety_config(args: argparse.Namespace) -> str | None:
     """The safety config to build the layer from, or None when ``--safety off``."""
     return args.safety_config if args.safety == "on" else None

@@ -8,7 +8,8 @@ import re
 import sys
 from pathlib import Path
 
-from cerlp_vln.commands.options import add_pedestrian_behaviour, add_safety_args, people_count, positive, safety_config
+from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_safety_args, decision_timing,
+                                       people_count, positive, safety_config)
 from cerlp_vln.errors import CerlpError, InputError
 
 
@@ -43,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N people stepping into the robot's way (crossing in front, walking towards it, emerging "
                         "from behind furniture), seeded by the scene (default: %(default)s)")
     add_pedestrian_behaviour(p, "yielding")
+    add_decision_args(p, "lockstep")
     p.add_argument("--out", type=Path, default=Path("logs"), help="folder for the .rrd recording (default: %(default)s)")
     p.add_argument("--no-log", action="store_true", help="do not record")
     p.add_argument("--log", choices=["lean", "full"], default="lean", dest="log_detail",
@@ -85,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         from cerlp_vln.fileio import check_output_dir
 
         check_output_dir(args.out, "--out")
+    decisions = decision_timing(args)
     cfg = EpisodeConfig(max_time_s=args.max_time, pedestrians=args.pedestrians,
                         pedestrian_behaviour=args.pedestrian_behaviour)
     emb = scaled_embodiment(load_embodiment(args.robot), cfg.render_width)
@@ -101,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     say(f"scorer: {scorer.label}" + (f"  [{note}]" if note else ""))
     with overrides_blamed(args.planner_set, "--planner-set"):
         nav, depth_label = sim_navigator(emb, args.planner, args.depth, scorer, vln_cfg, seed=seed,
-                                         safety=safety_config(args), planner_overrides=tuple(args.planner_set))
+                                         safety=safety_config(args), planner_overrides=tuple(args.planner_set),
+                                         decisions=decisions)
     say(f"depth: {depth_label}")
     say(f"robot {emb.name}, planner {args.planner}, safety {args.safety}, {scene.kind} seed {seed}, "
         f"cameras at {cfg.render_width} px wide" + (f", {args.pedestrians} pedestrians" if args.pedestrians else ""))
@@ -141,7 +145,7 @@ def _recorder(args: argparse.Namespace, emb, scene, scorer, depth_label: str, cf
 
     config = {"instruction": args.instruction, "robot": emb.name, "room_seed": scene.seed, "scene": scene,
               "planner": args.planner, "planner_overrides": list(args.planner_set),
-              "safety": safety_config(args),
+              "safety": safety_config(args), "decisions": decision_timing(args),
               "scorer": scorer.label, "depth": depth_label, "episode": cfg, "vln": vln_cfg}
     name = scene.seed if scene.kind == "room" else f"{scene.kind}-{scene.seed}"
     recorder = EpisodeRecorder(log_path(args.out, "run", emb.name, name), emb, config, args.instruction,

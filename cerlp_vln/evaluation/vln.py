@@ -45,6 +45,8 @@ class EpisodeSpec:
     pedestrian_behaviour: str = "yielding"   # EpisodeConfig.pedestrian_behaviour
     planner_overrides: tuple[str, ...] = ()   # --planner-set KEY=VALUE (e.g. weights=runs/x/policy.pt)
     targets: int = 1                 # classes per episode, in order (an errand): ``target`` first
+    decisions: str = "lockstep"      # app.navigator.DecisionTiming.mode
+    decision_latency_s: float | None = None   # ... its latency_s (async; None: measured)
 
     @property
     def instruction(self) -> str:
@@ -165,6 +167,7 @@ def run_one(spec: EpisodeSpec) -> dict:
     """One episode in this process (navigators are cached per robot/planner/scorer/depth)."""
     from cerlp_vln.app.assembly import sim_navigator, sim_scorer
     from cerlp_vln.app.episode import EpisodeConfig, run_vln_episode, scaled_embodiment
+    from cerlp_vln.app.navigator import DecisionTiming
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.evaluation.failures import episode_features, failure_cause
     from cerlp_vln.sim.scenes import SceneConfig
@@ -173,13 +176,14 @@ def run_one(spec: EpisodeSpec) -> dict:
     cfg = EpisodeConfig(max_time_s=spec.max_time_s, scan_width=spec.scan_width, pedestrians=spec.pedestrians,
                         pedestrian_behaviour=spec.pedestrian_behaviour)
     key = (spec.robot, spec.planner, spec.planner_overrides, spec.scorer, spec.depth, spec.policy, spec.vln_config,
-           spec.safety)
+           spec.safety, spec.decisions, spec.decision_latency_s)
     if key not in _NAV_CACHE:
         emb = scaled_embodiment(load_embodiment(spec.robot), cfg.render_width)
         vln_cfg = load_vln_config(spec.vln_config, [f"policy={spec.policy}"] if spec.policy else [])
         scorer, _ = sim_scorer(spec.scorer, vln_cfg, spec.clip_weights)
         nav, depth_label = sim_navigator(emb, spec.planner, spec.depth, scorer, vln_cfg, safety=spec.safety,
-                                         planner_overrides=spec.planner_overrides)
+                                         planner_overrides=spec.planner_overrides,
+                                         decisions=DecisionTiming(spec.decisions, spec.decision_latency_s))
         _NAV_CACHE[key] = (emb, nav, scorer.label, depth_label, vln_cfg)
     emb, nav, scorer_label, depth_label, vln_cfg = _NAV_CACHE[key]
     nav.reset()
@@ -214,6 +218,8 @@ def run_one(spec: EpisodeSpec) -> dict:
         row["scan_width"] = spec.scan_width
     if spec.planner_overrides:
         row["planner_overrides"] = list(spec.planner_overrides)
+    if spec.decisions != "lockstep":
+        row.update(decisions=spec.decisions, decision_latency_s=spec.decision_latency_s)
     if spec.pedestrians:
         row.update(pedestrians=res.extra["pedestrians"], pedestrian_behaviour=spec.pedestrian_behaviour,
                    hit=res.extra["hit"])
@@ -379,8 +385,10 @@ def config_of(specs: list[EpisodeSpec]) -> dict:
     d = asdict(specs[0])
     for k in ("robot", "room_seed", "target", "log_dir"):
         d.pop(k)
-    if d["targets"] == 1:    # the header of a one-target run is as it was before errands
-        d.pop("targets")
+    # The header of a run with the defaults added since (one target, lockstep) is as it was before them.
+    for key, default in (("targets", 1), ("decisions", "lockstep"), ("decision_latency_s", None)):
+        if d[key] == default:
+            d.pop(key)
     return d
 
 
