@@ -15,11 +15,9 @@ from pathlib import Path
 
 from cerlp_vln.commands.options import add_pedestrian_behaviour, integer, number, people_count, seed, trial_count
 from cerlp_vln.errors import ConfigError, InputError
+from cerlp_vln.evaluation.bodies_table import SUCCESS_M, WORLDS
 
-# evaluation.cross_embodiment's WORLDS and SUCCESS_M, written out: importing it (numba) would slow
-# every command's start; tests/evaluation/test_eval_bodies.py holds the two equal.
-WORLD_CHOICES = ("procedural", "rooms")
-SUCCESS_M = 0.5
+WORLD_CHOICES = tuple(WORLDS)
 
 
 def register_bodies(sub: argparse._SubParsersAction) -> None:

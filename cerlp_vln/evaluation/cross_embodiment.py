@@ -22,14 +22,10 @@ import numpy as np
 
 from cerlp_vln.config import list_configs
 from cerlp_vln.embodiment import Embodiment, Lidar, Mount, load_embodiment
+from cerlp_vln.evaluation.bodies_table import SUCCESS_M, WORLDS
 from cerlp_vln.planning import make_planner
 from cerlp_vln.sim.pedestrians import PERSON_RADIUS_M, Crowd, random_walkers
 from cerlp_vln.train.curriculum import Stage
-
-# The worlds of the table: seeded procedural ones, or furnished rooms of eval vln's seeds 0-299
-# (train.sim_env kind "eval_rooms": never a training world), the wall with a doorway in half.
-WORLDS = {"procedural": {"barn_like": 0.5, "clutter": 0.5}, "rooms": {"eval_rooms": 1.0}}
-SUCCESS_M = 0.5
 
 
 def robot_with_lidar(name: str, v_max: float | None = None) -> Embodiment:

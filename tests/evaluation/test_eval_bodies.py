@@ -24,9 +24,15 @@ def exit_code(argv: list[str]) -> int:
         return int(exc.code)
 
 
-def test_its_choices_are_the_evaluations():
+def test_its_choices_are_the_evaluations_and_it_starts_without_the_simulator():
     assert set(eval_bodies.WORLD_CHOICES) == set(cross_embodiment.WORLDS)
     assert eval_bodies.SUCCESS_M == cross_embodiment.SUCCESS_M
+    import subprocess
+    import sys
+
+    code = ("import sys, cerlp_vln.commands.eval_bodies; "
+            "print(sorted(m for m in ('numba', 'cerlp_vln.evaluation.cross_embodiment') if m in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
 
 
 @pytest.mark.parametrize("run", REFERENCE["runs"], ids=lambda r: " ".join(r["argv"]))
