@@ -200,14 +200,16 @@ def build_safety(emb: Embodiment, safety: str | None):
 def build_navigator(emb: Embodiment, planner_name: str, depth: DepthSource, high_level=None,
                     decision_rate_hz: float = 1.0, control_period_s: float = 0.1,
                     goal_tolerance_m: float = 0.3, safety: str | None = None,
-                    planner_overrides: tuple[str, ...] = (), decisions: DecisionTiming = DecisionTiming()) -> Navigator:
+                    planner_overrides: tuple[str, ...] = (), decisions: DecisionTiming = DecisionTiming(),
+                    worker=None) -> Navigator:
     """A Navigator for ``emb`` with the named local planner (``planner_overrides``: its KEY=VALUE
     overrides, e.g. ``weights=PATH``), the depth source, the high level (or None) and the safety
     layer of the safety config ``safety`` names (None: the planner's command as is)."""
     from cerlp_vln.planning import make_planner
 
     return Navigator(emb, make_planner(planner_name, planner_overrides), depth.model, depth.corrections, high_level,
-                     1.0 / decision_rate_hz, control_period_s, goal_tolerance_m, build_safety(emb, safety), decisions)
+                     1.0 / decision_rate_hz, control_period_s, goal_tolerance_m, build_safety(emb, safety), decisions,
+                     worker)
 
 
 def sim_navigator(emb: Embodiment, planner_name: str, depth: str, scorer, vln_cfg, depth_noise: float = 0.01,

@@ -120,12 +120,14 @@ class Navigator:
         goal_tolerance_m: point-to-point goals count as reached within this distance.
         safety: the safety layer between the planner and the motors (None: the planner's command as is).
         decisions: when a high-level decision takes effect (``DecisionTiming``: lockstep by default).
+        worker: with ``decisions.mode`` async, an ``app.decision_worker.DecisionWorker`` of the high
+            level: decisions then run beside the tick in real time and are applied as they finish.
     """
 
     def __init__(self, embodiment: Embodiment, planner: LocalPlanner, depth_model: Any = None,
                  corrections: dict[str, ScaleCorrection] | None = None, high_level: "HighLevelPlanner | None" = None,
                  decision_period_s: float = 1.0, control_period_s: float = 0.1, goal_tolerance_m: float = 0.3,
-                 safety: "SafetyLayer | None" = None, decisions: DecisionTiming = DecisionTiming()):
+                 safety: "SafetyLayer | None" = None, decisions: DecisionTiming = DecisionTiming(), worker=None):
         self.embodiment = embodiment
         self.planner = planner
         self.depth_model = depth_model
@@ -140,7 +142,9 @@ class Navigator:
         self.goal_tolerance_m = goal_tolerance_m
         self.safety = safety
         self.decisions = decisions
+        self.worker = worker if decisions.mode == "async" else None
         self._pending: _Pending | None = None       # an async decision on its way
+        self._generation = 0                        # counts tasks: a worker's decision for an older one is dropped
         self.v2s = VisualToScan(embodiment)
         self.goal_world: np.ndarray | None = None
         self.reached = False
@@ -161,6 +165,7 @@ class Navigator:
         self._approach_until_s = None
         self._hold = False
         self._pending = None
+        self._generation += 1
 
     def reset(self) -> None:
         self.planner.reset()
@@ -226,7 +231,8 @@ class Navigator:
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
         return (self.high_level is not None and self._vln and not self.reached and self._approach_until_s is None
-                and self._pending is None and time_s >= self._next_decision_s)
+                and self._pending is None and not (self.worker is not None and self.worker.busy)
+                and time_s >= self._next_decision_s)
 
     def _start_approach(self, inp: "TickInput", scan: Scan) -> bool:
         """After the stop rule fired: a goal straight ahead, up to ``stop.approach_m``, held back
@@ -305,8 +311,11 @@ class Navigator:
         if self.decision_due(inp.time_s):
             hl_step = self._decide(inp, scan, depths)
             timings["high_level"] = (time.perf_counter() - t2) * 1e3
-        elif self._pending is not None and inp.time_s >= self._pending.arrives_s - 1e-9:
-            age, note = self._arrive(inp, scan)
+        elif self._pending is not None:
+            if self._pending.step is None:
+                hl_step = self._finished(inp)
+            if self._pending is not None and inp.time_s >= self._pending.arrives_s - 1e-9:
+                age, note = self._arrive(inp, scan)
         if self._approach_until_s is not None and not self.reached and self._approach_done(inp, scan):
             self.reached = True           # the approach after the stop is over: now it counts
         if self.path_world is not None and self._vln:
@@ -354,9 +363,13 @@ class Navigator:
         views = inp.rgb if self.high_level.scorer.reads_rgb else {n: inp.rgb.get(n) for n in inp.segmentation}
         if cam not in views:
             return None
+        self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
+        if self.worker is not None:     # real time: beside the tick, picked up when it finishes (_finished)
+            self.worker.submit(self._generation, views, inp.pose_world, inp.segmentation, scan, depths)
+            self._pending = _Pending(None, np.array(inp.pose_world, dtype=float), scan, inp.time_s, math.inf)
+            return None
         t0 = time.perf_counter()
         hl_step = self.high_level.step_views(views, inp.pose_world, inp.segmentation, scan, depths)
-        self._next_decision_s = inp.time_s + self.decision_period_s - 1e-9
         latency = 0.0
         if self.decisions.mode == "async":
             latency = self.decisions.latency_s if self.decisions.latency_s is not None else time.perf_counter() - t0
@@ -366,6 +379,18 @@ class Navigator:
             self._pending = _Pending(hl_step, np.array(inp.pose_world, dtype=float), scan, inp.time_s,
                                      inp.time_s + latency)
         return hl_step
+
+    def _finished(self, inp: TickInput) -> "HighLevelStep | None":
+        """The worker's decision, if it has finished: due now (what it raised is raised here, so the
+        tick fails and the robot stops)."""
+        done = self.worker.poll()
+        if done is None or done.generation != self._generation:
+            return None                 # still deciding, or decided for a task that is no more
+        if done.error is not None:
+            self._pending = None
+            raise done.error
+        self._pending = dataclasses.replace(self._pending, step=done.step, arrives_s=inp.time_s)
+        return done.step
 
     def _arrive(self, inp: TickInput, scan: Scan) -> tuple[float, str]:
         """The async decision on its way arrives: applied if still fresh, else dropped (and a new one

@@ -11,6 +11,8 @@ leading ``/`` ignored).
 
 from __future__ import annotations
 
+import dataclasses
+
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,7 +65,8 @@ def replay_bag(bag_dir: str | Path, cfg: NodeConfig, instruction: str | None = N
     bag_dir = Path(bag_dir)
     reader = open_bag(bag_dir)
     try:
-        nav, notes = build_pipeline(cfg)
+        # Bag time, not wall time: every decision in the tick that asks for it, so a replay is reproducible.
+        nav, notes = build_pipeline(dataclasses.replace(cfg, decisions="lockstep"))
         handlers = bag_handlers(cfg, nav)
         conns = _connections(reader, handlers, cfg, bag_dir)
         if open_recorder is not None:

@@ -159,6 +159,10 @@ class NavigatorNode(Node):
             detail["goal"] = [round(float(g), 3) for g in out.goal_world]
         if out.target:
             detail["target"] = out.target
+        if out.decision_age_s is not None:      # a decision from beside the tick took effect (or was dropped)
+            detail["decision_latency_ms"] = round(1e3 * out.decision_age_s, 1)
+        if out.decision_note and out.decision_note != "applied":
+            detail["decision"] = out.decision_note
         k, n = self.nav.target_progress
         if out.reached and n > 1 and k > self.targets_said:
             # An errand's target reached: said once on the status topic, then on to the next one.
@@ -218,5 +222,7 @@ class NavigatorNode(Node):
         self._status("stopped", "shutdown")
 
     def close(self) -> None:
+        if self.nav.worker is not None:
+            self.nav.worker.close()
         if self.bag is not None:
             self.bag.close()

@@ -40,6 +40,9 @@ class NodeConfig:
     clip_weights: str = ""               # open_clip pretrained tag or local checkpoint
     vln_config: str = "default"          # configs/vln/NAME.yaml or a path
     safety: str = "default"              # safety layer: configs/safety/NAME.yaml or a path; "off": none
+    # async: high-level decisions run in a thread of their own and the control tick never waits for
+    # one (app/decision_worker.py); lockstep: each decision inside the tick that asks for it
+    decisions: str = field(default="async", metadata={"choices": ("async", "lockstep")})
     rate_hz: float = field(default=10.0, metadata=positive(max=MAX_NODE_RATE_HZ))   # control ticks per second
     stale_timeout_s: float = field(default=0.5, metadata=positive())   # older inputs stop the robot
     goal_tolerance_m: float = field(default=0.3, metadata=positive())  # point-to-point: reached within this

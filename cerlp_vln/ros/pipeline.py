@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from cerlp_vln.app.navigator import Navigator, TickInput
+from cerlp_vln.app.navigator import DecisionTiming, Navigator, TickInput
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.ros.convert import MessageError
@@ -53,9 +53,15 @@ def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
     else:
         depth = assembly.build_depth(emb, cfg.depth, corrections=calibration_files(cfg, emb))
         depth_note = f"depth: {depth.label}"
+    worker = None
+    if high_level is not None and cfg.decisions == "async":
+        from cerlp_vln.app.decision_worker import DecisionWorker
+
+        worker = DecisionWorker(high_level)
     nav = assembly.build_navigator(emb, cfg.planner, depth, high_level, vln_cfg.decision_rate_hz,
-                                   1.0 / cfg.rate_hz, cfg.goal_tolerance_m, safety)
-    return nav, [scorer_note, depth_note, f"safety: {cfg.safety}"]
+                                   1.0 / cfg.rate_hz, cfg.goal_tolerance_m, safety,
+                                   decisions=DecisionTiming(cfg.decisions), worker=worker)
+    return nav, [scorer_note, depth_note, f"safety: {cfg.safety}", f"decisions: {cfg.decisions}"]
 
 
 def calibration_files(cfg: NodeConfig, emb) -> dict[str, ScaleCorrection]:

@@ -7,6 +7,8 @@ world-frame goal to the local planner every tick in between.
 
 from __future__ import annotations
 
+import threading
+from collections import deque
 from dataclasses import dataclass, field
 
 import cv2
@@ -70,6 +72,10 @@ class HighLevelPlanner:
         self._center_thirds = camera_wedges(camera, self._center_columns)   # stop.depth_where best_third
         self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen, floor_h_m)
                        if cfg.policy == "explore" else None)
+        # A decision may run in a thread of its own (app/decision_worker.py): it holds this lock while it
+        # reads and writes the map; the tick never waits on it (``observe`` keeps its scans for later).
+        self._map_lock = threading.RLock()
+        self._backlog: deque = deque(maxlen=100)    # (scan, pose) the tick could not integrate yet
 
     @property
     def policy_name(self) -> str:
@@ -93,17 +99,21 @@ class HighLevelPlanner:
     def set_instruction(self, instruction: str) -> tuple[Target, ...]:
         """Parse a new instruction into its targets, in order (``parse_targets``: free text only for
         a scorer that reads images); the policy, the stop rule and the map start afresh."""
-        self.targets = parse_targets(instruction, self.prompts, free_text=self.scorer.reads_rgb)  # raises first
-        self.reset()
+        targets = parse_targets(instruction, self.prompts, free_text=self.scorer.reads_rgb)  # raises first
+        with self._map_lock:
+            self.targets = targets
+            self.reset()
         return self.targets
 
     def reset(self) -> None:
-        self.leg = 0
-        self.seen_ahead = np.zeros(len(self.targets))
-        self.policy.reset()
-        self.stop_rule.reset()
-        if self.memory is not None:
-            self.memory.reset(max(1, len(self.targets)))
+        with self._map_lock:
+            self.leg = 0
+            self.seen_ahead = np.zeros(len(self.targets))
+            self.policy.reset()
+            self.stop_rule.reset()
+            self._backlog.clear()
+            if self.memory is not None:
+                self.memory.reset(max(1, len(self.targets)))
 
     def next_target(self) -> Target | None:
         """After a target's stop: the next one (None, and nothing changes, when that was the last).
@@ -111,11 +121,12 @@ class HighLevelPlanner:
         the policy and the stop rule start afresh."""
         if self.leg + 1 >= len(self.targets):
             return None
-        self.leg += 1
-        self.policy.reset()
-        self.stop_rule.reset()
-        if self.memory is not None:
-            self.memory.next_leg(self.leg)
+        with self._map_lock:
+            self.leg += 1
+            self.policy.reset()
+            self.stop_rule.reset()
+            if self.memory is not None:
+                self.memory.next_leg(self.leg)
         return self.target
 
     def map_view(self, step: HighLevelStep):
@@ -133,8 +144,16 @@ class HighLevelPlanner:
         for the local planner, its blind bearings filled from the map (``explore.blind_fill_m``)."""
         if self.memory is None:
             return scan
-        self.memory.observe(scan, pose_world)
-        return self.memory.fill_blind(scan, pose_world)
+        if not self._map_lock.acquire(blocking=False):    # a decision holds the map: later, unfilled now
+            self._backlog.append((scan, np.array(pose_world, dtype=float)))
+            return scan
+        try:
+            while self._backlog:
+                self.memory.observe(*self._backlog.popleft())
+            self.memory.observe(scan, pose_world)
+            return self.memory.fill_blind(scan, pose_world)
+        finally:
+            self._map_lock.release()
 
     def route(self, pose_world: np.ndarray, goal_world: np.ndarray) -> np.ndarray | None:
         """The A* path to a goal the rules set (``explore.route_goals``), or None: drive to the goal itself."""
@@ -190,7 +209,14 @@ class HighLevelPlanner:
             images.append(near_view[0])
             segs.append(near_view[1])
         later = self.targets[self.leg + 1:] if self.memory is not None and scan is not None else ()
-        scored, *ahead = self.scorer.score_targets(images, (self.target, *later), segs)
+        scored, *ahead = self.scorer.score_targets(images, (self.target, *later), segs)   # the slow part: unlocked
+        with self._map_lock:
+            return self._decide(scored, ahead, names, near_view, locate, pose_world, scan)
+
+    def _decide(self, scored: list[RegionScores], ahead: list, names: list[str], near_view, locate: bool,
+                pose_world: np.ndarray, scan: Scan | None) -> HighLevelStep:
+        """The rules, the stop and the map's part of a decision, from its scores."""
+        stop = self.cfg.stop
         near_ok = near_view is None or scored.pop().scores.max() > self.cfg.rules.s_turn
         third = best_region(scored.pop().scores) if locate else None
         views = dict(zip(names, scored))

@@ -399,3 +399,41 @@ def test_an_errand_on_the_instruction_topic_reports_each_target_reached(ros_env)
         client.executor.remove_node(node)
         node.destroy_node()
         client.close()
+
+
+def test_the_node_keeps_publishing_cmd_vel_while_a_slow_decision_runs(ros_env):
+    """decisions: async (the node's default): a decision that takes a second runs beside the control
+    timer, which keeps publishing cmd_vel; the status then says how old the decision was."""
+    from geometry_msgs.msg import Twist
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from cerlp_vln.app.assembly import build_high_level
+    from cerlp_vln.app.decision_worker import DecisionWorker
+    from cerlp_vln.ros.node import NavigatorNode
+    from cerlp_vln.vln.config import load_vln_config
+    from tests.app.test_decision_worker import SlowScorer
+
+    client = GraphClient({"cmd_vel": Twist, "cerlp/status": String}, {})
+    node = NavigatorNode(parameter_overrides=[
+        Parameter("robot", value="jackal"), Parameter("planner", value="dwa"), Parameter("depth", value="ground-truth"),
+        Parameter("scorer", value="none"), Parameter("use_lidar", value=False)])
+    assert node.cfg.decisions == "async"
+    hl = build_high_level(node.nav.embodiment, load_vln_config("paper"), SlowScorer(1.0))
+    node.nav.high_level, node.nav.worker = hl, DecisionWorker(hl)
+    client.executor.add_node(node)
+    feed = feeder(node)
+    try:
+        node._on_instruction(String(data="find a chair"))
+        busy = lambda: node.nav.worker.busy  # noqa: E731
+        assert client.wait_for(busy, 10.0, every=feed)
+        n = len(client.received["cmd_vel"])
+        assert client.wait_for(lambda: not busy(), 10.0, every=feed)
+        assert len(client.received["cmd_vel"]) - n >= 5      # ~10 in the second the decision took
+        assert client.wait_for(lambda: any("decision_latency_ms" in s for s in _fresh_status(client, 0)), 10.0,
+                               every=feed)
+    finally:
+        client.executor.remove_node(node)
+        node.close()
+        node.destroy_node()
+        client.close()
