@@ -43,6 +43,7 @@ class NodeConfig:
     # async: high-level decisions run in a thread of their own and the control tick never waits for
     # one (app/decision_worker.py); lockstep: each decision inside the tick that asks for it
     decisions: str = field(default="async", metadata={"choices": ("async", "lockstep")})
+    decision_max_age_s: float = field(default=2.0, metadata=positive(max=600.0))   # async: older ones are dropped
     rate_hz: float = field(default=10.0, metadata=positive(max=MAX_NODE_RATE_HZ))   # control ticks per second
     stale_timeout_s: float = field(default=0.5, metadata=positive())   # older inputs stop the robot
     goal_tolerance_m: float = field(default=0.3, metadata=positive())  # point-to-point: reached within this

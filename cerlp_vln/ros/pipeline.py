@@ -60,7 +60,8 @@ def build_pipeline(cfg: NodeConfig) -> tuple[Navigator, list[str]]:
         worker = DecisionWorker(high_level)
     nav = assembly.build_navigator(emb, cfg.planner, depth, high_level, vln_cfg.decision_rate_hz,
                                    1.0 / cfg.rate_hz, cfg.goal_tolerance_m, safety,
-                                   decisions=DecisionTiming(cfg.decisions), worker=worker)
+                                   decisions=DecisionTiming(cfg.decisions, max_age_s=cfg.decision_max_age_s),
+                                   worker=worker)
     return nav, [scorer_note, depth_note, f"safety: {cfg.safety}", f"decisions: {cfg.decisions}"]
 
 
