@@ -19,13 +19,19 @@ def test_doctor_exits_0_here_and_names_the_missing_weights(capsys):
     assert not clip["ok"] and "laion2b_s34b_b79k" in clip["detail"] and "--clip-weights" in clip["detail"]
     assert not depth["ok"] and "huggingface-cli download depth-anything/Depth-Anything-V2-Small-hf" in depth["detail"]
     assert not clip["required"] and not depth["required"]
-    assert set(checks) == {"renderer", "DCLP weights", "CLIP weights", "Depth Anything weights", "rclpy", "GPU"}
+    assert set(checks) == {"renderer", "DCLP weights", "CLIP weights", "decision rate", "Depth Anything weights",
+                           "rclpy", "GPU"}
+    # A CLIP decision of DMR1 is timed here (random weights cost the same) against the 1 s period:
+    # over it on these 2 cores, the warning says to keep the node's decisions async.
+    rate = checks["decision rate"]
+    assert "clip:ViT-B-32 decision (dmr1: 5 images, 15 crops) takes" in rate["detail"] and not rate["required"]
+    assert rate["ok"] or "decisions: async" in rate["detail"]
     # The one-screen form says the same, one line per check (and ok / NO / - marks).
     from cerlp_vln.app.doctor import Check
     from cerlp_vln.commands.doctor import screen
 
     text = screen([Check(**c) for c in out["checks"]])
-    assert len(text) == 7 and text[-1].endswith("can run: make run")
+    assert len(text) == 8 and text[-1].endswith("can run: make run")
     assert any(line.startswith(" -  CLIP weights") and "not found" in line for line in text)
     broken = [Check(**{**c, "ok": False}) if c["name"] == "renderer" else Check(**c) for c in out["checks"]]
     assert screen(broken)[0].startswith("NO  renderer") and "CANNOT run" in screen(broken)[-1]

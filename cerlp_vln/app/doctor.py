@@ -15,6 +15,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Check:
@@ -56,6 +58,35 @@ def check_clip() -> Check:
                      f"create_model_and_transforms('ViT-B-32', pretrained='{tag}')\", then copy its Hugging Face "
                      "cache (HF_HOME) here, or pass the .bin as --clip-weights FILE", False)
     return Check("CLIP weights", True, f"ViT-B-32 ({tag}) loads: --scorer clip works", False)
+
+
+def check_decision_rate(robot: str = "dmr1") -> Check:
+    """What one high-level decision through the default config's CLIP model costs here (random
+    weights: the same cost as trained ones) against the decision period: every camera of the
+    default robot and the stop's two crops, as one batch. Over the period, lockstep decisions
+    would hold the control loop that long."""
+    from cerlp_vln.app.episode import EpisodeConfig, scaled_embodiment
+    from cerlp_vln.embodiment import load_embodiment
+    from cerlp_vln.vln.config import load_vln_config
+    from cerlp_vln.vln.instruction import Target
+    from cerlp_vln.vln.scorer import make_scorer
+
+    cfg = load_vln_config("default")
+    model = cfg.scorer if cfg.scorer.startswith("clip:") else "clip:ViT-B-32"
+    emb = scaled_embodiment(load_embodiment(robot), EpisodeConfig().render_width)
+    scorer = make_scorer(model, random_weights=True)
+    k = emb.cameras[0].intrinsics
+    images = [np.zeros((k.height, k.width, 3), np.uint8)] * (len(emb.cameras) + 2)
+    scorer.score_targets(images, (Target("chair", "chair"),))          # warm-up: first-call paths
+    t0 = time.perf_counter()
+    scorer.score_targets(images, (Target("chair", "chair"),))
+    cost_s, period_s = time.perf_counter() - t0, 1.0 / cfg.decision_rate_hz
+    what = f"{model} decision ({emb.name}: {len(images)} images, {3 * len(images)} crops) takes {cost_s:.1f} s here"
+    if cost_s <= period_s:
+        return Check("decision rate", True, f"{what}, within the {period_s:g} s decision period", False)
+    return Check("decision rate", False, f"{what}, over the {period_s:g} s decision period: keep the ROS node's "
+                 "decisions: async (its default) so the control loop does not wait for it; lockstep "
+                 f"(and run / eval) would hold each control tick that asks {cost_s:.1f} s", False)
 
 
 def check_depth_anything() -> Check:
@@ -117,7 +148,8 @@ def check_dclp_weights() -> Check:
 
 CHECKS: tuple[tuple[str, Callable[[], Check]], ...] = (
     ("renderer", check_renderer), ("DCLP weights", check_dclp_weights), ("CLIP weights", check_clip),
-    ("Depth Anything weights", check_depth_anything), ("rclpy", check_rclpy), ("GPU", check_gpu))
+    ("decision rate", check_decision_rate), ("Depth Anything weights", check_depth_anything), ("rclpy", check_rclpy),
+    ("GPU", check_gpu))
 
 
 def run_checks() -> list[Check]:

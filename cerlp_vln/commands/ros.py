@@ -66,5 +66,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"cerlp_vln node up: robot {node.nav.embodiment.name}, planner {node.cfg.planner}; "
               + "; ".join(node.notes), flush=True)
 
+    # Two threads: the node's input streams are kept beside its control tick (ros/node.py's groups).
     return spin_node(NavigatorNode, ros_arguments(args, ["robot", "planner", "depth", "scorer", "clip_weights", "bag"]),
-                     ready)
+                     ready, threads=2)

@@ -15,6 +15,7 @@ the region scores a ``std_msgs/Float32MultiArray`` (left, center, right).
 from __future__ import annotations
 
 import json
+import threading
 import time
 from typing import Any, Callable
 
@@ -22,6 +23,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, LaserScan
@@ -62,13 +64,19 @@ class NavigatorNode(Node):
         self.pub_footprint = self.create_publisher(PolygonStamped, "cerlp/footprint", reliable)
         self.pub_goal = self.create_publisher(PoseStamped, "cerlp/goal", reliable)
         self.pub_scores = self.create_publisher(Float32MultiArray, "cerlp/region_scores", reliable)
+        # Two callback groups on a multi-threaded executor (ros/spin.py): the streams are converted and
+        # kept beside the tick; the tick and what changes the navigator's task (instruction, goal,
+        # camera_info) never run beside each other. The decision itself runs in its own thread.
+        self.streams_group, self.control_group = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
+        self._bag_lock = threading.Lock()     # callbacks of both groups record to one bag
         for t in input_topics(cfg, nav):
             qos = sensor if t.sensor_qos else reliable
-            self.create_subscription(MESSAGE_TYPES[t.kind], t.topic, self._callback(t), qos)
+            group = self.streams_group if t.convert is not None else self.control_group
+            self.create_subscription(MESSAGE_TYPES[t.kind], t.topic, self._callback(t), qos, callback_group=group)
         self.odom_frame = "odom"
         self.image_stamps: dict[str, float] = {}  # camera -> header stamp of its latest image (latency)
         self.ticks = 0
-        self.timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer)
+        self.timer = self.create_timer(1.0 / cfg.rate_hz, self._on_timer, callback_group=self.control_group)
         self.get_logger().info("; ".join(notes))
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -213,7 +221,8 @@ class NavigatorNode(Node):
 
     def _record(self, topic: str, msg) -> None:
         if self.bag is not None:
-            self.bag.write(topic, msg, self.get_clock().now().nanoseconds)
+            with self._bag_lock:
+                self.bag.write(topic, msg, self.get_clock().now().nanoseconds)
 
     def stop(self) -> None:
         """Zero the robot (a few times: the last messages of a dying process may be lost)."""

@@ -13,15 +13,16 @@ import time
 from typing import Callable
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from cerlp_vln.errors import CerlpError
 
 
 def spin_node(make_node: Callable[[], object], ros_args: list[str],
-              ready: Callable[[object], None] | None = None) -> int:
-    """Create the node with ``ros_args`` (``--ros-args ...``), spin it, stop it cleanly; exit code."""
+              ready: Callable[[object], None] | None = None, threads: int = 1) -> int:
+    """Create the node with ``ros_args`` (``--ros-args ...``), spin it on ``threads`` threads (a
+    node's callback groups run beside each other with more than one), stop it cleanly; exit code."""
     rclpy.init(args=["cerlp-vln", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -35,7 +36,7 @@ def spin_node(make_node: Callable[[], object], ros_args: list[str],
             raise CerlpError(f"{type(exc).__name__}: {exc}") from None
         if ready is not None:
             ready(node)
-        executor = SingleThreadedExecutor()
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
