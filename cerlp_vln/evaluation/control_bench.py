@@ -81,7 +81,7 @@ def bench_control(scorer_name: str = "oracle", clip_weights: str | None = None, 
         for mode in ("lockstep", "async"):
             nav, _ = sim_navigator(emb, "dclp", "simulated", scorer, vln_cfg, safety="default",
                                    decisions=DecisionTiming(mode))
-            if mode == "async":
+            if mode == "async":      # the worker needs the high level sim_navigator built
                 nav.worker = DecisionWorker(nav.high_level)
             if hasattr(scorer, "set_scene"):
                 scorer.set_scene(dict(enumerate(room.world.labels)))
