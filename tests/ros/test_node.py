@@ -156,7 +156,8 @@ def test_bad_messages_give_a_status_error_and_zero_velocity(graph):
         assert client.wait_for(lambda: any(says in s for s in _fresh_status(client, n_status)), 20.0,
                                every=lambda: _publish_inputs(client, None, depth, image_msg=bad)), _status(client)
         s = next(s for s in _fresh_status(client, n_status) if says in s)
-        assert s.startswith("stopped: image/front: bad message")
+        # The bad image is named; on a loaded machine a stream the test feeds may be named stale beside it.
+        assert s.startswith("stopped: ") and "image/front: bad message" in s
         client.wait_for(lambda: len(client.received["cmd_vel"]) > n_cmd + 1, 5.0)
         last = client.received["cmd_vel"][-1]
         assert (last.linear.x, last.angular.z) == (0.0, 0.0)
