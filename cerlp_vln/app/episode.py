@@ -239,10 +239,8 @@ class Legs:
 
     def end(self, outcome: str, tick: int, poses: list, recorder=None) -> None:
         """The target sought now ended with ``outcome`` at ``tick``; the next leg starts here."""
-        t = self.targets[len(self.rows)]
-        self.rows.append({"text": t.text, "class": t.class_name, "outcome": outcome,
-                          "time_s": round((tick + 1 - self._start_tick) * self.dt, 3),
-                          "path_m": round(path_length_m(np.asarray(poses[self._start_pose:])), 3)})
+        self.rows.append(_target_row(self.targets[len(self.rows)], outcome, (tick + 1 - self._start_tick) * self.dt,
+                                     path_length_m(np.asarray(poses[self._start_pose:]))))
         self._start_tick, self._start_pose = tick + 1, len(poses) - 1
         if recorder is not None:
             recorder.log_target(len(self.rows), len(self.targets), self.rows[-1])
@@ -252,9 +250,13 @@ class Legs:
         collision, a timeout), those after it ``skipped``."""
         if outcome not in ("reached", "wrong_object") and len(self.rows) < len(self.targets):
             self.end(outcome, tick, poses)
-        skipped = [{"text": t.text, "class": t.class_name, "outcome": "skipped", "time_s": 0.0, "path_m": 0.0}
-                   for t in self.targets[len(self.rows):]]
-        return tuple(self.rows + skipped)
+        return tuple(self.rows + [_target_row(t, "skipped", 0.0, 0.0) for t in self.targets[len(self.rows):]])
+
+
+def _target_row(target, outcome: str, time_s: float, path_m: float) -> dict:
+    """One row of ``EpisodeSummary.targets``."""
+    return {"text": target.text, "class": target.class_name, "outcome": outcome, "time_s": round(time_s, 3),
+            "path_m": round(path_m, 3)}
 
 
 def _episode_scene(instruction: str, scene_cfg, embodiment: Embodiment, nav: Navigator, recorder):
