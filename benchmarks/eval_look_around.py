@@ -20,7 +20,8 @@ import numpy as np
 
 from cerlp_vln.embodiment import load_embodiment
 from cerlp_vln.geometry import wrap_angle
-from cerlp_vln.vln.rules import StopRule, make_policy, region_headings_rad
+from cerlp_vln.vln.rules import make_policy, region_headings_rad
+from cerlp_vln.vln.stop import StopRule
 from cerlp_vln.vln.config import load_vln_config
 
 ROOM_M = 8.0          # square room side

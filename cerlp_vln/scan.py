@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cerlp_vln.geometry import wrap_angle
+
 
 @dataclass(frozen=True)
 class ScanGrid:
@@ -134,3 +136,19 @@ def rebin(scan: Scan, grid: ScanGrid, x: float = 0.0, y: float = 0.0, yaw: float
     r = scan.ranges[hit].astype(float)
     pts = np.stack([x + r * np.cos(a), y + r * np.sin(a)], axis=1)
     return scan_from_points(pts, grid)
+
+
+def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17,
+                    min_m: float = 0.1) -> np.ndarray:
+    """The goal moved back along its bearing to ``clearance_m`` before the nearest return within
+    +-``half_cone_rad`` of it (never behind the robot: at least ``min_m`` out)."""
+    dist = float(np.hypot(*goal_base))
+    if dist <= 1e-6:
+        return goal_base
+    bearing = math.atan2(goal_base[1], goal_base[0])
+    d_ang = wrap_angle(scan.grid.angles() - bearing)
+    near = scan.ranges[np.abs(d_ang) <= half_cone_rad]
+    free = float(near.min()) - clearance_m if near.size else dist
+    if free >= dist:
+        return goal_base
+    return goal_base * (max(free, min(min_m, dist)) / dist)

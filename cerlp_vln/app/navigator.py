@@ -23,13 +23,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cerlp_vln.embodiment import Embodiment
-from cerlp_vln.geometry import lookahead_point, se2_to_base, se2_to_world, wrap_angle
+from cerlp_vln.geometry import lookahead_point, se2_to_base, se2_to_world
 from cerlp_vln.perception.scale import ScaleCorrection
 from cerlp_vln.perception.visual_to_scan import VisualToScan
 from cerlp_vln.planning.base import LocalPlanner, PlannerInput
 from cerlp_vln.planning.command import rotation_shim, safe_command
-from cerlp_vln.scan import Scan
+from cerlp_vln.scan import Scan, clear_goal_base
 from cerlp_vln.vln.explore import seen_from_m
+from cerlp_vln.vln.stop import Approach
 
 if TYPE_CHECKING:
     from cerlp_vln.planning.safety import SafetyLayer, SafetyStatus
@@ -151,7 +152,8 @@ class Navigator:
         self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
         self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
-        self._approach_until_s: float | None = None  # driving on after the stop rule fired (stop.approach_m)
+        # Driving on after the stop rule fired (stop.approach_m); None without a high level.
+        self._approach = Approach(high_level.cfg.stop, embodiment.body.l_front) if high_level is not None else None
         self._hold = False      # the last decision said stand still (stop.hold_m)
         self._seen_from: np.ndarray | None = None    # per scan bin, for the planner's map (seen_from_m)
 
@@ -162,7 +164,8 @@ class Navigator:
         self.reached = False
         self._vln = vln
         self._next_decision_s = -math.inf
-        self._approach_until_s = None
+        if self._approach is not None:
+            self._approach.reset()
         self._hold = False
         self._pending = None
         self._generation += 1
@@ -230,36 +233,18 @@ class Navigator:
 
     def decision_due(self, time_s: float) -> bool:
         """Whether a tick at ``time_s`` runs the high level (a simulator renders segmentation only then)."""
-        return (self.high_level is not None and self._vln and not self.reached and self._approach_until_s is None
+        return (self.high_level is not None and self._vln and not self.reached and not self._approach.active
                 and self._pending is None and not (self.worker is not None and self.worker.busy)
                 and time_s >= self._next_decision_s)
 
     def _start_approach(self, inp: "TickInput", scan: Scan) -> bool:
-        """After the stop rule fired: a goal straight ahead, up to ``stop.approach_m``, held back
-        ``approach_clearance_m`` beyond the body's front from the first return ahead. False when
-        the option is off or there is no room to approach (then the stop stands)."""
-        stop = self.high_level.cfg.stop
-        if stop.approach_m <= 0:
+        """After the stop rule fired: drive on to the approach's goal (``vln.stop.Approach``). False
+        when the option is off or there is no room to approach (then the stop stands)."""
+        goal = self._approach.start(inp.pose_world, scan, inp.time_s)
+        if goal is None:
             return False
-        clearance = self.embodiment.body.l_front + stop.approach_clearance_m
-        goal_base = clear_goal_base(np.array([stop.approach_m, 0.0]), scan, clearance, min_m=0.0)
-        if float(np.hypot(*goal_base)) < APPROACH_MIN_M:
-            return False
-        self.goal_world = se2_to_world(inp.pose_world, goal_base)
-        self.path_world = None
-        self._approach_until_s = inp.time_s + stop.approach_max_s
+        self.goal_world, self.path_world = goal, None
         return True
-
-    def _approach_done(self, inp: "TickInput", scan: Scan) -> bool:
-        stop = self.high_level.cfg.stop
-        goal_base = se2_to_base(inp.pose_world, self.goal_world)
-        ahead = clear_goal_base(np.array([stop.approach_m, 0.0]), scan,
-                                self.embodiment.body.l_front + stop.approach_clearance_m, min_m=0.0)
-        # Stalled (the local planner will not go closer, e.g. DWA's obstacle cost) after the first second.
-        stalled = (abs(inp.velocity[0]) < 0.02 and abs(inp.velocity[1]) < 0.05
-                   and inp.time_s >= self._approach_until_s - stop.approach_max_s + 1.0)
-        return (float(np.hypot(*goal_base)) < APPROACH_MIN_M or float(np.hypot(*ahead)) < APPROACH_MIN_M
-                or stalled or inp.time_s >= self._approach_until_s)
 
     @property
     def depth_reads_rgb(self) -> bool:
@@ -316,7 +301,8 @@ class Navigator:
                 hl_step = self._finished(inp)
             if self._pending is not None and inp.time_s >= self._pending.arrives_s - 1e-9:
                 age, note = self._arrive(inp, scan)
-        if self._approach_until_s is not None and not self.reached and self._approach_done(inp, scan):
+        if (self._approach is not None and self._approach.active and not self.reached
+                and self._approach.done(inp.pose_world, self.goal_world, scan, inp.velocity, inp.time_s)):
             self.reached = True           # the approach after the stop is over: now it counts
         if self.path_world is not None and self._vln:
             # Follow the A* path (to a frontier, or a routed goal): the local planner gets a reachable point on it.
@@ -439,22 +425,3 @@ class Navigator:
         if safety.recovered and self._vln:
             self._next_decision_s = -math.inf   # blocked where it was heading: let the high level choose again
         return cmd, safety
-
-
-APPROACH_MIN_M = 0.1    # an approach goal nearer than this is reached (or there is no room for one)
-
-
-def clear_goal_base(goal_base: np.ndarray, scan: Scan, clearance_m: float, half_cone_rad: float = 0.17,
-                    min_m: float = 0.1) -> np.ndarray:
-    """The goal moved back along its bearing to ``clearance_m`` before the nearest return within
-    +-``half_cone_rad`` of it (never behind the robot: at least ``min_m`` out)."""
-    dist = float(np.hypot(*goal_base))
-    if dist <= 1e-6:
-        return goal_base
-    bearing = math.atan2(goal_base[1], goal_base[0])
-    d_ang = wrap_angle(scan.grid.angles() - bearing)
-    near = scan.ranges[np.abs(d_ang) <= half_cone_rad]
-    free = float(near.min()) - clearance_m if near.size else dist
-    if free >= dist:
-        return goal_base
-    return goal_base * (max(free, min(min_m, dist)) / dist)

@@ -12,7 +12,8 @@ from pathlib import Path
 from cerlp_vln.config import CONFIG_ROOT, apply_overrides, from_dict, load_config, positive, resolve_config
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.vln.explore import ExploreConfig
-from cerlp_vln.vln.rules import LookAroundConfig, RulesConfig, StopConfig
+from cerlp_vln.vln.rules import LookAroundConfig, RulesConfig
+from cerlp_vln.vln.stop import StopConfig
 
 POLICIES = ("paper", "look_around", "explore")
 

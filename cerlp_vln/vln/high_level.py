@@ -1,7 +1,7 @@
 """The high-level planner of one episode: instruction -> per decision, scores -> goal, reached.
 
 Composes a ``RegionScorer``, the camera's region headings, a policy (the paper's rules by
-default) and the stop rule. The app calls ``step`` at ``decision_rate_hz`` and hands the
+default) and the stop (``vln/stop.py``: the paper's rule and the gates of ours). The app calls ``step`` at ``decision_rate_hz`` and hands the
 world-frame goal to the local planner every tick in between.
 """
 
@@ -11,20 +11,18 @@ import threading
 from collections import deque
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from cerlp_vln.embodiment import Camera
 from cerlp_vln.errors import InputError
-from cerlp_vln.geometry import wrap_angle
 from cerlp_vln.scan import Scan
 from cerlp_vln.vln.config import VlnConfig
-from cerlp_vln.vln.explore import EpisodeMemory, camera_wedges, side_command
+from cerlp_vln.vln.explore import EpisodeMemory, side_command
 from cerlp_vln.vln.instruction import Target, parse_targets
 from cerlp_vln.vln.prompts import PromptSet, load_prompts
-from cerlp_vln.vln.rules import (HighLevelCommand, StopRule, best_region, make_policy, region_columns,
-                                 region_headings_rad)
+from cerlp_vln.vln.rules import HighLevelCommand, make_policy, region_headings_rad
 from cerlp_vln.vln.scorer import RegionScorer, RegionScores, make_scorer
+from cerlp_vln.vln.stop import StopJudge
 
 
 @dataclass(frozen=True)
@@ -59,7 +57,7 @@ class HighLevelPlanner:
         self.prompts = prompts if prompts is not None else load_prompts(cfg.prompts)
         self.headings_rad = region_headings_rad(camera)
         self.policy = make_policy(cfg.policy if cfg.policy != "explore" else "paper", cfg.rules, cfg.look_around)
-        self.stop_rule = StopRule(cfg.stop)
+        self.stop = StopJudge(cfg.stop, camera, cfg.rules.s_turn)
         self.targets: tuple[Target, ...] = ()   # the instruction's, in order
         self.leg = 0                            # the index of the one sought now
         self.seen_ahead = np.zeros(0)           # per target: its best score while an earlier one was sought
@@ -67,9 +65,6 @@ class HighLevelPlanner:
         # The cameras each decision scores: the configured one, and with ``explore`` every other.
         self.cameras = (camera, *others) if cfg.policy == "explore" else (camera,)
         self._headings = {c.name: region_headings_rad(c) for c in self.cameras}
-        self._center_wedge = camera_wedges(camera)
-        self._center_columns = region_columns(camera.intrinsics.width)[1]
-        self._center_thirds = camera_wedges(camera, self._center_columns)   # stop.depth_where best_third
         self.memory = (EpisodeMemory(cfg.explore, body_width_m, self.cameras, all_beams_seen, floor_h_m)
                        if cfg.policy == "explore" else None)
         # A decision may run in a thread of its own (app/decision_worker.py): it holds this lock while it
@@ -110,7 +105,7 @@ class HighLevelPlanner:
             self.leg = 0
             self.seen_ahead = np.zeros(len(self.targets))
             self.policy.reset()
-            self.stop_rule.reset()
+            self.stop.reset()
             self._backlog.clear()
             if self.memory is not None:
                 self.memory.reset(max(1, len(self.targets)))
@@ -124,7 +119,7 @@ class HighLevelPlanner:
         with self._map_lock:
             self.leg += 1
             self.policy.reset()
-            self.stop_rule.reset()
+            self.stop.reset()
             if self.memory is not None:
                 self.memory.next_leg(self.leg)
         return self.target
@@ -159,26 +154,6 @@ class HighLevelPlanner:
         """The A* path to a goal the rules set (``explore.route_goals``), or None: drive to the goal itself."""
         return None if self.memory is None else self.memory.route(pose_world, goal_world)
 
-    def center_range_m(self, scan: Scan | None, reduce=np.median, third: int | None = None) -> float | None:
-        """Scan range over the configured camera's center wedge, or over ``third`` (0 left, 1
-        center, 2 right) of it, reduced by its median by default (None without a scan)."""
-        if scan is None:
-            return None
-        e = self._center_wedge.edges_rad[1:3] if third is None else self._center_thirds.edges_rad[third:third + 2]
-        off = wrap_angle(scan.grid.angles() - 0.5 * (e[0] + e[1]))
-        r = scan.ranges[np.abs(off) <= 0.5 * abs(wrap_angle(e[0] - e[1]))]
-        return float(reduce(r)) if r.size else None
-
-    def _holds(self, reached: bool, scan: Scan | None, third: int | None) -> bool:
-        """``stop.hold_m`` (ours): the stop rule is counting and something in the center region (its
-        best third) is within ``hold_m``: stand while it confirms instead of driving on for k - 1
-        more decisions."""
-        hold_m = self.cfg.stop.hold_m
-        if hold_m is None or reached or self.stop_rule.count == 0:
-            return False
-        near = self.center_range_m(scan, np.min, third)
-        return near is not None and near <= hold_m
-
     def step(self, rgb: np.ndarray, pose_world: np.ndarray, segmentation: np.ndarray | None = None,
              scan: Scan | None = None) -> HighLevelStep:
         """One decision from the configured camera's image and the robot pose (x, y, yaw) in the world frame."""
@@ -197,33 +172,24 @@ class HighLevelPlanner:
         names = [c.name for c in self.cameras if c.name in rgb]
         if self.camera.name not in names:
             raise InputError(f"no image of the high-level camera {self.camera.name!r} (have: {sorted(rgb)})")
-        stop = self.cfg.stop
         images, segs = [rgb[n] for n in names], [segmentation.get(n) for n in names]
-        locate = stop.max_depth_m is not None and stop.depth_where == "best_third"
-        if locate:   # the center region's crop (names[0] is the configured camera) scored as an image of its own
-            u0, u1 = self._center_columns
-            images.append(None if images[0] is None else images[0][:, u0:u1])
-            segs.append(None if segs[0] is None else segs[0][:, u0:u1])
-        near_view = self._near_pixels_view(images[0], segs[0], (depth_m or {}).get(self.camera.name))
-        if near_view is not None:
-            images.append(near_view[0])
-            segs.append(near_view[1])
+        # names[0] is the configured camera: the stop's gates score views made from its image.
+        extra = self.stop.extra_views(images[0], segs[0], (depth_m or {}).get(self.camera.name))
+        images += [im for im, _ in extra]
+        segs += [sg for _, sg in extra]
         later = self.targets[self.leg + 1:] if self.memory is not None and scan is not None else ()
         scored, *ahead = self.scorer.score_targets(images, (self.target, *later), segs)   # the slow part: unlocked
         with self._map_lock:
-            return self._decide(scored, ahead, names, near_view, locate, pose_world, scan)
+            return self._decide(scored[:len(names)], scored[len(names):], ahead, names, pose_world, scan)
 
-    def _decide(self, scored: list[RegionScores], ahead: list, names: list[str], near_view, locate: bool,
+    def _decide(self, scored: list[RegionScores], extra: list[RegionScores], ahead: list, names: list[str],
                 pose_world: np.ndarray, scan: Scan | None) -> HighLevelStep:
         """The rules, the stop and the map's part of a decision, from its scores."""
-        stop = self.cfg.stop
-        near_ok = near_view is None or scored.pop().scores.max() > self.cfg.rules.s_turn
-        third = best_region(scored.pop().scores) if locate else None
         views = dict(zip(names, scored))
         front = views[self.camera.name]
         cmd = self.policy.decide(front.scores, self.headings_rad)
-        reached = self.stop_rule.update(cmd, None if stop.max_depth_m is None or not near_ok else
-                                        self.center_range_m(scan, getattr(np, stop.depth_statistic), third))
+        verdict = self.stop.judge(cmd, extra, scan)
+        reached = verdict.reached
         if self.memory is not None and scan is not None:
             self._remember(views, pose_world, scan)
             for k, sc in enumerate(ahead, start=self.leg + 1):   # the later targets' value maps
@@ -235,33 +201,8 @@ class HighLevelPlanner:
             goal = cmd.goal_world(pose_world)
             if self.memory is not None:
                 self.memory.sighted(goal)
-            return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views,
-                                 hold=self._holds(reached, scan, third))
+            return HighLevelStep(cmd, goal, reached, front, self.cfg.policy, views, hold=verdict.hold)
         return self._explore(cmd, views, pose_world, scan, reached)
-
-    def _near_pixels_view(self, rgb: np.ndarray | None, seg: np.ndarray | None, depth_m: np.ndarray | None):
-        """``stop.near_pixels_m``: the center region's crop (RGB, segmentation) with every pixel the
-        depth image puts beyond near_pixels_m (or gives no return) masked: grey, and a segment id
-        no object has. None when off (it refines ``max_depth_m``, so off without it too) or
-        without a depth image. Depth is compared in whole
-        centimetres, as logs store it, so ``replay --rescore`` decides the same."""
-        near_m = self.cfg.stop.near_pixels_m
-        image = rgb if rgb is not None else seg
-        if near_m is None or self.cfg.stop.max_depth_m is None or depth_m is None or image is None:
-            return None
-        shape = image.shape[:2]
-        d = np.nan_to_num(np.asarray(depth_m, dtype=np.float32), nan=0.0, posinf=0.0, neginf=0.0)
-        if d.shape != shape:
-            d = cv2.resize(d, shape[::-1], interpolation=cv2.INTER_NEAREST)
-        cm = np.round(d * 100.0)
-        u0, u1 = self._center_columns
-        far = ~((cm[:, u0:u1] > 0) & (cm[:, u0:u1] <= round(near_m * 100.0)))
-        crop_rgb = None if rgb is None else np.where(far[..., None], np.uint8(127), rgb[:, u0:u1])
-        if seg is None:
-            return crop_rgb, None
-        s = seg[:, u0:u1]
-        nobody = -1 if np.issubdtype(s.dtype, np.signedinteger) else np.iinfo(s.dtype).max
-        return crop_rgb, np.where(far, np.asarray(nobody, dtype=s.dtype), s)
 
     def _remember(self, views: dict[str, RegionScores], pose_world: np.ndarray, scan: Scan,
                   leg: int | None = None) -> None:

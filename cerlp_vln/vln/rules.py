@@ -1,4 +1,4 @@
-"""The paper's high-level rules: region scores -> (d_cmd, theta_cmd) -> a goal; the stop rule.
+"""The paper's high-level rules: region scores -> (d_cmd, theta_cmd) -> a goal.
 
 CeRLP Sec. IV-D "Planning" (Eq. 17-18): the image is split into left, center and right regions; each
 gets a confidence S (the probability that the target is there); with the best region re* and
@@ -9,9 +9,9 @@ S_max,
                 2.0 + 0.5 S_max        if 0.65 < S_max <= 0.80
                 3.0                    otherwise
 
-turned into the world frame for the local planner; the target is reached when the best region
-is the center, above a threshold, for several consecutive decisions. The thresholds and
-constants are fields of ``RulesConfig`` / ``StopConfig`` with the paper's values as defaults.
+turned into the world frame for the local planner. The thresholds and constants are fields of
+``RulesConfig`` with the paper's values as defaults. When the target counts as reached (the
+paper's stop rule and the gates of ours) is ``vln/stop.py``.
 
 Angles follow REP-103 (base frame x forward, y left): a region to the left has a positive
 heading. ``LookAroundPolicy`` is an optional extension (not in the paper), selected by config.
@@ -54,42 +54,6 @@ class RulesConfig:
     def __post_init__(self) -> None:
         if not self.s_near >= self.s_turn:
             raise ValueError(f"s_near ({self.s_near}) must be >= s_turn ({self.s_turn})")
-
-
-@dataclass(frozen=True)
-class StopConfig:
-    """Reached: best region is the center with S_max > threshold for k consecutive decisions."""
-
-    k: int = field(default=3, metadata={"min": 1})
-    threshold: float = field(default=0.80, metadata={"min": 0.0, "max": 1.0})
-    # Ours (None = the paper): also require the range measured in the center region (the scan over
-    # its wedge, reduced by ``depth_statistic``) within this, so a large target filling the view
-    # from afar does not end the episode. The median misses what fills little of the wedge (a table's
-    # legs, a cone); ``min`` is the nearest return.
-    max_depth_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
-    depth_statistic: str = field(default="median", metadata={"choices": ("median", "min")})
-    # Ours ("center" = the whole center region): where in the center region that range is read.
-    # "best_third": the center region's crop is scored as an image of its own (3 more crops in the
-    # same scorer call) and the range is read over its best-scoring third, so a small thing in front
-    # of the target (a box before a sofa 1.5 m off) is not taken for the target in reach.
-    depth_where: str = field(default="center", metadata={"choices": ("center", "best_third")})
-    # Ours (None = off; with max_depth_m set): a decision counts towards the stop only if the center
-    # region, scored again with every pixel its camera's depth image puts farther than near_pixels_m
-    # masked out, still scores above s_turn: the target's own pixels are in reach, not only a thing
-    # in front of it.
-    near_pixels_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
-    # Ours (None = the paper): while the rule is counting (center best over the threshold, not yet k
-    # decisions in a row) and the scan's nearest return in the center region (its best third with
-    # depth_where best_third) is within hold_m, the robot stands: the paper's rule confirms from where
-    # the target is in reach instead of driving on towards it (up to a metre of path at 0.5 m/s over
-    # k - 1 = 2 decisions).
-    hold_m: float | None = field(default=None, metadata={"min": 0.0, "exclusive_min": True})
-    # Ours (0 = the paper): once the rule fires, drive on straight ahead (the robot faces the center
-    # region) up to approach_m, stopping approach_clearance_m before the first obstacle ahead, and only
-    # then count the target reached; a large target (a sofa) fires the rule from afar.
-    approach_m: float = field(default=0.0, metadata={"min": 0.0})
-    approach_clearance_m: float = field(default=0.35, metadata={"min": 0.0})   # beyond the body's front
-    approach_max_s: float = field(default=8.0, metadata={"min": 0.0, "exclusive_min": True})
 
 
 @dataclass(frozen=True)
@@ -275,27 +239,3 @@ def make_policy(name: str, rules: RulesConfig = RulesConfig(),
     if name == "look_around":
         return LookAroundPolicy(rules, look)
     raise InputError(f"unknown high-level policy {name!r} (known: paper, look_around)")
-
-
-class StopRule:
-    """The paper's stop rule, stateful: ``update(cmd)`` is True once the target counts as reached.
-
-    Reached when the best region is the center and S_max > threshold (strict: "exceeds") for
-    ``k`` consecutive decisions; any other decision resets the count. With ``max_depth_m`` (ours)
-    a decision counts only when ``center_range_m`` is given and within it.
-    """
-
-    def __init__(self, cfg: StopConfig = StopConfig()):
-        self.cfg = cfg
-        self.count = 0
-
-    def reset(self) -> None:
-        self.count = 0
-
-    def update(self, cmd: HighLevelCommand, center_range_m: float | None = None) -> bool:
-        near = self.cfg.max_depth_m is None or (center_range_m is not None and center_range_m <= self.cfg.max_depth_m)
-        if cmd.best_region == REGIONS[_CENTER] and cmd.s_max > self.cfg.threshold and near:
-            self.count += 1
-        else:
-            self.count = 0
-        return self.count >= self.cfg.k

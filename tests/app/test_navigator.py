@@ -61,7 +61,7 @@ def test_safe_command():
 
 
 def test_goal_is_pulled_back_in_front_of_the_first_obstacle():
-    from cerlp_vln.app.navigator import clear_goal_base
+    from cerlp_vln.scan import clear_goal_base
     from cerlp_vln.scan import ScanGrid, scan_from_points
 
     scan = scan_from_points(np.array([[2.0, 0.0]]), ScanGrid(360, 2 * math.pi, 0.0, 10.0))

@@ -8,7 +8,8 @@ import pytest
 from cerlp_vln.config import CONFIG_ROOT, load_yaml
 from cerlp_vln.errors import ConfigError
 from cerlp_vln.vln.config import load_vln_config
-from cerlp_vln.vln.rules import RulesConfig, StopRule, make_policy, paper_command
+from cerlp_vln.vln.rules import RulesConfig, make_policy, paper_command
+from cerlp_vln.vln.stop import StopRule
 
 
 # CeRLP Sec. IV-D, Eq. 17-18 (CeRLP.tex, "Planning"), written out here as the paper prints it:

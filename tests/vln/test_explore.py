@@ -388,7 +388,7 @@ def test_an_errand_fills_the_later_targets_value_maps_on_the_way_and_keeps_them(
     grid = hl.memory.grid
     assert hl.next_target().class_name == "sofa"
     assert hl.memory.grid is grid and hl.memory.values is sofa_map    # the map and what it learned are kept
-    assert hl.stop_rule.count == 0
+    assert hl.stop.count == 0
     assert hl.next_target() is None and hl.target.class_name == "sofa"   # the last stays sought
     hl.set_instruction("find a sofa")                       # a new instruction starts afresh
     assert hl.memory.grid is None and hl.leg == 0

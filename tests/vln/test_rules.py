@@ -11,9 +11,9 @@ import pytest
 from cerlp_vln.embodiment import Camera, Intrinsics, Mount, load_camera_info
 from cerlp_vln.config import CONFIG_ROOT
 from cerlp_vln.errors import InputError
-from cerlp_vln.vln.rules import (HighLevelCommand, LookAroundConfig, LookAroundPolicy, RulesConfig, StopConfig,
-                                 StopRule, best_region, make_policy, paper_command, region_columns,
-                                 region_headings_rad)
+from cerlp_vln.vln.rules import (HighLevelCommand, LookAroundConfig, LookAroundPolicy, RulesConfig, best_region,
+                                 make_policy, paper_command, region_columns, region_headings_rad)
+from cerlp_vln.vln.stop import StopConfig, StopRule
 
 HEAD = np.array([0.5, 0.0, -0.5])  # made-up region headings (rad): left, center, right
 EPS = 1e-9
