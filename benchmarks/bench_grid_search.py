@@ -39,7 +39,7 @@ import numpy as np
 
 from cerlp_vln import grid_search
 from cerlp_vln.evaluation.vln import shortest_to_target
-from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
+from cerlp_vln.planning.global_path import GlobalPathCfg, Costmap
 from cerlp_vln.sim import barn, shortest_path
 from cerlp_vln.sim.rooms import generate_room
 from cerlp_vln.sim.world2d import procedural
@@ -198,7 +198,7 @@ def dwa_case():
     """The search alone on DWA's grid between BARN's start and goal with a whole barn_like world
     seen (0.05 m cells); the library's run includes its traceback of the path."""
     start, goal = np.array(barn.START_POSE[:2]), np.array(barn.GOAL_XY)
-    grid = OccupancyPlanner(GlobalPathCfg(), start, goal, inscribed_m=0.25)     # Jackal: 0.5 m wide
+    grid = Costmap(GlobalPathCfg(), start, goal, inscribed_m=0.25)     # Jackal: 0.5 m wide
     grid.update(procedural.barn_like(3, 0.7).circles[:, :2])
     cost, s, g = grid.cost_grid(), grid.cell(start), grid.cell(goal)
     assert np.array_equal(old_astar(cost, s, g), grid_search.path_cells(cost, s, g))

@@ -13,7 +13,7 @@ from cerlp_vln.config import CONFIG_ROOT, apply_overrides, list_configs, load_ya
 from cerlp_vln.embodiment import load_camera_info, load_embodiment
 from cerlp_vln.errors import ConfigError, InputError
 from cerlp_vln.planning.dwa.planner import load_dwa_cfg
-from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
+from cerlp_vln.planning.global_path import GlobalPathCfg, Costmap
 from cerlp_vln.planning.safety import load_safety_config
 from cerlp_vln.vln.config import load_vln_config
 from tests.hostile_files import billion_laughs, run_child
@@ -154,8 +154,8 @@ def test_dwa_products_are_checked_before_a_tick_allocates_them():
 
 def test_the_global_path_grid_is_capped_when_start_and_goal_are_far_apart():
     with pytest.raises(InputError, match="cells at global_path.resolution_m"):
-        OccupancyPlanner(GlobalPathCfg(), np.zeros(2), np.array([1e6, 0.0]), 0.25)
-    grid = OccupancyPlanner(GlobalPathCfg(), np.zeros(2), np.array([10.0, 0.0]), 0.25)
+        Costmap(GlobalPathCfg(), np.zeros(2), np.array([1e6, 0.0]), 0.25)
+    grid = Costmap(GlobalPathCfg(), np.zeros(2), np.array([10.0, 0.0]), 0.25)
     assert grid.occ.size < 1e6
 
 

@@ -97,21 +97,47 @@ def _integrate(logodds, touched, ox, oy, res, x, y, yaw, angles, ranges, seen_fr
             touched[ej, ei] = True
 
 
-class OccupancyGrid:
-    """(ny, nx) log-odds grid, cell (i, j) = (column, row) holding world x in
-    [origin_x + i res, origin_x + (i+1) res), y likewise."""
+class GridFrame:
+    """Where a world-frame grid of square cells lies: cell (i, j) = (column, row) holds world x in
+    [origin_x + i res, origin_x + (i+1) res), y likewise; arrays over it are (ny, nx). The episode
+    map (``OccupancyGrid``) and the global path's costmap (``planning.global_path``) are both one."""
+
+    def __init__(self, origin_xy: np.ndarray, resolution_m: float, shape: tuple[int, int]):
+        self.origin = np.asarray(origin_xy, dtype=float).reshape(2)
+        self.resolution_m = float(resolution_m)
+        self.shape = (int(shape[0]), int(shape[1]))
+
+    @property
+    def nx(self) -> int:
+        return self.shape[1]
+
+    @property
+    def ny(self) -> int:
+        return self.shape[0]
+
+    def cell(self, xy: np.ndarray) -> np.ndarray:
+        """(..., 2) world points -> integer (i, j) cells (may lie off the grid)."""
+        return np.floor((np.asarray(xy, dtype=float) - self.origin) / self.resolution_m).astype(np.int64)
+
+    def center_world(self, ij: np.ndarray) -> np.ndarray:
+        """(..., 2) cells -> world coordinates of their centres."""
+        return self.origin + (np.asarray(ij, dtype=float) + 0.5) * self.resolution_m
+
+    def inside(self, ij: np.ndarray) -> np.ndarray:
+        ij = np.asarray(ij)
+        return (ij[..., 0] >= 0) & (ij[..., 0] < self.shape[1]) & (ij[..., 1] >= 0) & (ij[..., 1] < self.shape[0])
+
+
+class OccupancyGrid(GridFrame):
+    """(ny, nx) log-odds grid, ``size_m`` square, centred on ``center_xy``."""
 
     def __init__(self, cfg: OccupancyConfig, center_xy: np.ndarray):
         self.cfg = cfg
         n = int(math.ceil(cfg.size_m / cfg.resolution_m))
-        self.shape = (n, n)
-        self.origin = np.asarray(center_xy, dtype=float).reshape(2) - 0.5 * n * cfg.resolution_m
+        super().__init__(np.asarray(center_xy, dtype=float).reshape(2) - 0.5 * n * cfg.resolution_m,
+                         cfg.resolution_m, (n, n))
         self.logodds = np.zeros(self.shape)
         self.touched = np.zeros(self.shape, dtype=np.bool_)   # crossed by a beam at least once
-
-    @property
-    def resolution_m(self) -> float:
-        return self.cfg.resolution_m
 
     def integrate(self, scan: Scan, pose_world: np.ndarray, seen_from_m: np.ndarray | None = None) -> None:
         """Ray cast ``scan`` (base frame) taken at ``pose_world`` (x, y, yaw); ``seen_from_m`` (bins,)
@@ -150,14 +176,3 @@ class OccupancyGrid:
     def explored_area_m2(self) -> float:
         return float(self.touched.sum()) * self.cfg.resolution_m ** 2
 
-    def cell(self, xy: np.ndarray) -> np.ndarray:
-        """(..., 2) world points -> integer (i, j) cells (may lie off the grid)."""
-        return np.floor((np.asarray(xy, dtype=float) - self.origin) / self.cfg.resolution_m).astype(np.int64)
-
-    def center_world(self, ij: np.ndarray) -> np.ndarray:
-        """(..., 2) cells -> world coordinates of their centres."""
-        return self.origin + (np.asarray(ij, dtype=float) + 0.5) * self.cfg.resolution_m
-
-    def inside(self, ij: np.ndarray) -> np.ndarray:
-        ij = np.asarray(ij)
-        return (ij[..., 0] >= 0) & (ij[..., 0] < self.shape[1]) & (ij[..., 1] >= 0) & (ij[..., 1] < self.shape[0])

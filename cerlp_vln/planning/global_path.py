@@ -22,6 +22,7 @@ from cerlp_vln.config import non_negative, positive
 from cerlp_vln.errors import InputError
 from cerlp_vln.geometry import lookahead_point, se2_to_base, se2_to_world
 from cerlp_vln.grid_search import path_cells
+from cerlp_vln.mapping.occupancy import GridFrame
 
 
 @numba.njit(cache=True)
@@ -81,29 +82,23 @@ class GlobalPathCfg:
                              f"{cells:.3g} cells before start and goal are even apart (at most {MAX_GRID_CELLS:.0e})")
 
 
-class OccupancyPlanner:
-    """World-frame grid around start and goal; ``update`` with scan points, ``plan`` with A*."""
+class Costmap(GridFrame):
+    """Obstacle marks and their inflation cost on a world-frame grid around start and goal (Nav2's
+    costmap); ``update`` with scan points, ``plan`` with A*."""
 
     def __init__(self, cfg: GlobalPathCfg, start_xy: np.ndarray, goal_xy: np.ndarray, inscribed_m: float):
         self.cfg = cfg
         lo = np.minimum(start_xy, goal_xy) - cfg.margin_m
         hi = np.maximum(start_xy, goal_xy) + cfg.margin_m
-        self.origin = lo
-        self.nx, self.ny = (np.ceil((hi - lo) / cfg.resolution_m).astype(int) + 1)
-        if float(self.nx) * float(self.ny) > MAX_GRID_CELLS:
+        nx, ny = (np.ceil((hi - lo) / cfg.resolution_m).astype(int) + 1)
+        if float(nx) * float(ny) > MAX_GRID_CELLS:
             raise InputError(f"start and goal {float(np.hypot(*(goal_xy - start_xy))):.0f} m apart need a global-path "
-                             f"grid of {float(self.nx) * float(self.ny):.3g} cells at global_path.resolution_m "
+                             f"grid of {float(nx) * float(ny):.3g} cells at global_path.resolution_m "
                              f"{cfg.resolution_m} (at most {MAX_GRID_CELLS:.0e})")
+        super().__init__(lo, cfg.resolution_m, (ny, nx))
         self.inscribed_m = inscribed_m
         self.occ = np.zeros((self.ny, self.nx), dtype=np.bool_)
         self._obst_d: np.ndarray | None = None        # distance to the nearest marked cell, made when asked
-
-    def cell(self, xy: np.ndarray) -> np.ndarray:
-        """(..., 2) world points -> integer (i, j) cells (may lie outside the grid)."""
-        return np.floor((np.asarray(xy) - self.origin) / self.cfg.resolution_m).astype(np.int64)
-
-    def inside(self, ij: np.ndarray) -> np.ndarray:
-        return (ij[..., 0] >= 0) & (ij[..., 0] < self.nx) & (ij[..., 1] >= 0) & (ij[..., 1] < self.ny)
 
     def update(self, points_world: np.ndarray, origin_world: np.ndarray | None = None,
                clear_from_m: np.ndarray | None = None) -> None:
@@ -151,12 +146,12 @@ class OccupancyPlanner:
         cells = path_cells(self.cost_grid(), s, g)
         if cells is None:
             return None
-        return self.origin + (cells + 0.5) * self.cfg.resolution_m
+        return self.center_world(cells)
 
 
 class PathFollower:
     """The local goal of a path-following local planner (Nav2's controller on a global plan):
-    an occupancy grid of every scan seen this episode (``OccupancyPlanner``), A* re-planned every
+    a costmap of every scan seen this episode (``Costmap``), A* re-planned every
     ``replan_period_s``, and the point ``lookahead_m`` along the path. DWA and DCLP share it, so
     both follow the same path from the same scans. A new grid starts when the goal moves > 0.5 m."""
 
@@ -165,7 +160,7 @@ class PathFollower:
         self.reset()
 
     def reset(self) -> None:
-        self._grid: OccupancyPlanner | None = None
+        self._grid: Costmap | None = None
         self._path: np.ndarray | None = None
         self._goal_world: np.ndarray | None = None
         self._since_plan_s = math.inf
@@ -174,12 +169,12 @@ class PathFollower:
                    dt_s: float, clear_from_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """(local goal (2,), path window (k, 2) or None), both in the base frame; the goal itself and
         None when there is no path (off the grid). ``clear_from_m``: per point, where along its beam
-        the grid may be cleared (``OccupancyPlanner.update``)."""
+        the grid may be cleared (``Costmap.update``)."""
         cfg = self.cfg
         pose = np.asarray(pose_world, dtype=float)
         goal_world = se2_to_world(pose, np.asarray(goal_base, dtype=float))
         if self._grid is None or self._goal_world is None or np.hypot(*(goal_world - self._goal_world)) > 0.5:
-            self._grid = OccupancyPlanner(cfg, pose[:2], goal_world, inscribed_m)
+            self._grid = Costmap(cfg, pose[:2], goal_world, inscribed_m)
             self._goal_world, self._path, self._since_plan_s = goal_world, None, math.inf
         if len(points_base):        # the scan's origin is the base frame's
             self._grid.update(se2_to_world(pose, points_base), pose[:2], clear_from_m)

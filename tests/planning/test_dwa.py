@@ -11,7 +11,7 @@ from cerlp_vln.embodiment import Body, Lidar, Limits
 from cerlp_vln.geometry import se2_to_base
 from cerlp_vln.planning import PlannerInput, list_planners, make_planner
 from cerlp_vln.planning.dwa.rollout import rollout
-from cerlp_vln.planning.global_path import GlobalPathCfg, OccupancyPlanner
+from cerlp_vln.planning.global_path import GlobalPathCfg, Costmap
 from cerlp_vln.scan import ScanGrid, scan_from_points
 from cerlp_vln.sim.world2d.world import BatchedWorld
 from cerlp_vln.sim.world_spec import WorldSpec
@@ -89,7 +89,7 @@ def test_stops_before_a_wall_instead_of_hitting_it():
 
 def test_global_path_goes_around_a_wall():
     # A wall across x = 1.5 from y = -1 to 3: the path from (0, 0) to (3, 0) must pass below y = -1.
-    grid = OccupancyPlanner(GlobalPathCfg(resolution_m=0.05, margin_m=3.0), np.zeros(2), np.array([3.0, 0.0]), 0.25)
+    grid = Costmap(GlobalPathCfg(resolution_m=0.05, margin_m=3.0), np.zeros(2), np.array([3.0, 0.0]), 0.25)
     grid.update(np.c_[np.full(81, 1.5), np.linspace(-1, 3, 81)])
     path = grid.plan(np.zeros(2), np.array([3.0, 0.0]))
     near_wall = path[np.abs(path[:, 0] - 1.5) < 0.05]
@@ -102,7 +102,7 @@ def test_a_person_who_walked_by_leaves_no_trail_on_the_global_path_grid():
     # x = 4: the cell is freed (ray-trace clearing) and the wall's cells are marked. With
     # clear_free off the first hit stays for the episode.
     for clear in (True, False):
-        grid = OccupancyPlanner(GlobalPathCfg(margin_m=5.0, clear_free=clear), np.zeros(2), np.array([4.0, 0.0]), 0.25)
+        grid = Costmap(GlobalPathCfg(margin_m=5.0, clear_free=clear), np.zeros(2), np.array([4.0, 0.0]), 0.25)
         grid.update(np.array([[2.0, 0.0]]), np.zeros(2))
         ij = tuple(grid.cell(np.array([2.0, 0.0])))
         assert grid.occ[ij[1], ij[0]]
@@ -118,7 +118,7 @@ def test_clearing_frees_what_a_camera_saw_and_keeps_what_it_never_saw_through():
     # through both to a wall at x = 3 and to (3, 4): a camera sees the first along the beam only
     # beyond 0.6 m (seen_from), the second beyond 1.0 m. The person's cell, 1 m along, is freed;
     # the box, 0.55 m along its beam, where no camera looked, stays.
-    grid = OccupancyPlanner(GlobalPathCfg(margin_m=5.0, clear_free=True), np.zeros(2), np.array([4.0, 0.0]), 0.25)
+    grid = Costmap(GlobalPathCfg(margin_m=5.0, clear_free=True), np.zeros(2), np.array([4.0, 0.0]), 0.25)
     person, box = np.array([1.0, 0.0]), np.array([0.33, 0.44])
     grid.update(np.stack([person, box]), np.zeros(2))
     cell = lambda xy: tuple(grid.cell(xy))[::-1]          # noqa: E731 ((j, i) index of occ)
@@ -144,7 +144,7 @@ def test_the_planner_input_gives_seen_from_for_the_bins_that_saw_something():
 
 def test_the_obstacle_distance_field_is_the_distance_to_the_nearest_marked_cell():
     rng = np.random.default_rng(4)
-    grid = OccupancyPlanner(GlobalPathCfg(margin_m=1.0), np.zeros(2), np.array([2.0, 1.0]), 0.2)
+    grid = Costmap(GlobalPathCfg(margin_m=1.0), np.zeros(2), np.array([2.0, 1.0]), 0.2)
     grid.update(rng.uniform([-1, -1], [3, 2], (40, 2)))
     jj, ii = np.nonzero(grid.occ)
     cj, ci = np.mgrid[:grid.ny, :grid.nx]
