@@ -34,9 +34,8 @@ from cerlp_vln.sim.world_spec import WorldSpec
 # The scan's depth (simulated or ground truth) is rendered only as wide as the scan needs ("auto"):
 # the least width at which the centre pixel, the widest in angle, still spans no more than one scan
 # bin, so every bin of the camera's view gets a pixel column (DMR1: 221 of its 320 px for 1 deg bins);
-# but never below half the camera's width: thin things (chair legs) fall between coarser pixels.
-# Measured on DMR6's 80 deg camera, 60 rooms: at 97 px (1 deg) it collided in 30% of episodes, at
-# 160 px in 20%, at the full 320 px in 17%.
+# but never below half the camera's width: thin things (chair legs) fall between coarser pixels,
+# and a robot that does not see them collides with them (docs/evaluation.md has the figures).
 SCAN_WIDTH_AUTO = "auto"
 
 
@@ -51,7 +50,6 @@ class EpisodeConfig:
     render_width: int = 320         # cameras render at this width (intrinsics scaled), for speed
     scan_width: int | str | None = SCAN_WIDTH_AUTO   # depth for the scan rendered this wide (px, or
                                     # "auto") when the depth source reads no RGB; None: at render_width
-                                    # (every run before 2026-12-21)
     pedestrians: int = 0            # people stepping into the robot's way (sim.pedestrians scenarios), seeded
     pedestrian_behaviour: str = "yielding"   # they wait for the robot as people do; "blind": they walk on
 
