@@ -152,10 +152,19 @@ class Navigator:
         self._vln = False  # VLN mode (an instruction is active) vs point-to-point (set_goal_world)
         self._next_decision_s = -math.inf
         self.path_world: np.ndarray | None = None   # the high level's path to a frontier (explore)
-        # Driving on after the stop rule fired (stop.approach_m); None without a high level.
-        self._approach = Approach(high_level.cfg.stop, embodiment.body.l_front) if high_level is not None else None
         self._hold = False      # the last decision said stand still (stop.hold_m)
         self._seen_from: np.ndarray | None = None    # per scan bin, for the planner's map (seen_from_m)
+
+    @property
+    def high_level(self) -> "HighLevelPlanner | None":
+        return self._high_level
+
+    @high_level.setter
+    def high_level(self, high_level: "HighLevelPlanner | None") -> None:
+        """A new high level brings its own stop config, so the approach after a stop follows it."""
+        self._high_level = high_level
+        # Driving on after the stop rule fired (stop.approach_m); None without a high level.
+        self._approach = Approach(high_level.cfg.stop, self.embodiment.body.l_front) if high_level is not None else None
 
     def _new_task(self, goal_world: np.ndarray | None, vln: bool) -> None:
         """Forget the last goal, stop and decision: a new goal, instruction or errand target follows."""
@@ -268,16 +277,16 @@ class Navigator:
         """Per camera metric depth: the depth model + its scale correction, or the given depth."""
         out = {}
         reads_rgb = self.depth_reads_rgb
-        for cam in self.embodiment.cameras:
-            if self.depth_model is None:
-                if cam.name in inp.depth_m:
-                    out[cam.name] = inp.depth_m[cam.name]
-                continue
-            if reads_rgb and cam.name not in inp.rgb or not reads_rgb and cam.name not in inp.depth_m:
-                continue
-            rel = self.depth_model(inp.rgb.get(cam.name) if reads_rgb else None, depth_m=inp.depth_m.get(cam.name),
-                                   camera=cam.name)
-            out[cam.name] = self.corrections[cam.name].metric_depth(rel)
+        if self.depth_model is None:
+            return {c.name: inp.depth_m[c.name] for c in self.embodiment.cameras if c.name in inp.depth_m}
+        cams = [c.name for c in self.embodiment.cameras if c.name in (inp.rgb if reads_rgb else inp.depth_m)]
+        if reads_rgb and hasattr(self.depth_model, "many"):     # every camera's image in one call
+            rels = self.depth_model.many([inp.rgb[n] for n in cams])
+        else:
+            rels = [self.depth_model(inp.rgb.get(n) if reads_rgb else None, depth_m=inp.depth_m.get(n), camera=n)
+                    for n in cams]
+        for name, rel in zip(cams, rels):
+            out[name] = self.corrections[name].metric_depth(rel)
         return out
 
     def tick(self, inp: TickInput) -> TickOutput:

@@ -122,6 +122,26 @@ def test_depth_anything_small_architecture_random_weights(tmp_path):
         make_depth_model(str(empty))  # a folder without a checkpoint
 
 
+def test_cameras_of_one_size_go_through_the_network_as_one_batch_with_the_same_output():
+    pytest.importorskip("transformers")
+    torch = pytest.importorskip("torch")
+    from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
+    from cerlp_vln.train.depth import small_sim_config
+
+    torch.manual_seed(0)
+    model = DepthAnythingV2.from_config(small_sim_config(), input_size=42, device="cpu")
+    rng = np.random.default_rng(1)
+    imgs = [rng.integers(0, 255, shape, dtype=np.uint8) for shape in ((30, 40, 3), (30, 40, 3), (24, 48, 3))]
+    calls = []
+    forward = model.model.forward
+    model.model.forward = lambda *a, **k: (calls.append(k["pixel_values"].shape[0]), forward(*a, **k))[1]
+    batched = model.many(imgs)
+    assert sorted(calls) == [1, 2]          # the two 30x40 images together, the 24x48 one alone
+    for img, out in zip(imgs, batched):
+        assert out.shape == img.shape[:2]
+        np.testing.assert_allclose(out, model(img), rtol=1e-4, atol=1e-5)
+
+
 @pytest.mark.slow
 def test_calibrate_runs_a_depth_model_on_the_images(tmp_path, capsys):
     """`calibrate --depth-model DIR`: the model (real architecture, random weights: the fit is

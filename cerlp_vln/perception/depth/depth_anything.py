@@ -172,16 +172,28 @@ class DepthAnythingV2:
         return np.ascontiguousarray(x.transpose(2, 0, 1)[None])
 
     def __call__(self, rgb: np.ndarray, *, depth_m: np.ndarray | None = None, camera: str | None = None) -> np.ndarray:
+        return self.many([rgb])[0]
+
+    def many(self, rgbs: list[np.ndarray]) -> list[np.ndarray]:
+        """Relative disparity of several images; those of one size go through the network as one
+        batch (a robot's cameras are often alike: one forward pass instead of one per camera)."""
         import torch
 
-        x = torch.from_numpy(self.preprocess(rgb)).to(self.device)
-        if self.fp16:
-            x = x.half()
-        with torch.inference_mode():
-            out = self.model(pixel_values=x).predicted_depth  # (1, h, w) relative disparity
-            out = torch.nn.functional.interpolate(out[:, None].float(), size=rgb.shape[:2], mode="bilinear",
-                                                  align_corners=False)[0, 0]
-        return out.cpu().numpy().astype(np.float32, copy=False)
+        out: list[np.ndarray | None] = [None] * len(rgbs)
+        by_shape: dict[tuple, list[int]] = {}
+        for k, rgb in enumerate(rgbs):
+            by_shape.setdefault(tuple(np.shape(rgb)), []).append(k)
+        for idx in by_shape.values():
+            x = torch.from_numpy(np.concatenate([self.preprocess(rgbs[k]) for k in idx])).to(self.device)
+            if self.fp16:
+                x = x.half()
+            with torch.inference_mode():
+                pred = self.model(pixel_values=x).predicted_depth  # (n, h, w) relative disparity
+                pred = torch.nn.functional.interpolate(pred[:, None].float(), size=rgbs[idx[0]].shape[:2],
+                                                       mode="bilinear", align_corners=False)[:, 0]
+            for k, p in zip(idx, pred.cpu().numpy().astype(np.float32, copy=False)):
+                out[k] = p
+        return out
 
 
 def small_config(**overrides: Any) -> Any:
