@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     # The name argparse's own errors use too: "cerlp-vln eval barn".
-    name = " ".join(["cerlp-vln", args.command] + ([args.benchmark] if getattr(args, "benchmark", None) else []))
+    sub = getattr(args, "benchmark", None) or (getattr(args, "model", None) if args.command == "train" else None)
+    name = " ".join(["cerlp-vln", args.command] + ([sub] if sub else []))
     try:
         return int(args.func(args) or 0)
     except CerlpError as exc:

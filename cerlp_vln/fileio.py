@@ -21,7 +21,7 @@ import numpy as np
 from cerlp_vln.errors import InputError
 
 
-def _umask() -> int:
+def umask() -> int:
     """The process's umask (Linux reports it in /proc; elsewhere set-and-restore)."""
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -206,7 +206,7 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
-        os.fchmod(fd, 0o666 & ~_umask())
+        os.fchmod(fd, 0o666 & ~umask())
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()

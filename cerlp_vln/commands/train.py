@@ -44,6 +44,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "later stage with --set curriculum.start_stage=K); the config's network must match them")
     p.add_argument("--rerun", action="store_true", help="also log the curves to a rerun .rrd file")
     p.set_defaults(func=_train)
+    # Without a MODEL: the DCLP planner, with the options above. With one: that model's own options.
+    sub = p.add_subparsers(dest="model", metavar="MODEL", title="other models (each has its own --help)")
+    from cerlp_vln.commands import train_perception
+
+    train_perception.register(sub)
 
 
 def _train(args: argparse.Namespace) -> int:

@@ -81,19 +81,27 @@ def lift_above_floor(board: ArucoBoard, base_from_optical: np.ndarray, clearance
     return dataclasses.replace(board, translation_m=board.translation_m + rot.T @ np.array([0.0, 0.0, lift]))
 
 
-def render_calibration_views(camera: Camera, distances_m: list[float], views: BoardViews):
-    """[(name, bgr image, ground-truth depth_m)] of boards at every distance, robot at the origin."""
+def board_scene(camera: Camera, distance_m: float, views: BoardViews, view: int):
+    """The ``SceneSpec`` of ``boards_at(camera, distance_m, views, view)`` on the empty floor, for
+    a robot at the origin."""
     from cerlp_vln.sim.mjcf import FLOOR_MATERIALS, FLOOR_TEXTURES, SceneSpec
-    from cerlp_vln.sim.scene3d import Scene3D, world_from_base_se3
+    from cerlp_vln.sim.scene3d import world_from_base_se3
 
     world_from_optical = world_from_base_se3((0.0, 0.0, 0.0)) @ camera.base_from_optical
+    parts, tex, mats, assets = board_parts(boards_at(camera, distance_m, views, view), world_from_optical,
+                                           views.dictionary)
+    return SceneSpec(tuple(parts), FLOOR_TEXTURES + tuple(tex), FLOOR_MATERIALS + tuple(mats), assets,
+                     name=f"aruco_{camera.name}_{distance_m:g}m")
+
+
+def render_calibration_views(camera: Camera, distances_m: list[float], views: BoardViews):
+    """[(name, bgr image, ground-truth depth_m)] of boards at every distance, robot at the origin."""
+    from cerlp_vln.sim.scene3d import Scene3D
+
     out = []
     for d in distances_m:
         for view in range(views.views_per_distance):
-            parts, tex, mats, assets = board_parts(boards_at(camera, d, views, view), world_from_optical,
-                                                   views.dictionary)
-            spec = SceneSpec(tuple(parts), FLOOR_TEXTURES + tuple(tex), FLOOR_MATERIALS + tuple(mats), assets,
-                             name=f"aruco_{camera.name}_{d:g}m")
+            spec = board_scene(camera, d, views, view)
             intr, ss = camera.intrinsics, max(1, views.supersample)
             with Scene3D(spec, intr.width * ss, intr.height * ss) as scene:
                 # Without anti-aliasing, ArUco corners come out biased by a fraction of a pixel

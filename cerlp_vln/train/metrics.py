@@ -22,13 +22,15 @@ class CsvMetrics:
     """One row per log call; fixed columns. On resume, rows logged after the checkpoint are dropped,
     so the file matches the restored state (they would be logged again)."""
 
-    def __init__(self, path: str | Path, columns: list[str], resume_from_step: int | None = None):
+    def __init__(self, path: str | Path, columns: list[str], resume_from_step: int | None = None,
+                 step_column: str = "env_step"):
         self.path = Path(path)
-        self.columns = ["env_step", *columns]
+        self.step_column = step_column
+        self.columns = [step_column, *columns]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if resume_from_step is not None and self.path.is_file():
             with self.path.open(newline="") as f:
-                rows = [r for r in csv.DictReader(f) if int(r["env_step"]) <= resume_from_step]
+                rows = [r for r in csv.DictReader(f) if int(r[step_column]) <= resume_from_step]
             with self.path.open("w", newline="") as f:
                 w = csv.DictWriter(f, self.columns, extrasaction="ignore")
                 w.writeheader()
@@ -40,7 +42,7 @@ class CsvMetrics:
         self._w = csv.DictWriter(self._f, self.columns, extrasaction="ignore")
 
     def log(self, env_step: int, row: dict[str, float]) -> None:
-        self._w.writerow({"env_step": env_step, **{k: _fmt(v) for k, v in row.items()}})
+        self._w.writerow({self.step_column: env_step, **{k: _fmt(v) for k, v in row.items()}})
         self._f.flush()
 
     def close(self) -> None:

@@ -31,6 +31,17 @@ from cerlp_vln.vln.prompts import PromptSet, load_prompts
 from cerlp_vln.vln.rules import region_columns
 from cerlp_vln.vln.scorer import RegionScorer, RegionScores, check_rgb
 
+MODEL_CONFIGS = Path(__file__).resolve().parent / "model_configs"   # open_clip model configs of ours
+SIM_CLIP_MODEL = "cerlp-sim-clip"     # the sim-trained scorer's architecture (train/scorer.py)
+
+
+def register_model_configs(open_clip: Any) -> None:
+    """Make this package's open_clip model configs (``model_configs/*.json``) known to open_clip by
+    their file names, as a user registers their own with ``open_clip.add_model_config``."""
+    if SIM_CLIP_MODEL not in open_clip.list_models():
+        open_clip.add_model_config(MODEL_CONFIGS)
+
+
 _HOW_TO_WEIGHTS = (
     "supply weights with pretrained=<local checkpoint file> (an open_clip .bin/.pt/.safetensors "
     "state dict, e.g. open_clip_pytorch_model.bin downloaded elsewhere), or an open_clip tag "
@@ -66,6 +77,10 @@ class ClipScorer(RegionScorer):
             raise CerlpError(f"the clip scorer needs torch and open_clip: "
                              f"pip install 'cerlp-vln[ml]' ({exc})") from None
         self._torch = torch
+        register_model_configs(open_clip)
+        self.shipped = _shipped_weights(pretrained, model_name)
+        if self.shipped is not None:
+            pretrained = str(self.shipped.path)
         if model_name not in open_clip.list_models():
             near = [m for m in open_clip.list_models() if model_name.lower()[:5] in m.lower()][:8]
             raise CerlpError(f"unknown open_clip model {model_name!r}"
@@ -116,6 +131,8 @@ class ClipScorer(RegionScorer):
 
     @property
     def label(self) -> str:
+        if self.shipped is not None:
+            return f"{self.shipped.label} [{self.name}, weights {self.shipped.name!r}]"
         return f"{self.name} (random weights)" if self.random_weights else f"{self.name} ({self.pretrained})"
 
     def clear_cache(self) -> None:
@@ -191,6 +208,28 @@ class ClipScorer(RegionScorer):
         self.last_timing_ms = {"text_ms": 1e3 * (t1 - t0), "preprocess_ms": 1e3 * (t2 - t1),
                                "image_ms": 1e3 * (t3 - t2), "total_ms": 1e3 * (t3 - t0)}
         return out
+
+
+def _shipped_weights(pretrained: str | None, model_name: str):
+    """The registered weights ``pretrained`` names (``--clip-weights sim``), checked; None otherwise."""
+    from cerlp_vln.weights_registry import shipped
+
+    reg = shipped(pretrained, "clip") if pretrained is not None else None
+    if reg is None:
+        return None
+    if reg.model != model_name:
+        raise CerlpError(f"CLIP weights {pretrained!r} are those of clip:{reg.model}, not clip:{model_name} "
+                         f"(use the scorer clip:{reg.model} with them)")
+    reg.check()
+    return reg
+
+
+def shipped_clip_model(pretrained: str | None) -> str | None:
+    """The open_clip model of registered weights (``sim`` -> ``cerlp-sim-clip``), None for any other."""
+    from cerlp_vln.weights_registry import shipped
+
+    reg = shipped(pretrained, "clip") if pretrained is not None else None
+    return None if reg is None else reg.model
 
 
 def _weights_error(pretrained: str | None, model_name: str, exc: Exception) -> CerlpError:
