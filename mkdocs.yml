@@ -29,6 +29,7 @@ nav:
       - Safety layer: safety.md
       - High level and exploration: high-level.md
       - Instructions and errands: instructions.md
+      - Learned perception: perception.md
   - Training the planner: training.md
   - Robots and cameras: robots.md
   - Worlds:

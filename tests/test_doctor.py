@@ -19,8 +19,12 @@ def test_doctor_exits_0_here_and_names_the_missing_weights(capsys):
     assert not clip["ok"] and "laion2b_s34b_b79k" in clip["detail"] and "--clip-weights" in clip["detail"]
     assert not depth["ok"] and "huggingface-cli download depth-anything/Depth-Anything-V2-Small-hf" in depth["detail"]
     assert not clip["required"] and not depth["required"]
-    assert set(checks) == {"renderer", "DCLP weights", "CLIP weights", "decision rate", "Depth Anything weights",
-                           "rclpy", "GPU"}
+    assert set(checks) == {"renderer", "DCLP weights", "CLIP weights", "learned perception", "decision rate",
+                           "Depth Anything weights", "rclpy", "GPU"}
+    # The shipped sim-trained models: named with their labels when both are there, else what is missing.
+    learned = checks["learned perception"]
+    assert not learned["required"]
+    assert ("sim-trained CLIP (ours" in learned["detail"] if learned["ok"] else "cannot run" in learned["detail"])
     # A CLIP decision of DMR1 is timed here (random weights cost the same) against the 1 s period:
     # over it on these 2 cores, the warning says to keep the node's decisions async.
     rate = checks["decision rate"]

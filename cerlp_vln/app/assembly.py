@@ -24,7 +24,8 @@ from cerlp_vln.sim.calibration_boards import BoardViews
 
 SIM_SCORERS = ("auto", "clip", "oracle")      # in simulation the oracle can read the segmentation
 ROBOT_SCORERS = ("auto", "clip", "none")      # on a robot there is no segmentation: no oracle
-DEPTHS_NOTE = "simulated | ground-truth | depth-anything-v2-small|base|large | a local checkpoint folder"
+DEPTHS_NOTE = ("simulated | ground-truth | sim-trained | depth-anything-v2-small|base|large "
+               "| a local checkpoint folder")
 GROUND_TRUTH = "ground-truth"
 
 
@@ -32,12 +33,16 @@ GROUND_TRUTH = "ground-truth"
 def load_clip_scorer(vln_cfg, clip_weights: str | None):
     """The CLIP scorer the VLN config names (ViT-B-32 when it names another family); raises
     ``CerlpError`` when its weights do not load."""
+    from cerlp_vln.vln.clip_scorer import shipped_clip_model
     from cerlp_vln.vln.scorer import make_scorer
 
     is_clip = vln_cfg.scorer.startswith("clip:")
     kw = vln_cfg.scorer_kwargs() if is_clip else {}
     kw["pretrained"] = clip_weights or vln_cfg.pretrained
-    return make_scorer(vln_cfg.scorer if is_clip else "clip:ViT-B-32", **kw)
+    # Shipped weights name their architecture (``sim``: the sim-trained cerlp-sim-clip).
+    model = shipped_clip_model(kw["pretrained"])
+    key = f"clip:{model}" if model else vln_cfg.scorer if is_clip else "clip:ViT-B-32"
+    return make_scorer(key, **kw)
 
 
 def sim_scorer(choice: str, vln_cfg, clip_weights: str | None) -> tuple[Any, str]:

@@ -146,8 +146,25 @@ def check_dclp_weights() -> Check:
                  True)
 
 
+def check_learned_perception() -> Check:
+    """The shipped sim-trained scorer and depth model: present and matching their cards' checksums."""
+    from cerlp_vln.errors import CerlpError
+    from cerlp_vln.weights_registry import shipped
+
+    found = []
+    for name, kind in (("sim", "clip"), ("sim-trained", "depth")):
+        try:
+            w = shipped(name, kind)
+            w.check()
+        except CerlpError as exc:
+            return Check("learned perception", False, f"{exc}: --perception learned cannot run", False)
+        found.append(f"{w.label} ({'--clip-weights' if kind == 'clip' else '--depth'} {name})")
+    return Check("learned perception", True, "; ".join(found) + ": --perception learned works", False)
+
+
 CHECKS: tuple[tuple[str, Callable[[], Check]], ...] = (
     ("renderer", check_renderer), ("DCLP weights", check_dclp_weights), ("CLIP weights", check_clip),
+    ("learned perception", check_learned_perception),
     ("decision rate", check_decision_rate), ("Depth Anything weights", check_depth_anything), ("rclpy", check_rclpy),
     ("GPU", check_gpu))
 

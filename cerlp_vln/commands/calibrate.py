@@ -42,9 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the marker depths must span at least this many metres (default: %(default)s)")
     p.add_argument("--out", type=Path, help="write the calibration YAML here (read by `scan --calibration`); with --sim: the results as JSON")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
-    sim = p.add_argument_group("simulation (--sim): boards rendered by MuJoCo, simulated relative depth, "
+    sim = p.add_argument_group("simulation (--sim): boards rendered by MuJoCo, simulated relative depth or a depth model, "
                                "then the Table I evaluation and the ablation on unseen room frames")
     sim.add_argument("--sim", action="store_true", help="calibrate the cameras of --robot in simulation")
+    sim.add_argument("--perception", choices=["learned", "privileged"], default=None,
+                     help="learned: the sim-trained depth model (ours) on the rendered images, as --depth-model "
+                          "sim-trained; privileged: simulated depth (the renderer's, through a hidden map; the default)")
     sim.add_argument("--robot", default="dmr1", help="robot config whose cameras are calibrated (default: %(default)s)")
     # Bounds: a board beyond 100 m, a noise std above 100% or a blur wider than 50 px is no camera's.
     sim.add_argument("--near", type=number(above=0.0, maximum=100.0), default=1.0,
@@ -89,12 +92,17 @@ def _check_depth_model(args: argparse.Namespace) -> None:
     model or a local checkpoint folder; --sim calibrates simulated depth and takes none."""
     from cerlp_vln.perception.depth import DEPTH_MODELS
 
+    if args.perception is not None and not args.sim:
+        raise InputError("--perception applies to --sim (the robot's cameras in simulation)")
+    if args.perception is not None:
+        want = {"learned": "sim-trained", "privileged": None}[args.perception]
+        if args.depth_model is not None and args.depth_model != want:
+            raise InputError(f"--perception {args.perception} calibrates "
+                             f"{want or 'simulated depth'}; drop --depth-model {args.depth_model} or --perception")
+        args.depth_model = want
     name = args.depth_model
     if name is None:
         return
-    if args.sim:
-        raise InputError(f"--depth-model {name}: --sim calibrates simulated relative depth (--noise, --edge-blur), "
-                         "not a depth model; give --depth-model with --images")
     photo_models = [m for m in DEPTH_MODELS if m != "simulated"]
     if name not in photo_models and not Path(name).expanduser().is_dir():
         raise InputError(f"--depth-model {name!r}: not a depth model that runs on photographs "
@@ -189,7 +197,12 @@ def run_sim(args: argparse.Namespace) -> int:
                                ridge=args.ridge, test_rooms=args.test_rooms, dictionary=args.dictionary, seed=args.seed)
     if args.ridge < 0:
         raise InputError(f"--ridge must be >= 0, got {args.ridge}")
-    model = SimulatedRelativeDepth(noise_std=args.noise, edge_blur_px=args.edge_blur, seed=args.seed)
+    if args.depth_model is not None:     # a depth model on the rendered images (--perception learned: ours)
+        from cerlp_vln.perception.depth import make_depth_model
+
+        model = make_depth_model(args.depth_model)
+    else:
+        model = SimulatedRelativeDepth(noise_std=args.noise, edge_blur_px=args.edge_blur, seed=args.seed)
     bar = None
     if sys.stderr.isatty() and not args.json:
         from tqdm import tqdm
@@ -210,8 +223,9 @@ def run_sim(args: argparse.Namespace) -> int:
     print(f"scale calibration in simulation: robot {res['robot']}, depth: {res['depth_source']}")
     for cam, r in res["cameras"].items():
         fit = r["fits"][MAIN_FIT]   # finite: run_sim_calibration refuses a camera without one
-        print(f"  {cam}: hidden s1 = {r['hidden_map'][0]:.4f}, s2 = {r['hidden_map'][1]:.4f};  fitted s1 = "
-              f"{fit['s1']:.4f}, s2 = {fit['s2']:.4f} from {fit['n_corners']} "
+        hidden = (f"hidden s1 = {r['hidden_map'][0]:.4f}, s2 = {r['hidden_map'][1]:.4f};  "
+                  if np.isfinite(r["hidden_map"][0]) else "")
+        print(f"  {cam}: {hidden}fitted s1 = {fit['s1']:.4f}, s2 = {fit['s2']:.4f} from {fit['n_corners']} "
               f"corners at {fit['depth_min_m']:.2f}-{fit['depth_max_m']:.2f} m")
     print(f"metric depth on unseen room frames, ground truth in {lo:g}-{hi:g} m, all cameras pooled:")
     print(f"  {'method':48s} {'MAE (m)':>9s} {'RMSE (m)':>9s} {'valid':>7s}")

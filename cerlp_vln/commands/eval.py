@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from cerlp_vln.commands.eval_bodies import register_bodies
-from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_safety_args, decision_timing,
-                                       integer, non_negative,
+from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_perception_arg,
+                                       add_safety_args, apply_perception, decision_timing, integer, non_negative,
                                        people_count, positive, positive_int, safety_config, scan_width, seed,
                                        trial_count)
 from cerlp_vln.config import CONFIG_ROOT
@@ -72,13 +72,15 @@ def _register_vln(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--episodes", type=trial_count, default=12, help="episodes per robot (default: %(default)s)")
     v.add_argument("--seed", type=seed, default=0, help="room seed of the first episode, >= 0 (default: %(default)s)")
     v.add_argument("--robot", action="append", default=None, metavar="ROBOT", help="robot config (repeatable; default dmr1)")
-    v.add_argument("--scorer", default="oracle", choices=["auto", "clip", "oracle"], help="(default: %(default)s)")
+    v.add_argument("--scorer", default=None, choices=["auto", "clip", "oracle"], help="(default: oracle)")
     v.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint")
     v.add_argument("--planner", default="dclp", help="local planner (default: %(default)s)")
     v.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a planner config key (repeatable; dclp: weights=runs/x/policy.pt)")
     add_safety_args(v, "on")
-    v.add_argument("--depth", default="simulated", help="simulated | ground-truth | a depth model (default: %(default)s)")
+    v.add_argument("--depth", default=None, help="simulated | ground-truth | sim-trained | a depth model "
+                                                 "(default: simulated)")
+    add_perception_arg(v)
     v.add_argument("--vln-config", default="default",
                    help="configs/vln/NAME.yaml or a path: default (the best measured), paper (the paper's rules), "
                         "look_around, explore (ours) (default: %(default)s)")
@@ -299,6 +301,7 @@ def _vln(args: argparse.Namespace) -> int:
     from cerlp_vln.evaluation import vln as ev
 
     _check_backend_args(args)
+    apply_perception(args, {"scorer": "oracle", "clip_weights": None, "depth": "simulated"})
     if args.logs and (args.resume or args.backend != "local"):
         raise InputError("--logs reads logged episodes: --resume and --backend do not apply")
     if args.scan_width != "auto" and args.depth not in RENDERER_DEPTHS:

@@ -122,3 +122,31 @@ def decision_timing(args: argparse.Namespace):
 def safety_config(args: argparse.Namespace) -> str | None:
     """The safety config to build the layer from, or None when ``--safety off``."""
     return args.safety_config if args.safety == "on" else None
+
+
+# --perception: both perception models at once. learned = the two shipped sim-trained models, nothing
+# privileged; privileged = the renderer's segmentation (oracle) and its depth through a hidden map.
+PERCEPTION = {"learned": {"scorer": "clip", "clip_weights": "sim", "depth": "sim-trained"},
+              "privileged": {"scorer": "oracle", "clip_weights": None, "depth": "simulated"}}
+
+
+def add_perception_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--perception", choices=sorted(PERCEPTION), default=None,
+                   help="learned: the sim-trained CLIP scorer and depth model (ours, trained on this simulator's "
+                        "renders), nothing privileged; privileged: the oracle scorer (the renderer's "
+                        "segmentation) and simulated depth. Sets --scorer, --clip-weights and --depth "
+                        "(default: as those options say)")
+
+
+def apply_perception(args: argparse.Namespace, defaults: dict[str, str | None]) -> None:
+    """Fill --scorer, --clip-weights and --depth from --perception (an option set to something else
+    beside it is refused: one line naming both), else from ``defaults`` where not given."""
+    from cerlp_vln.errors import InputError
+
+    chosen = PERCEPTION.get(args.perception or "", {})
+    for key, default in defaults.items():
+        given = getattr(args, key)
+        if chosen and given is not None and given != chosen[key]:
+            raise InputError(f"--perception {args.perception} sets --{key.replace('_', '-')} {chosen[key]}; "
+                             f"drop --{key.replace('_', '-')} {given} or --perception")
+        setattr(args, key, chosen[key] if chosen else default if given is None else given)

@@ -8,8 +8,9 @@ import re
 import sys
 from pathlib import Path
 
-from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_safety_args, decision_timing,
-                                       people_count, positive, safety_config)
+from cerlp_vln.commands.options import (add_decision_args, add_pedestrian_behaviour, add_perception_arg,
+                                       add_safety_args, apply_perception, decision_timing, people_count, positive,
+                                       safety_config)
 from cerlp_vln.errors import CerlpError, InputError
 
 
@@ -25,12 +26,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(varied | fixed), and for apartments rooms (2-4) and door_width_m; the seed fixes the "
                         "whole scene (default: %(default)s)")
     p.add_argument("--robot", default="dmr1", help="robot config name or YAML (default: %(default)s)")
-    p.add_argument("--scorer", default="auto", choices=["auto", "clip", "oracle"],
-                   help="auto: CLIP where its weights load, else the privileged oracle (default: %(default)s)")
+    p.add_argument("--scorer", default=None, choices=["auto", "clip", "oracle"],
+                   help="auto: CLIP where its weights load, else the privileged oracle (default: auto)")
     p.add_argument("--clip-weights", help="open_clip pretrained tag or local checkpoint for the CLIP scorer")
-    p.add_argument("--depth", default="simulated",
-                   help="simulated | ground-truth | depth-anything-v2-small|base|large | a local checkpoint folder "
-                        "(default: %(default)s)")
+    p.add_argument("--depth", default=None,
+                   help="simulated | ground-truth | sim-trained (ours) | depth-anything-v2-small|base|large | "
+                        "a local checkpoint folder (default: simulated)")
+    add_perception_arg(p)
     p.add_argument("--planner", default="dclp", help="local planner: dclp | dwa (default: %(default)s)")
     p.add_argument("--planner-set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a planner config key (repeatable; dclp: weights=runs/x/policy.pt)")
@@ -81,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
     from cerlp_vln.embodiment import load_embodiment
     from cerlp_vln.vln.config import describe_vln_config
 
+    apply_perception(args, {"scorer": "auto", "clip_weights": None, "depth": "simulated"})
     scene = parse_scene(args.scene)
     seed = scene.seed
     if not args.no_log:

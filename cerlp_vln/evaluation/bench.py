@@ -45,14 +45,19 @@ def bench_visual_to_scan(repeats: int = 200, reference: bool = True) -> list[dic
     return rows
 
 
-def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> list[dict]:
-    """Per-stage time of ``Navigator.tick`` in a generated room (render outside it): simulated
-    depth with its scale correction, visual-to-scan, the local planner towards a goal; one camera
-    and the three-camera ring (DMR1). The navigator is the one ``app.assembly`` builds for ``run``.
+def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320, perception: str = "privileged"
+               ) -> list[dict]:
+    """Per-stage time of ``Navigator.tick`` in a generated room (render outside it): depth with its
+    scale correction, visual-to-scan, the local planner towards a goal; one camera and the
+    three-camera ring (DMR1). The navigator is the one ``app.assembly`` builds for ``run``.
+    ``perception``: ``privileged`` (simulated depth; the oracle scores) or ``learned`` (the shipped
+    sim-trained depth model and CLIP scorer). ``scorer_ms`` is one decision's scoring of every
+    camera (once a second), ``decision_tick_ms`` a tick that takes one.
 
     The reference is the 100 ms budget of a 10 Hz tick (the goal: three cameras within 50 ms).
     """
     from cerlp_vln.app.assembly import build_depth, build_navigator
+    from cerlp_vln.vln.instruction import Target
     from cerlp_vln.app.episode import render_frames, scaled_embodiment
     from cerlp_vln.app.navigator import TickInput
     from cerlp_vln.embodiment import load_embodiment
@@ -62,14 +67,17 @@ def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> lis
 
     emb = scaled_embodiment(load_embodiment("dmr1"), width)
     room = generate_room(0, target_class="chair")
-    corrections = build_depth(emb, "simulated").corrections   # calibrated once, for all three cameras
+    depth = {"privileged": "simulated", "learned": "sim-trained"}[perception]
+    corrections = build_depth(emb, depth).corrections   # calibrated once, for all three cameras
+    scorer = _bench_scorer(perception, room)
     rows = []
     with Scene3D(room.scene, emb.cameras[0].intrinsics.width, emb.cameras[0].intrinsics.height) as scene:
         for n in (1, 3):
             emb_n = dataclasses.replace(emb, cameras=emb.cameras[:n])
-            nav = build_navigator(emb_n, planner, build_depth(emb_n, "simulated", corrections=corrections))
+            nav = build_navigator(emb_n, planner, build_depth(emb_n, depth, corrections=corrections))
             nav.set_goal_world(se2_to_world(np.asarray(room.start_pose), np.array([3.0, 0.5])))
             stages: dict[str, list[float]] = {k: [] for k in ("render", "depth", "visual_to_scan", "planner")}
+            scoring: list[float] = []
             for k in range(repeats + 3):
                 pose = np.array([room.start_pose[0], room.start_pose[1], room.start_pose[2] + 0.05 * k])
                 t0 = time.perf_counter()
@@ -78,16 +86,36 @@ def bench_tick(repeats: int = 30, planner: str = "dwa", width: int = 320) -> lis
                 render_frames(scene, tuple(pose), emb_n.cameras, nav.frame_needs(inp.time_s), inp)
                 render_ms = (time.perf_counter() - t0) * 1e3
                 out = nav.tick(inp)
+                views = {c.name: scene.render(tuple(pose), c, segmentation=not scorer.reads_rgb,
+                                              rgb=scorer.reads_rgb, depth=False) for c in emb_n.cameras}
+                t1 = time.perf_counter()
+                scorer.score_targets([v[0] for v in views.values()], (Target("chair", "chair"),),
+                                     [v[2] for v in views.values()])
+                score_ms = (time.perf_counter() - t1) * 1e3
                 if k >= 3:   # warm-up: numba and the planner's first calls
                     stages["render"].append(render_ms)
                     for name in ("depth", "visual_to_scan", "planner"):
                         stages[name].append(out.timings_ms[name])
-            row = {"case": f"{width}x{emb.cameras[0].intrinsics.height} x{n} cam"}
+                    scoring.append(score_ms)
+            row = {"case": f"{perception}: {width}x{emb.cameras[0].intrinsics.height} x{n} cam"}
             row.update({f"{k}_ms": statistics.median(v) for k, v in stages.items()})
             row["tick_ms"] = sum(statistics.median(v) for v in stages.values())
+            row["scorer_ms"] = statistics.median(scoring)
+            row["decision_tick_ms"] = row["tick_ms"] + row["scorer_ms"]
             row["budget_share"] = row["tick_ms"] / 100.0
             rows.append(row)
     return rows
+
+
+def _bench_scorer(perception: str, room):
+    """The scorer of ``perception``: the oracle on the room's segmentation, or the shipped sim-trained CLIP."""
+    if perception == "privileged":
+        from cerlp_vln.vln.oracle import OracleScorer
+
+        return OracleScorer(dict(enumerate(room.world.labels)))
+    from cerlp_vln.vln.clip_scorer import SIM_CLIP_MODEL, ClipScorer
+
+    return ClipScorer(SIM_CLIP_MODEL, pretrained="sim", device="cpu")
 
 
 def bench_safety(repeats: int = 300, barn_dir: str | None = None) -> list[dict]:
@@ -158,8 +186,11 @@ def run_all(which: list[str] | None = None, quick: bool = False) -> None:
         print("  (goal: >= 30,000 env-steps/s for 128 envs x 360 beams in BARN worlds)")
     if not which or "tick" in which:
         rows = bench_tick(repeats=10 if quick else 30)
-        print_table("one tick, per stage (render, then Navigator.tick: simulated depth + correction, visual-to-scan, "
-                    "DWA planner; goal: three cameras at 320x240 within 50 ms; budget_share = tick / 100 ms)", rows)
+        rows += bench_tick(repeats=10 if quick else 30, perception="learned")
+        print_table("one tick, per stage (render, then Navigator.tick: depth + correction, visual-to-scan, DWA "
+                    "planner; privileged = simulated depth and the oracle, learned = the sim-trained depth model "
+                    "and CLIP scorer; goals: privileged 3 cameras <= 50 ms, learned 3 cameras with a decision "
+                    "<= 120 ms; budget_share = tick / 100 ms)", rows)
     if not which or "safety" in which:
         print_table("safety layer per tick (smoother + collision monitor, recovery idle; goal: <= 0.3 ms for 360 "
                     "beams); reference = the DWA tick whose command it checks, same run",
