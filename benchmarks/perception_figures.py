@@ -23,7 +23,7 @@ def _pct(x: float) -> str:
 
 def scorer_rows() -> dict:
     card = shipped("sim", "clip").card
-    h, cmd = card["held_out"], card["command"]
+    h, cmd = card["held_out"], card["command"].split("&&")[-1].strip()   # the training step; the data: docs/perception.md
     frac = h["present_fraction"]
     rows = [[f"target-present AUROC, {r} region (a class present = it fills >= {100 * frac:g}% of the region)",
              f"{v:.3f}", cmd] for r, v in h["auroc_by_region"].items()]
@@ -48,7 +48,7 @@ def scorer_rows() -> dict:
 
 def depth_rows(calibration: Path | None) -> dict:
     card = shipped("sim-trained", "depth").card
-    h, cmd = card["held_out"], card["command"]
+    h, cmd = card["held_out"], card["command"].split("&&")[-1].strip()   # the training step; the data: docs/perception.md
     rows = [[f"depth MAE over {h['range_m'][0]:g}-{h['range_m'][1]:g} m after the best per-frame affine fit in "
              f"inverse depth ({h['frames']} held-out frames)", f"{h['mae_m_per_frame_fit']:.3f} m", cmd],
             ["median absolute error, same", f"{h['median_abs_m_per_frame_fit']:.3f} m", cmd],
