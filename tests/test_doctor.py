@@ -35,7 +35,7 @@ def test_doctor_exits_0_here_and_names_the_missing_weights(capsys):
     from cerlp_vln.commands.doctor import screen
 
     text = screen([Check(**c) for c in out["checks"]])
-    assert len(text) == 8 and text[-1].endswith("can run: make run")
+    assert len(text) == 9 and text[-1].endswith("can run: make run")
     assert any(line.startswith(" -  CLIP weights") and "not found" in line for line in text)
     broken = [Check(**{**c, "ok": False}) if c["name"] == "renderer" else Check(**c) for c in out["checks"]]
     assert screen(broken)[0].startswith("NO  renderer") and "CANNOT run" in screen(broken)[-1]

@@ -60,9 +60,10 @@ def test_committed_results_are_small_and_weights_live_in_the_registry():
     files = _tracked()
     results = [p for p in files if "benchmarks" in p.relative_to(REPO).parts and p.suffix in (".json", ".jsonl", ".csv")]
     assert sum(p.stat().st_size for p in results if p.exists()) <= MAX_RESULTS_BYTES
-    weights_dir = REPO / "cerlp_vln" / "planning" / "dclp" / "weights"
+    # The registries: the planner's (planning/dclp/weights) and the perception models' (weights/).
+    dclp_dir, perception_dir = REPO / "cerlp_vln" / "planning" / "dclp" / "weights", REPO / "cerlp_vln" / "weights"
     stray = [str(p.relative_to(REPO)) for p in files if p.suffix in (".pt", ".pth", ".ckpt", ".safetensors")
-             and p.parent != weights_dir]
+             and p.parent != dclp_dir and perception_dir not in p.parents]
     assert not stray, f"weights outside the registry: {stray}"
 
 
