@@ -75,15 +75,18 @@ def _data(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from cerlp_vln.fileio import check_output_dir, umask
-    from cerlp_vln.train.render_data import RenderDataConfig, check_training_seeds, write_render_data
+    from cerlp_vln.train.render_data import RenderDataConfig, write_render_data
 
     out = check_output_dir(args.out, "--out")
-    if out.is_dir() and any(out.iterdir()) and not args.force:
-        raise InputError(f"--out {out}: the folder is not empty (pass --force to replace what is there)")
+    if out.is_dir() and any(out.iterdir()):
+        if not args.force:
+            raise InputError(f"--out {out}: the folder is not empty (pass --force to replace render data there)")
+        if not (out / "manifest.json").is_file():
+            raise InputError(f"--out {out}: holds files that are not render data; --force replaces only a folder "
+                             "`train data` wrote")
     cfg = RenderDataConfig(frames=args.frames, seed=args.seed, frames_per_scene=args.frames_per_scene,
                            apartment_share=args.apartment_share, board_share=args.board_share,
-                           height_px=args.height)
-    check_training_seeds(cfg.scenes)
+                           height_px=args.height)       # refuses scene seeds an evaluation draws
     out.parent.mkdir(parents=True, exist_ok=True)
     # Rendered beside the target and moved in when complete: an interrupted run leaves nothing half-written.
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

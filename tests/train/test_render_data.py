@@ -106,4 +106,6 @@ def test_train_data_refuses_eval_seeds_and_a_folder_in_use(tmp_path, capsys):
     (used / "keep.txt").write_text("mine")
     assert main(["train", "data", "--out", str(used), "--frames", "2"]) == 2
     assert "not empty" in capsys.readouterr().err
+    assert main(["train", "data", "--out", str(used), "--frames", "2", "--force"]) == 2
+    assert "not render data" in capsys.readouterr().err
     assert (used / "keep.txt").read_text() == "mine" and len(list(used.iterdir())) == 1
