@@ -150,6 +150,12 @@ def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[
             bar.update(1)
     except KeyboardInterrupt:
         raise Interrupted(len(done), len(specs), rows_path) from None
+    except SystemError as exc:
+        # Ctrl-C inside a numba kernel: CPython reports the kernel "returned a result with an
+        # exception set", the KeyboardInterrupt as its cause. It is the same interruption.
+        if isinstance(exc.__cause__, KeyboardInterrupt):
+            raise Interrupted(len(done), len(specs), rows_path) from None
+        raise
     finally:
         bar.close()
         if sink is not None:
