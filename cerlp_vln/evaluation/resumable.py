@@ -151,9 +151,10 @@ def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[
     except KeyboardInterrupt:
         raise Interrupted(len(done), len(specs), rows_path) from None
     except SystemError as exc:
-        # Ctrl-C inside a numba kernel: CPython reports the kernel "returned a result with an
-        # exception set", the KeyboardInterrupt as its cause. It is the same interruption.
-        if isinstance(exc.__cause__, KeyboardInterrupt):
+        # Ctrl-C while a numba kernel is called: CPython reports the kernel (and numba's own
+        # helpers inside it) "returned a result with an exception set", with the KeyboardInterrupt
+        # at the root of the chain of causes. It is the same interruption.
+        if _interrupted(exc):
             raise Interrupted(len(done), len(specs), rows_path) from None
         raise
     finally:
@@ -161,6 +162,16 @@ def run_resumable(fn: Callable[[Any], dict], specs: list, key_of_spec: Callable[
         if sink is not None:
             sink.close()
     return [done[k] for k in keys]
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt lies at the root of ``exc``'s chain of causes."""
+    seen = 0
+    while exc is not None and seen < 20:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc, seen = exc.__cause__, seen + 1
+    return False
 
 
 def count_rows(rows_path: Path) -> int:
