@@ -18,7 +18,9 @@ from pathlib import Path
 from cerlp_vln.commands.options import integer, number, positive, positive_int, seed
 from cerlp_vln.errors import InputError
 
-TRAIN_SEED_MIN = 100_000     # = train.render_data.TRAIN_SEED_MIN (kept import-light: numpy-free CLI start)
+# = train.render_data.TRAIN_SEED_MIN, not imported: render_data pulls in numba, which the CLI starts
+# without (tests/test_imports.py).
+TRAIN_SEED_MIN = 100_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
