@@ -178,9 +178,15 @@ def test_watchdog_stops_the_robot_when_images_stop(graph):
     assert client.wait_for(lambda: any("image/front: stale" in s for s in _fresh_status(client, n_status)), 10.0,
                            every=lambda: _publish_inputs(client)), _status(client)
     n_cmd = len(client.received["cmd_vel"])
-    client.wait_for(lambda: len(client.received["cmd_vel"]) > n_cmd + 1, 5.0, every=lambda: _publish_inputs(client))
-    last = client.received["cmd_vel"][-1]
-    assert (last.linear.x, last.angular.z) == (0.0, 0.0)
+
+    def held_at_zero() -> bool:
+        # A command sent before the stale tick may still be in flight on another topic (DDS keeps
+        # no order across topics), so judge the commands that follow, not one message.
+        after = [(m.linear.x, m.angular.z) for m in client.received["cmd_vel"][n_cmd:]]
+        return len(after) >= 3 and all(c == (0.0, 0.0) for c in after[-3:])
+
+    assert client.wait_for(held_at_zero, 10.0, every=lambda: _publish_inputs(client)), \
+        [(m.linear.x, m.angular.z) for m in client.received["cmd_vel"][n_cmd:]]
     assert _status(client).startswith("stopped: ")
 
 
@@ -215,7 +221,13 @@ def test_shutdown_publishes_a_zero_command_and_closes_the_bag(graph):
                            every=lambda: _publish_inputs(client, rgb, depth))
     n_status = len(client.received["cerlp/status"])
     assert stop_process(proc) == 0, log.read_text()
-    client.wait_for(lambda: any("shutdown" in s for s in _fresh_status(client, n_status)), 5.0)
+
+    def said_and_stopped() -> bool:      # the status and the zero come on two topics, in either order
+        last = client.received["cmd_vel"][-1]
+        return (any("shutdown" in s for s in _fresh_status(client, n_status))
+                and (last.linear.x, last.angular.z) == (0.0, 0.0))
+
+    client.wait_for(said_and_stopped, 5.0)
     assert _status(client) == "stopped: shutdown"
     last = client.received["cmd_vel"][-1]
     assert (last.linear.x, last.angular.z) == (0.0, 0.0)
