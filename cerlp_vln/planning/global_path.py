@@ -186,3 +186,10 @@ class PathFollower:
             return np.asarray(goal_base, dtype=float), None
         local, window = lookahead_point(self._path, pose[:2], cfg.lookahead_m, cfg.window_m)
         return se2_to_base(pose, local), se2_to_base(pose, window)
+
+    def point_along(self, pose_world: np.ndarray, distance_m: float) -> np.ndarray | None:
+        """(2,) world frame: the point ``distance_m`` along the current path from the robot (another
+        follower's lookahead on the same path, e.g. dclp-path's); None before a path exists."""
+        if self._path is None:
+            return None
+        return lookahead_point(self._path, np.asarray(pose_world, dtype=float)[:2], distance_m)[0]

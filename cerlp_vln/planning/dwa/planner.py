@@ -79,7 +79,14 @@ class DwaPlanner(LocalPlanner):
         self.last_shares: dict[str, float] = {}
 
     # --- global path -------------------------------------------------------------------
-    def _local_goal(self, inp: PlannerInput, points_base: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    @property
+    def follower(self) -> PathFollower:
+        """The global path this episode (its costmap, A* path)."""
+        return self._follower
+
+    def local_goal(self, inp: PlannerInput, points_base: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """This period's scan into the costmap; (local goal, path window) in the base frame (the goal
+        itself and None without a global path)."""
         if not self.cfg.global_path.enabled or inp.pose_world is None:
             return np.asarray(inp.goal_base, dtype=float), None
         return self._follower.local_goal(inp.pose_world, inp.goal_base, points_base, inp.body.width / 2.0, inp.dt_s,
@@ -124,14 +131,21 @@ class DwaPlanner(LocalPlanner):
         return critics.Rollouts(targets, traj, hit, clear)
 
     def command(self, inp: PlannerInput) -> tuple[float, float]:
-        c, lim = self.cfg, inp.limits
-        if float(np.hypot(*inp.goal_base)) <= c.goal_tolerance_m:
+        if float(np.hypot(*inp.goal_base)) <= self.cfg.goal_tolerance_m:
             return self._brake(inp)
         pts = inp.scan.points_base()
+        local_goal, path = self.local_goal(inp, pts)
+        return self._limit(inp, *self.steer(inp, local_goal, path, pts))
+
+    def steer(self, inp: PlannerInput, local_goal: np.ndarray, path: np.ndarray | None,
+              pts: np.ndarray | None = None) -> tuple[float, float]:
+        """The velocity the chosen rollout aims at (before one control period's acceleration limit)
+        towards ``local_goal`` along ``path`` (base frame). A teacher labels with it (``train.dwa_teacher``)."""
+        c, lim = self.cfg, inp.limits
+        pts = inp.scan.points_base() if pts is None else pts     # the scan's points, once per tick
         # Only points the robot could reach within the horizon matter to the rollouts.
         reach = lim.v_max * c.sim_time_s + np.hypot(max(inp.body.l_front, inp.body.l_rear), inp.body.width / 2) + 0.5
         near = np.ascontiguousarray(pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]) if len(pts) else np.zeros((0, 2))
-        local_goal, path = self._local_goal(inp, pts)
         ctx = critics.CriticContext(local_goal, path, lim.v_max, lim.w_max)
         shim = rotation_shim(local_goal, c.rotate_shim_rad, lim.w_max) if self._escape_left_s <= 0.0 else None
         if shim is not None:
@@ -139,7 +153,7 @@ class DwaPlanner(LocalPlanner):
             turn = np.array([shim])
             if self._clear(inp, near, turn)[0]:
                 self.last_shares = {"rotate": 1.0}
-                return self._limit(inp, 0.0, float(turn[0, 1]))
+                return 0.0, float(turn[0, 1])
         targets = self._targets(inp)
         r = self._roll(inp, near, targets)
         total, shares = critics.score(r, ctx, c.critics)
@@ -157,7 +171,7 @@ class DwaPlanner(LocalPlanner):
         else:
             self.last_shares = {k: float(val[best]) for k, val in shares.items()}
             v, w = targets[best]
-        return self._limit(inp, float(v), float(w))
+        return float(v), float(w)
 
     @staticmethod
     def _limit(inp: PlannerInput, v: float, w: float) -> tuple[float, float]:

@@ -52,7 +52,7 @@ def test_dclp_path_goal_goes_round_the_wall_as_dwa_path_does():
     assert abs(local[1]) > 0.5 and np.hypot(*local) <= 2.0 + 1e-6
     # DWA's local goal from the same scans with the same lookahead is the same point.
     dwa = make_planner("dwa", overrides=["global_path.lookahead_m=2.0"])
-    dwa_local, _ = dwa._local_goal(inp, inp.scan.points_base())
+    dwa_local, _ = dwa.local_goal(inp, inp.scan.points_base())
     assert np.allclose(local, dwa_local)
     v, w = follower.command(inp)
     assert math.isfinite(v) and math.isfinite(w)
