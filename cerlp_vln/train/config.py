@@ -64,12 +64,14 @@ class ImitationConfig:
     bf16: bool = True                 # bf16 autocast of the forward pass where native (train.precision)
     # The expert (train.expert): "xy" point field + full-horizon arcs is the shipped policy's teacher;
     # "pose" field + shorter holds is the one that fixes its timeouts (benchmarks/eval_expert.py).
-    expert_field: str = field(default="xy", metadata={"choices": ("xy", "pose")})
+    # "dwa": no privileged map, DWA + A* on the scans the student is given (train.dwa_teacher).
+    expert_field: str = field(default="xy", metadata={"choices": ("xy", "pose", "dwa")})
     expert_holds: tuple[int, ...] = ()
     worlds: WorldMix = WorldMix()
     sensors: SensorMix = SensorMix()
-    # "path": goals are lookahead points on the path (planner dclp-path); "mixed": half the episodes each
-    goal_mode: str = field(default="final", metadata={"choices": ("final", "path", "mixed")})
+    # "path": goals are lookahead points on the true shortest path; "mixed": half the episodes each;
+    # "scan_path": on the A* path of the scans seen so far, as planner dclp-path is given at run time
+    goal_mode: str = field(default="final", metadata={"choices": ("final", "path", "mixed", "scan_path")})
     lookahead_m: tuple[float, float] = (1.0, 3.0)
 
 

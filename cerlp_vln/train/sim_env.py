@@ -26,6 +26,7 @@ from cerlp_vln.sim.world2d.world import BatchedWorld
 from cerlp_vln.embodiment import Body
 from cerlp_vln.train import expert, pose_field
 from cerlp_vln.train.camera_scan import MODES, SensorMix, camera_masks, degrade
+from cerlp_vln.train.dwa_teacher import DwaTeacher
 from cerlp_vln.train.curriculum import Stage, sample_bodies, sample_limits
 from cerlp_vln.train.env import Obs, StepResult, dclp_reward
 
@@ -33,6 +34,8 @@ DT_S = 0.1
 SAMPLE_TRIES = 200   # wide bodies in dense clutter are often infeasible: draw again
 JACKAL_LIDAR = Lidar(beams=360, fov_deg=360.0, range_min=0.1, range_max=30.0, mount=Mount())
 KIND_WEIGHTS = {"barn_like": 0.45, "clutter": 0.35, "corridor": 0.1, "gaps": 0.1}
+EXPERT_FIELDS = ("xy", "pose", "dwa")
+GOAL_MODES = ("final", "path", "mixed", "scan_path")
 PEOPLE_AHEAD = 60    # periods (6 s) of the people's walks the expert looks ahead
 V_FRACS = np.array([-0.3, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
 W_FRACS = np.linspace(-1.0, 1.0, 13)
@@ -102,17 +105,20 @@ class SimVecEnv:
                  history: int = 1, sensors: SensorMix = SensorMix(), goal_mode: str = "final",
                  lookahead_m: tuple[float, float] = (1.0, 3.0), episode_filter: str | None = None,
                  proximity_penalty: float = 0.0, proximity_margin_m: float = 0.1):
-        """``expert_field``: ``xy``, the expert's point cost-to-go (the shipped policy's teacher), or
-        ``pose``, its cost-to-go over poses of the real footprint with the margin (``train.pose_field``).
+        """``expert_field``: ``xy``, the expert's point cost-to-go (the shipped policy's teacher),
+        ``pose``, its cost-to-go over poses of the real footprint with the margin (``train.pose_field``),
+        or ``dwa``, no privileged field: DWA + A* on the student's own scans (``train.dwa_teacher``).
         ``expert_holds``: shorter holds (steps) of a candidate command the expert admits when braking
         after them is clear; empty, with ``xy``: the shipped policy's teacher exactly."""
         self.expert_holds = np.asarray(sorted(expert_holds), dtype=np.int64)
         self.history = int(history)     # > 1: Obs.ranges is (n, history, n_sectors), newest first
         # goal_mode "path": the goal the policy sees is the point lookahead_m (drawn per episode) along
         # the shortest path to the goal (the expert's map: DWA's A* path stands in for it at run time,
-        # planner dclp-path); "final": the goal itself. The reward is always the goal's.
-        if goal_mode not in ("final", "path", "mixed"):
-            raise ValueError(f"goal_mode must be 'final', 'path' or 'mixed' (half the episodes each), got {goal_mode!r}")
+        # planner dclp-path); "scan_path": the point along the A* path on the scans seen so far (what
+        # dclp-path is given at run time); "final": the goal itself. The reward is always the goal's.
+        if goal_mode not in GOAL_MODES:
+            raise ValueError(f"goal_mode must be one of {', '.join(GOAL_MODES)} (mixed: half the episodes 'path'), "
+                             f"got {goal_mode!r}")
         self.goal_mode, self.lookahead_range_m = goal_mode, lookahead_m
         self.paths: list[np.ndarray | None] = [None] * n_envs
         self.lookahead_m = np.full(n_envs, lookahead_m[1])
@@ -121,9 +127,10 @@ class SimVecEnv:
         self.sensor_mode = np.zeros(n_envs, np.int64)             # index into camera_scan.MODES
         self.sensor_seen = np.zeros((n_envs, lidar.beams), bool)   # the beams the cameras see
         self.sensor_scale = np.ones(n_envs)
-        if expert_field not in ("xy", "pose"):
-            raise ValueError(f"expert_field must be 'xy' or 'pose', got {expert_field!r}")
+        if expert_field not in EXPERT_FIELDS:
+            raise ValueError(f"expert_field must be one of {', '.join(EXPERT_FIELDS)}, got {expert_field!r}")
         self.expert_field = expert_field
+        self.teacher: DwaTeacher | None = None    # the DWA teacher's planners (also the scan_path goals)
         # Which field decides that an episode is feasible (and its time limit): the expert's own by
         # default; "xy" with the pose expert runs it on the very episodes the shipped teacher had.
         self.episode_filter = episode_filter or expert_field
@@ -165,6 +172,8 @@ class SimVecEnv:
         self.grids = [expert.NavGrid(ep.world, np.stack([ep.start[:2], ep.goal, ep.goal + 2.0, ep.goal - 2.0]))
                       for _, ep in self.episodes]
         self.sim = BatchedWorld([ep.world for _, ep in self.episodes], self.n_envs, self.lidar, dt_s=DT_S)
+        if self.teacher is None and (self.expert_field == "dwa" or self.goal_mode == "scan_path"):
+            self.teacher = DwaTeacher(self.n_envs, self.sim.grid, DT_S)
         if self.expert_field == "pose":
             ny = max(int((g.ny - 1) * g.res_m / pose_field.RES_M) + 1 for g in self.grids)
             nx = max(int((g.nx - 1) * g.res_m / pose_field.RES_M) + 1 for g in self.grids)
@@ -231,6 +240,9 @@ class SimVecEnv:
             self.paths[e] = None
             if self.goal_mode == "path" or (self.goal_mode == "mixed" and self.rng.random() < 0.5):
                 self._sample_path(e, grid, start, goal, hw)
+            if self.teacher is not None:
+                self.teacher.reset(e)
+                self.lookahead_m[e] = self.rng.uniform(*self.lookahead_range_m)
             self.sim.reset([e], w, start[None], goal[None],
                            Body(lf, lr, 2.0 * hw, 0.4),
                            _limits(lim), self._crowd(w, start, goal, radius))
@@ -274,6 +286,8 @@ class SimVecEnv:
         """(k, 2) world-frame goals the policy is given: the goal, or the path's lookahead point."""
         ids = np.arange(self.n_envs) if ids is None else np.asarray(ids)
         goals = self.sim.goal[ids].copy()
+        if self.goal_mode == "scan_path":
+            return self.teacher.path_points(ids, self.sim.pose[ids], self.lookahead_m[ids], goals)
         if self.goal_mode != "final":
             for k, e in enumerate(ids):
                 if self.paths[e] is not None:
@@ -334,11 +348,14 @@ class SimVecEnv:
             ranges = degrade(ranges, self.sensor_mode[sl], self.sensor_seen[sl], self.sensor_scale[sl], self.sensors,
                              self.lidar.range_max, self.rng)
         pose, vel = s.pose[sl], s.vel[sl]
+        body = np.stack([s.body[sl, 0], s.body[sl, 1], 0.5 * s.body[sl, 2]], axis=1).astype(np.float32)
+        if self.teacher is not None:      # the teacher's map grows by what the student is given
+            self.teacher.observe(np.arange(self.n_envs) if ids is None else ids, ranges, pose, vel, s.goal[sl],
+                                 body, s.limits[sl])
         goal = self.policy_goals(ids)
         c, si = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         d = goal - pose[:, :2]
         goal_base = np.stack([c * d[:, 0] + si * d[:, 1], -si * d[:, 0] + c * d[:, 1]], axis=1)
-        body = np.stack([s.body[sl, 0], s.body[sl, 1], 0.5 * s.body[sl, 2]], axis=1).astype(np.float32)
         return Obs(pool_sectors(ranges, s.grid, self.features), body,
                    state_features(goal_base, vel, s.limits[sl]))
 
@@ -388,7 +405,9 @@ class SimVecEnv:
         s = self.sim
         horizon = np.clip(np.ceil((1.2 * s.limits[:, 0] / s.limits[:, 2] + 1.5) / DT_S), 15, 40).astype(np.int64)
         out = np.zeros((self.n_envs, 2))
-        if self.expert_field == "pose" or len(self.expert_holds):
+        if self.expert_field == "dwa":
+            out = self.teacher.actions()
+        elif self.expert_field == "pose" or len(self.expert_holds):
             fields, geo = self.fields, self.field_geo
             if self.expert_field == "xy":            # the point field as one heading
                 fields, geo = fields[:, None], np.pad(geo, ((0, 0), (0, 1)))
