@@ -18,7 +18,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from cerlp_vln.errors import InputError
+from cerlp_vln.errors import InputError, first_line
 
 
 def umask() -> int:
@@ -220,6 +220,18 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 
 def atomic_write_json(path: str | Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def read_json_file(path: Path, max_bytes: int, what: str, error: type[Exception] = InputError) -> Any:
+    """A JSON file a user may have been handed, its size checked before it is read: ``error`` names
+    the file when it is larger than ``max_bytes`` (then it is no ``what``) or not valid JSON."""
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise error(f"{path}: {size:,} bytes, not a {what}")
+    try:
+        return json.loads(path.read_bytes())
+    except (ValueError, RecursionError) as exc:
+        raise error(f"{path}: not valid JSON ({first_line(exc)})") from None
 
 
 # An image of more pixels is refused from its header: decoded it would take gigabytes

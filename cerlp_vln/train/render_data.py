@@ -17,7 +17,6 @@ every array against the manifest. Deterministic: frame i depends only on (seed, 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -28,7 +27,7 @@ import numpy as np
 from cerlp_vln.config import list_configs
 from cerlp_vln.embodiment import Camera, load_embodiment
 from cerlp_vln.errors import InputError
-from cerlp_vln.fileio import atomic_write_json, load_npz
+from cerlp_vln.fileio import atomic_write_json, load_npz, read_json_file
 from cerlp_vln.sim.rooms import FURNITURE, Room
 from cerlp_vln.vln.rules import region_columns
 
@@ -254,12 +253,7 @@ def read_manifest(folder: Path) -> dict:
     path = folder / "manifest.json"
     if not path.is_file():
         raise InputError(f"{folder}: no manifest.json (not a folder `cerlp-vln train data` wrote, or unfinished)")
-    if path.stat().st_size > 10 * 1024 ** 2:
-        raise InputError(f"{path}: {path.stat().st_size:,} bytes, not a manifest")
-    try:
-        m = json.loads(path.read_bytes())
-    except (ValueError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    m = read_json_file(path, 10 * 1024 ** 2, "manifest")
     if not isinstance(m, dict) or m.get("format") != FORMAT:
         raise InputError(f"{path}: key 'format' is not {FORMAT!r}")
     if m.get("labels") != list(LABELS):

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from cerlp_vln.errors import CerlpError, first_line, refused_pickle
+from cerlp_vln.fileio import read_json_file
 
 HUB_IDS = {"depth-anything-v2-small": "depth-anything/Depth-Anything-V2-Small-hf",
            "depth-anything-v2-base": "depth-anything/Depth-Anything-V2-Base-hf",
@@ -76,17 +77,11 @@ MAX_COUNT = 128
 def check_model_config(folder: Path) -> None:
     """Refuse a checkpoint folder whose ``config.json`` asks for a network no Depth Anything is:
     any ``*size*`` above MAX_WIDTH or ``num_*`` above MAX_COUNT (nested configs included)."""
-    import json
 
     path = folder / "config.json"
     if not path.is_file():
         return                       # transformers says what is missing
-    if path.stat().st_size > MAX_CONFIG_BYTES:
-        raise CerlpError(f"{path}: {path.stat().st_size:,} bytes, not a model config")
-    try:
-        config = json.loads(path.read_bytes())
-    except (ValueError, RecursionError) as exc:
-        raise CerlpError(f"{path}: not valid JSON ({first_line(exc)})") from None
+    config = read_json_file(path, MAX_CONFIG_BYTES, "model config", CerlpError)
     stack = [("", config)]
     while stack:
         key, value = stack.pop()
