@@ -58,13 +58,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     s.set_defaults(func=_scorer)
 
-    d = sub.add_parser("depth", help="train the sim-trained depth model (Depth Anything V2's architecture, small; "
-                                     "scale-and-shift-invariant loss) on render data")
+    d = sub.add_parser("depth", help="train the sim-trained depth model (a small U-Net, or Depth Anything V2's "
+                                     "architecture; scale-and-shift-invariant loss) on render data")
     d.add_argument("--data", required=True, action="append",
                    help="training render data (a folder `train data` wrote; repeatable: e.g. rooms and boards)")
     d.add_argument("--held-out", required=True, help="render data of other scenes (another --seed): the figures")
     d.add_argument("--out", default="runs/depth", help="output folder (checkpoint.pt, metrics.csv, loss.png, "
                                                        "sim_depth/, held_out.json)")
+    d.add_argument("--arch", choices=["depth-anything", "conv"], default="depth-anything",
+                   help="depth-anything: transformers' Depth Anything V2 at 1.2 M parameters; conv: a U-Net of "
+                        "16-32-64-128 channels (ours) (default: depth-anything)")
+    d.add_argument("--input-size", type=integer(minimum=16, maximum=1024), default=None,
+                   help="the height the network sees, px (default: 128 for conv, 182 for depth-anything)")
+    d.add_argument("--batch-affine", type=number(minimum=0.0, maximum=1.0), default=0.0,
+                   help="share of the loss with one scale and shift per batch instead of per frame, so the "
+                        "output's affine map is stable across frames as Alg. 1's per-camera calibration "
+                        "assumes (default: 0, the per-frame SSI loss)")
     d.add_argument("--steps", type=positive_int, default=6000, help="optimiser steps (default: 6000)")
     d.add_argument("--batch", type=integer(minimum=1, maximum=256), default=8, help="frames per step (default: 8)")
     d.add_argument("--seed", type=seed, default=0, help="seed of the weights and the batches (default: 0)")
@@ -195,7 +204,9 @@ def _depth(args: argparse.Namespace) -> int:
     from cerlp_vln.train.supervised import plot_loss
 
     torch.set_num_threads(max(1, torch.get_num_threads()))
-    cfg = dp.DepthTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed)
+    size = args.input_size or (128 if args.arch == "conv" else 182)
+    cfg = dp.DepthTrainConfig(arch=args.arch, input_size=size, steps=args.steps, batch=args.batch, seed=args.seed,
+                              batch_affine=args.batch_affine)
     out.mkdir(parents=True, exist_ok=True)
     shards = [s for d in data for s in load_render_data(d)[1]]
     bar, progress = _step_bar(cfg.steps, "train depth")

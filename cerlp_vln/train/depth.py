@@ -1,11 +1,14 @@
-"""The sim-trained depth model: Depth Anything V2's architecture at a small size, trained on renders.
+"""The sim-trained depth model, trained on renders: a small U-Net, or Depth Anything V2's architecture.
 
 Ours, trained on this simulator's renders (``train/render_data.py``), not the published Depth
-Anything V2 weights (none can be downloaded where this project is built). The network is
-``transformers``' ``DepthAnythingForDepthEstimation`` (a DINOv2 backbone and the DPT head, relative
-depth), small enough for a CPU robot (``small_sim_config``); it is saved as a transformers checkpoint
-folder (``config.json`` + ``model.safetensors``), which ``DepthAnythingV2.from_pretrained`` loads
-as it loads a user's download, and the adapter's own preprocessing feeds it.
+Anything V2 weights (none can be downloaded where this project is built). Two architectures
+(``DepthTrainConfig.arch``):
+
+- ``conv``: a U-Net of ``perception/depth/conv_depth.py``, saved as its folder (``config.json`` +
+  ``model.safetensors``), loaded by ``ConvDepth.from_folder``;
+- ``depth-anything``: ``transformers``' ``DepthAnythingForDepthEstimation`` (a DINOv2 backbone and
+  the DPT head, relative depth) at 1.2 M parameters (``small_sim_config``), saved as a transformers
+  checkpoint folder, which ``DepthAnythingV2.from_pretrained`` loads as it loads a user's download.
 
 Loss: the scale-and-shift-invariant loss of MiDaS (Ranftl et al. 2020), on inverse depth, as Depth
 Anything trains its relative models: per image, the prediction is aligned to the true inverse
@@ -23,18 +26,22 @@ from typing import Any
 
 import numpy as np
 
+from cerlp_vln.perception.depth import conv_depth
 from cerlp_vln.perception.depth.depth_anything import IMAGENET_MEAN, IMAGENET_STD, input_shape
 from cerlp_vln.train.render_data import RenderShard
 
 MIN_DEPTH_M = 0.1      # nearer than this (or no return) is no training target
 MAX_DEPTH_M = 10.0
+ARCHS = ("conv", "depth-anything")
 
 
 @dataclass(frozen=True)
 class DepthTrainConfig:
     """How ``cerlp-vln train depth`` trains (defaults: the shipped weights')."""
 
+    arch: str = field(default="depth-anything", metadata={"choices": ARCHS})
     input_size: int = field(default=182, metadata={"min": 14})    # the shorter side the network sees (px)
+    widths: tuple[int, ...] = (16, 32, 64, 128)                   # conv: channels per scale
     steps: int = field(default=6000, metadata={"min": 1})
     batch: int = field(default=8, metadata={"min": 1})
     lr: float = 5e-4
@@ -42,6 +49,10 @@ class DepthTrainConfig:
     warmup_steps: int = 200
     seed: int = 0
     checkpoint_every: int = 250
+    # Share of the loss whose scale and shift are fitted once per batch (frames of one camera shape,
+    # different scenes) instead of per frame. Alg. 1 calibrates one affine map per camera, which holds
+    # only if the network's affine does not wander from frame to frame; per-frame SSI alone lets it.
+    batch_affine: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
 
 
 def small_sim_config() -> Any:
@@ -76,11 +87,27 @@ def ssi_loss(pred: Any, target: Any, valid: Any) -> Any:
     return (resid.sum((1, 2)) / n).mean()
 
 
-def normalise(rgb: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:
-    """(n, H, W, 3) uint8 -> (n, 3, h, w) float32 network input, as ``DepthAnythingV2.preprocess``."""
+def depth_loss(pred: Any, target: Any, valid: Any, batch_affine: float = 0.0) -> Any:
+    """The SSI loss per frame, and with weight ``batch_affine`` the same loss with one scale and
+    shift fitted over the whole batch (``DepthTrainConfig.batch_affine``)."""
+    loss = ssi_loss(pred, target, valid)
+    if batch_affine > 0:
+        flat = (a.reshape(1, -1, a.shape[-1]) for a in (pred, target, valid))
+        loss = (1.0 - batch_affine) * loss + batch_affine * ssi_loss(*flat)
+    return loss
+
+
+def conv_config(cfg: DepthTrainConfig) -> conv_depth.ConvDepthConfig:
+    return conv_depth.ConvDepthConfig(tuple(cfg.widths), cfg.input_size)
+
+
+def network_input(rgb: np.ndarray, cfg: DepthTrainConfig) -> np.ndarray:
+    """(n, H, W, 3) uint8 -> (n, 3, h, w) float32, as the architecture's run-time adapter prepares it."""
     import cv2
 
-    h, w = shape_hw
+    if cfg.arch == "conv":
+        return conv_depth.normalise(rgb, conv_config(cfg).input_shape(*rgb.shape[1:3]))
+    h, w = input_shape(*rgb.shape[1:3], cfg.input_size)       # as ``DepthAnythingV2.preprocess``
     x = np.stack([cv2.resize(im, (w, h), interpolation=cv2.INTER_CUBIC) for im in rgb]).astype(np.float32) / 255.0
     return np.ascontiguousarray(((x - IMAGENET_MEAN) / IMAGENET_STD).transpose(0, 3, 1, 2))
 
@@ -92,11 +119,11 @@ def targets(depth_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(valid, 1.0 / np.where(valid, d, 1.0), 0.0).astype(np.float32), valid
 
 
-def forward(model: Any, x: Any, out_hw: tuple[int, int]) -> Any:
+def forward(model: Any, x: Any, out_hw: tuple[int, int], arch: str) -> Any:
     """The network's relative inverse depth at the frame's size (bilinear, as the adapter resizes)."""
     import torch
 
-    out = model(pixel_values=x).predicted_depth
+    out = model(x) if arch == "conv" else model(pixel_values=x).predicted_depth
     return torch.nn.functional.interpolate(out[:, None], size=out_hw, mode="bilinear", align_corners=False)[:, 0]
 
 
@@ -115,9 +142,12 @@ def _batch(shards: list[RenderShard], weights: np.ndarray, cfg: DepthTrainConfig
 
 def build_model(cfg: DepthTrainConfig) -> Any:
     import torch
-    from transformers import DepthAnythingForDepthEstimation
 
     torch.manual_seed(cfg.seed)
+    if cfg.arch == "conv":
+        return conv_depth.build_network(conv_config(cfg))
+    from transformers import DepthAnythingForDepthEstimation
+
     model = DepthAnythingForDepthEstimation(small_sim_config())
     # The relative head ends in a ReLU. From random weights its output scatters around 0, so the ReLU
     # would zero half the pixels (and their gradients), and the SSI loss never asks for a larger
@@ -142,25 +172,53 @@ def train_depth(cfg: DepthTrainConfig, shards: list[RenderShard], out: Path, res
 
     def loss_of(rng: np.random.Generator) -> Any:
         rgb, depth = _batch(shards, weights, cfg, rng)
-        x = torch.from_numpy(normalise(rgb, input_shape(*rgb.shape[1:3], cfg.input_size)))
+        x = torch.from_numpy(network_input(rgb, cfg))
         inv, valid = (torch.from_numpy(a) for a in targets(depth))
-        return ssi_loss(forward(model, x, rgb.shape[1:3]), inv, valid)
+        return depth_loss(forward(model, x, rgb.shape[1:3], cfg.arch), inv, valid, cfg.batch_affine)
 
     sched = Schedule(cfg.steps, cfg.lr, cfg.warmup_steps, cfg.seed, cfg.checkpoint_every, clip_grad_norm=1.0)
     step = run_steps(model, opt, loss_of, sched, out, asdict(cfg), resume, minutes, progress)
     if step < cfg.steps:
         return {"step": step, "finished": False}
-    model.save_pretrained(out / "sim_depth", safe_serialization=True)
+    if cfg.arch == "conv":
+        model.eval()
+        _nearer_is_larger(model, cfg, shards)
+        conv_depth.save_folder(model, conv_config(cfg), out / "sim_depth")
+    else:
+        model.save_pretrained(out / "sim_depth", safe_serialization=True)
     return {"step": step, "finished": True}
+
+
+def _nearer_is_larger(model: Any, cfg: DepthTrainConfig, shards: list[RenderShard], frames: int = 32) -> None:
+    """The SSI loss is blind to the output's sign; the ``DepthModel`` interface says larger is
+    nearer. If the fitted scale is negative on most of a few training frames, negate the (linear)
+    head, which flips the output exactly."""
+    import torch
+
+    rng = np.random.default_rng(cfg.seed)
+    signs = []
+    for _ in range(frames):
+        sh = shards[int(rng.integers(len(shards)))]
+        k = int(rng.integers(len(sh.rgb)))
+        inv, valid = targets(sh.depth_m[k:k + 1])
+        with torch.inference_mode():
+            x = torch.from_numpy(network_input(sh.rgb[k:k + 1], cfg))
+            rel = forward(model, x, sh.rgb.shape[1:3], cfg.arch)[0].numpy()
+        if valid.sum() > 100:
+            signs.append(np.sign(np.cov(rel[valid[0]], inv[0][valid[0]])[0, 1]))
+    if np.mean(signs) < 0:
+        with torch.no_grad():
+            model.head.weight.neg_()
+            model.head.bias.neg_()
 
 
 def held_out_errors(model_dir: Path, cfg: DepthTrainConfig, shards: list[RenderShard], max_frames: int = 400) -> dict:
     """Through the user's path (``DepthAnythingV2.from_pretrained``): per frame, the SSI residual and
     the depth error after the per-frame least-squares affine fit in inverse depth (the best any
     calibration could do), over 0.5-6 m."""
-    from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
+    from cerlp_vln.perception.depth import load_depth_folder
 
-    model = DepthAnythingV2.from_pretrained(str(model_dir), input_size=cfg.input_size, device="cpu")
+    model = load_depth_folder(model_dir, input_size=cfg.input_size)
     abs_err, rel_err = [], []
     n = 0
     for sh in shards:

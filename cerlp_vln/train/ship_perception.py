@@ -44,8 +44,10 @@ def ship(kind: str, run_dir: str | Path, command: str, dest: Path = WEIGHTS_DIR)
             shutil.rmtree(target)
         shutil.copytree(run / "sim_depth", target)
         files = sorted(p.name for p in target.iterdir() if p.is_file())
-        card = {"file": "sim_depth", "model": "depth-anything-v2 (small: 1.2 M parameters, ours)",
-                "label": LABELS["depth"], "input_size": held["training"]["config"]["input_size"],
+        tc = held["training"]["config"]
+        model = (f"U-Net {'-'.join(map(str, tc['widths']))} (ours)" if tc.get("arch", "depth-anything") == "conv"
+                 else "depth-anything-v2 (small: 1.2 M parameters, ours)")
+        card = {"file": "sim_depth", "model": model, "label": LABELS["depth"], "input_size": tc["input_size"],
                 "sha256": {f: _sha256(target / f) for f in files}}
         name = "sim_depth.json"
     else:

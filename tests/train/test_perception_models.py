@@ -33,6 +33,17 @@ def test_the_ssi_loss_of_a_scaled_shifted_copy_is_zero():
                         rel_tol=1e-4)
 
 
+def test_the_batch_term_asks_for_one_affine_map_across_frames():
+    g = torch.Generator().manual_seed(1)
+    pred = torch.rand(3, 12, 16, generator=g)
+    valid = torch.ones(3, 12, 16, dtype=torch.bool)
+    shared = 2.0 * pred + 0.3                                  # one map for every frame: no loss
+    assert float(dp.depth_loss(pred, shared, valid, batch_affine=1.0)) < 1e-5
+    own = pred * torch.tensor([1.0, 3.0, -2.0])[:, None, None] + torch.tensor([0.0, 1.0, 4.0])[:, None, None]
+    assert float(dp.depth_loss(pred, own, valid)) < 1e-5        # per frame, each frame's own map is free
+    assert float(dp.depth_loss(pred, own, valid, batch_affine=0.5)) > 0.1
+
+
 @pytest.fixture(scope="module")
 def frames(tmp_path_factory):
     base = tmp_path_factory.mktemp("perception")
@@ -98,7 +109,8 @@ def test_a_resumed_scorer_run_ends_where_an_uninterrupted_one_does(frames, tmp_p
 def test_a_tiny_depth_run_saves_a_checkpoint_folder_the_depth_adapter_loads(frames, tmp_path):
     from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
 
-    cfg = dp.DepthTrainConfig(steps=2, batch=2, warmup_steps=1, input_size=56, checkpoint_every=1)
+    cfg = dp.DepthTrainConfig(arch="depth-anything", steps=2, batch=2, warmup_steps=1, input_size=56,
+                              checkpoint_every=1)
     done = dp.train_depth(cfg, load_render_data(frames / "train")[1], tmp_path)
     assert done == {"step": 2, "finished": True}
     model = DepthAnythingV2.from_pretrained(str(tmp_path / "sim_depth"), input_size=56, device="cpu")
@@ -157,3 +169,34 @@ def test_a_learned_run_says_so_and_nothing_in_its_json_is_privileged(capsys):
     assert "sim-trained CLIP (ours" in text and "sim-trained depth (ours)" in text
     assert "PRIVILEGED" not in text and "oracle" not in text and "simulated depth" not in text
     assert all(v is False for k, v in _walk(doc) if k == "privileged")
+
+
+def test_a_tiny_conv_depth_run_loads_through_the_registry_path_and_says_nearer_is_larger(frames, tmp_path):
+    from cerlp_vln.perception.depth import load_depth_folder, make_depth_model
+    from cerlp_vln.perception.depth.conv_depth import ConvDepth
+
+    cfg = dp.DepthTrainConfig(arch="conv", widths=(4, 8), input_size=32, steps=3, batch=2, warmup_steps=1)
+    assert dp.train_depth(cfg, load_render_data(frames / "train")[1], tmp_path)["finished"]
+    folder = tmp_path / "sim_depth"
+    assert sorted(p.name for p in folder.iterdir()) == ["config.json", "model.safetensors"]
+    model = load_depth_folder(folder)
+    assert isinstance(model, ConvDepth) and isinstance(make_depth_model(str(folder)), ConvDepth)
+    held = load_render_data(frames / "held")[1][0]
+    rel = model(held.rgb[0])
+    assert rel.shape == held.rgb[0].shape[:2] and np.isfinite(rel).all()
+    both = model.many([held.rgb[0], held.rgb[0][:, ::-1].copy()])
+    assert np.allclose(both[0], rel, atol=1e-5)            # a batch gives what one image does
+    report = dp.held_out_errors(folder, cfg, load_render_data(frames / "held")[1], max_frames=3)
+    assert report["frames"] >= 1 and np.isfinite(report["mae_m_per_frame_fit"])
+
+
+@pytest.mark.parametrize("edit, key", [({"model_type": "other"}, "model_type"), ({"widths": [16, 10 ** 6]}, "widths"),
+                                       ({"widths": []}, "widths"), ({"input_height": 10 ** 7}, "input_height")])
+def test_a_conv_depth_config_out_of_bounds_is_refused_before_any_allocation(tmp_path, edit, key):
+    from cerlp_vln.errors import CerlpError
+    from cerlp_vln.perception.depth.conv_depth import MODEL_TYPE, ConvDepth
+
+    (tmp_path / "config.json").write_text(json.dumps({"model_type": MODEL_TYPE, "widths": [8, 16],
+                                                      "input_height": 64, **edit}))
+    with pytest.raises(CerlpError, match=key):
+        ConvDepth.from_folder(tmp_path)

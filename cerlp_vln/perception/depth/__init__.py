@@ -1,10 +1,10 @@
 """Depth models behind one interface (``base.DepthModel``) and the ``make_depth_model`` registry.
 
 Keys: ``simulated`` (ground truth through a hidden affine map; offline runs), ``sim-trained``
-(ours: Depth Anything V2's architecture, small, trained on the simulator's renders; shipped),
-``depth-anything-v2-small|base|large`` (transformers; weights from the local cache), or the
-path of a local folder holding a downloaded Depth Anything V2 checkpoint.
-torch/transformers load only when a Depth Anything model is made.
+(ours, trained on the simulator's renders, in the weight registry: a small U-Net or Depth Anything
+V2's architecture, as its card says), ``depth-anything-v2-small|base|large`` (transformers; weights
+from the local cache), or the path of a local folder: a downloaded Depth Anything V2 checkpoint or
+one ``cerlp-vln train depth`` wrote. torch/transformers load only when a model is made.
 """
 
 from __future__ import annotations
@@ -34,15 +34,29 @@ def make_depth_model(name: str, **kw: Any):
 
     reg = shipped(name, "depth")
     if reg is not None:          # ours, trained on the simulator's renders (train/depth.py)
-        from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
-
         reg.check()
         kw.setdefault("input_size", int(reg.card.get("input_size", 182)))
-        model = DepthAnythingV2.from_pretrained(str(reg.path), **kw)
+        model = load_depth_folder(reg.path, **kw)
         model.name, model.label = name, f"{reg.label} ({model.label.split('(', 1)[1]}"
         return model
+    if Path(name).expanduser().is_dir():
+        return load_depth_folder(Path(name).expanduser(), **kw)
     if name in DEPTH_MODELS or Path(name).expanduser().exists() or "/" in name:
         from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
 
         return DepthAnythingV2.from_pretrained(name, **kw)
     raise CerlpError(f"unknown depth model {name!r} (known: {', '.join(DEPTH_MODELS)}, or a local checkpoint folder)")
+
+
+def load_depth_folder(folder: str | Path, input_size: int = 518, **kw: Any):
+    """A depth model folder of either architecture ``train depth`` makes: ours (``conv_depth``,
+    ``config.json`` of model_type ``cerlp-conv-depth``: its input size is in it) or a transformers
+    Depth Anything V2 checkpoint (``input_size``, ``kw`` as ``DepthAnythingV2.from_pretrained``)."""
+    from cerlp_vln.perception.depth import conv_depth
+
+    folder = Path(folder)
+    if conv_depth.is_conv_folder(folder):
+        return conv_depth.ConvDepth.from_folder(folder)
+    from cerlp_vln.perception.depth.depth_anything import DepthAnythingV2
+
+    return DepthAnythingV2.from_pretrained(str(folder), input_size=input_size, **kw)
