@@ -124,6 +124,7 @@ CASES = [
     (["train", "depth", "--data", "{d}/adir", "--held-out", "{d}/adir", "--out", "{out}/s"], ["adir", "manifest.json"]),
     (["train", "depth", "--data", "{d}/adir", "--held-out", "{d}/adir", "--batch", "0"], ["--batch"]),
     (["train", "depth", "--data", "{d}/adir", "--held-out", "{d}/adir", "--batch-affine", "1.5"], ["--batch-affine"]),
+    (["train", "depth", "--data", "{d}/adir", "--held-out", "{d}/adir", "--grad-weight", "-1"], ["--grad-weight"]),
     (["train", "depth", "--data", "{d}/adir", "--held-out", "{d}/adir", "--arch", "vit"], ["--arch"]),
     (["run", "find a chair", "--perception", "learned", "--scorer", "oracle", "--out", "{out}"],
      ["--perception", "--scorer"]),

@@ -74,6 +74,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="share of the loss with one scale and shift per batch instead of per frame, so the "
                         "output's affine map is stable across frames as Alg. 1's per-camera calibration "
                         "assumes (default: 0, the per-frame SSI loss)")
+    d.add_argument("--grad-weight", type=number(minimum=0.0, maximum=10.0), default=0.0,
+                   help="weight of MiDaS's multi-scale gradient matching term beside the SSI loss (MiDaS: 0.5), "
+                        "so edges are not blurred toward the background (default: 0)")
     d.add_argument("--steps", type=positive_int, default=6000, help="optimiser steps (default: 6000)")
     d.add_argument("--batch", type=integer(minimum=1, maximum=256), default=8, help="frames per step (default: 8)")
     d.add_argument("--seed", type=seed, default=0, help="seed of the weights and the batches (default: 0)")
@@ -206,7 +209,7 @@ def _depth(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, torch.get_num_threads()))
     size = args.input_size or (128 if args.arch == "conv" else 182)
     cfg = dp.DepthTrainConfig(arch=args.arch, input_size=size, steps=args.steps, batch=args.batch, seed=args.seed,
-                              batch_affine=args.batch_affine)
+                              batch_affine=args.batch_affine, grad_weight=args.grad_weight)
     out.mkdir(parents=True, exist_ok=True)
     shards = [s for d in data for s in load_render_data(d)[1]]
     bar, progress = _step_bar(cfg.steps, "train depth")

@@ -33,6 +33,7 @@ from cerlp_vln.train.render_data import RenderShard
 MIN_DEPTH_M = 0.1      # nearer than this (or no return) is no training target
 MAX_DEPTH_M = 10.0
 ARCHS = ("conv", "depth-anything")
+GRAD_SCALES = 4     # MiDaS's gradient matching term: scales of the residual (every 1st, 2nd, 4th, 8th pixel)
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ class DepthTrainConfig:
     # different scenes) instead of per frame. Alg. 1 calibrates one affine map per camera, which holds
     # only if the network's affine does not wander from frame to frame; per-frame SSI alone lets it.
     batch_affine: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+    # Weight of MiDaS's multi-scale gradient matching term (their 0.5); 0: the SSI loss alone.
+    grad_weight: float = field(default=0.0, metadata={"min": 0.0})
 
 
 def small_sim_config() -> Any:
@@ -66,10 +69,9 @@ def small_sim_config() -> Any:
                                fusion_hidden_size=32, head_hidden_size=16, depth_estimation_type="relative")
 
 
-def ssi_loss(pred: Any, target: Any, valid: Any) -> Any:
-    """Scale-and-shift-invariant loss per image, averaged: pred, target (inverse depth), valid (B, H, W)."""
-    import torch
-
+def aligned_residual(pred: Any, target: Any, valid: Any) -> Any:
+    """(B, H, W) signed residual of the prediction aligned to the target (inverse depth) by the
+    least-squares scale and shift over each image's valid pixels; 0 where not valid."""
     v = valid.float()
     n = v.sum((1, 2)).clamp(min=1.0)
 
@@ -83,17 +85,44 @@ def ssi_loss(pred: Any, target: Any, valid: Any) -> Any:
     y_mean = mean(target)
     # min_(s, t) sum v (s p + t - y)^2 with p centred: t = mean(y), s = <p, y> / <p, p>.
     s = mean(p * (target - y_mean[:, None, None])) / mean(p * p).clamp(min=1e-12)
-    resid = (s[:, None, None] * p + y_mean[:, None, None] - target).abs() * v
-    return (resid.sum((1, 2)) / n).mean()
+    return (s[:, None, None] * p + y_mean[:, None, None] - target) * v
 
 
-def depth_loss(pred: Any, target: Any, valid: Any, batch_affine: float = 0.0) -> Any:
+def ssi_loss(pred: Any, target: Any, valid: Any) -> Any:
+    """Scale-and-shift-invariant loss per image, averaged: pred, target (inverse depth), valid (B, H, W)."""
+    n = valid.float().sum((1, 2)).clamp(min=1.0)
+    return (aligned_residual(pred, target, valid).abs().sum((1, 2)) / n).mean()
+
+
+def gradient_loss(resid: Any, valid: Any, scales: int = GRAD_SCALES) -> Any:
+    """MiDaS's multi-scale gradient matching term on an aligned residual (B, H, W): the mean
+    absolute x and y differences of the residual between valid neighbours, at every 2**k-th pixel
+    for k < ``scales``. It asks the prediction's edges to sit where the truth's are, which the
+    per-pixel term blurs (an object's silhouette read part way to the wall behind it)."""
+    total = resid.new_zeros(())
+    for k in range(scales):
+        r, v = resid[:, ::2 ** k, ::2 ** k], valid[:, ::2 ** k, ::2 ** k].float()
+        mx, my = v[:, :, 1:] * v[:, :, :-1], v[:, 1:, :] * v[:, :-1, :]
+        gx = ((r[:, :, 1:] - r[:, :, :-1]).abs() * mx).sum()
+        gy = ((r[:, 1:, :] - r[:, :-1, :]).abs() * my).sum()
+        total = total + (gx + gy) / v.sum().clamp(min=1.0)
+    return total
+
+
+def depth_loss(pred: Any, target: Any, valid: Any, batch_affine: float = 0.0, grad_weight: float = 0.0) -> Any:
     """The SSI loss per frame, and with weight ``batch_affine`` the same loss with one scale and
-    shift fitted over the whole batch (``DepthTrainConfig.batch_affine``)."""
-    loss = ssi_loss(pred, target, valid)
+    shift fitted over the whole batch (``DepthTrainConfig.batch_affine``); plus ``grad_weight``
+    times the gradient matching term of the residual the loss aligns with."""
+    n = valid.float().sum((1, 2)).clamp(min=1.0)
+    loss, resid = pred.new_zeros(()), None
+    if batch_affine < 1.0:
+        resid = aligned_residual(pred, target, valid)
+        loss = (1.0 - batch_affine) * (resid.abs().sum((1, 2)) / n).mean()
     if batch_affine > 0:
-        flat = (a.reshape(1, -1, a.shape[-1]) for a in (pred, target, valid))
-        loss = (1.0 - batch_affine) * loss + batch_affine * ssi_loss(*flat)
+        resid = aligned_residual(*(a.reshape(1, -1, pred.shape[-1]) for a in (pred, target, valid))).reshape(pred.shape)
+        loss = loss + batch_affine * resid.abs().sum() / n.sum()
+    if grad_weight > 0:       # on the residual of the alignment the loss asks for (the batch's, if any)
+        loss = loss + grad_weight * gradient_loss(resid, valid)
     return loss
 
 
@@ -174,7 +203,8 @@ def train_depth(cfg: DepthTrainConfig, shards: list[RenderShard], out: Path, res
         rgb, depth = _batch(shards, weights, cfg, rng)
         x = torch.from_numpy(network_input(rgb, cfg))
         inv, valid = (torch.from_numpy(a) for a in targets(depth))
-        return depth_loss(forward(model, x, rgb.shape[1:3], cfg.arch), inv, valid, cfg.batch_affine)
+        return depth_loss(forward(model, x, rgb.shape[1:3], cfg.arch), inv, valid, cfg.batch_affine,
+                          cfg.grad_weight)
 
     sched = Schedule(cfg.steps, cfg.lr, cfg.warmup_steps, cfg.seed, cfg.checkpoint_every, clip_grad_norm=1.0)
     step = run_steps(model, opt, loss_of, sched, out, asdict(cfg), resume, minutes, progress)

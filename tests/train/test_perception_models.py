@@ -44,6 +44,21 @@ def test_the_batch_term_asks_for_one_affine_map_across_frames():
     assert float(dp.depth_loss(pred, own, valid, batch_affine=0.5)) > 0.1
 
 
+def test_the_gradient_term_charges_a_blurred_edge():
+    # A step from a near object (inverse depth 2) to the wall behind it (0.25), predicted sharp
+    # (through an affine map: no loss) and blurred over 6 columns (the term adds to the SSI loss).
+    target = torch.full((1, 8, 32), 0.25)
+    target[:, :, :16] = 2.0
+    valid = torch.ones(1, 8, 32, dtype=torch.bool)
+    blurred = target.clone()
+    blurred[:, :, 13:19] = torch.linspace(2.0, 0.25, 8)[1:-1]
+    assert float(dp.gradient_loss(dp.aligned_residual(2.0 * target + 1.0, target, valid), valid)) < 1e-5
+    g_blur = float(dp.depth_loss(blurred, target, valid, grad_weight=1.0) - dp.depth_loss(blurred, target, valid))
+    assert g_blur > 0.05
+    assert float(dp.depth_loss(blurred, target, valid, batch_affine=1.0, grad_weight=1.0)) > float(
+        dp.depth_loss(blurred, target, valid, batch_affine=1.0))
+
+
 @pytest.fixture(scope="module")
 def frames(tmp_path_factory):
     base = tmp_path_factory.mktemp("perception")
