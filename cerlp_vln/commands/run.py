@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     s = res.summary
     picture = str(recorder.picture_path) if recorder is not None and recorder.picture_path else None
-    out = {**s.to_dict(), "picture": picture, "scorer": scorer.label, "target": res.target,
+    out = {**s.to_dict(), "picture": picture, "scorer": scorer.label, "depth": depth_label, "target": res.target,
            "scene_kind": res.scene_kind, "safety": safety_config(args),
            "recoveries": res.extra.get("recoveries", 0), "wall_time_s": round(res.wall_time_s, 2),
            **({"pedestrians": res.extra["pedestrians"], "hit": res.extra["hit"]} if "hit" in res.extra else {})}

@@ -65,15 +65,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--held-out", required=True, help="render data of other scenes (another --seed): the figures")
     d.add_argument("--out", default="runs/depth", help="output folder (checkpoint.pt, metrics.csv, loss.png, "
                                                        "sim_depth/, held_out.json)")
-    d.add_argument("--arch", choices=["depth-anything", "conv"], default="depth-anything",
+    d.add_argument("--arch", choices=["depth-anything", "conv"], default="conv",
                    help="depth-anything: transformers' Depth Anything V2 at 1.2 M parameters; conv: a U-Net of "
-                        "16-32-64-128 channels (ours) (default: depth-anything)")
+                        "16-32-64-128 channels (ours), the shipped one (default: conv)")
     d.add_argument("--input-size", type=integer(minimum=16, maximum=1024), default=None,
                    help="the height the network sees, px (default: 128 for conv, 182 for depth-anything)")
-    d.add_argument("--batch-affine", type=number(minimum=0.0, maximum=1.0), default=0.0,
+    d.add_argument("--batch-affine", type=number(minimum=0.0, maximum=1.0), default=1.0,
                    help="share of the loss with one scale and shift per batch instead of per frame, so the "
                         "output's affine map is stable across frames as Alg. 1's per-camera calibration "
-                        "assumes (default: 0, the per-frame SSI loss)")
+                        "assumes; 0: the per-frame SSI loss alone (default: 1)")
     d.add_argument("--grad-weight", type=number(minimum=0.0, maximum=10.0), default=0.0,
                    help="weight of MiDaS's multi-scale gradient matching term beside the SSI loss (MiDaS: 0.5), "
                         "so edges are not blurred toward the background (default: 0)")

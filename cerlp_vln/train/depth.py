@@ -11,10 +11,11 @@ Anything V2 weights (none can be downloaded where this project is built). Two ar
   checkpoint folder, which ``DepthAnythingV2.from_pretrained`` loads as it loads a user's download.
 
 Loss: the scale-and-shift-invariant loss of MiDaS (Ranftl et al. 2020), on inverse depth, as Depth
-Anything trains its relative models: per image, the prediction is aligned to the true inverse
-depth by the least-squares scale and shift over valid pixels, and the loss is the mean absolute
-residual. So the output is relative inverse depth, up to the affine map the paper's Alg. 1
-(``1/Z = s1 * rel + s2``) recovers from ArUco boards.
+Anything trains its relative models: the prediction is aligned to the true inverse depth by the
+least-squares scale and shift over valid pixels, and the loss is the mean absolute residual. Per
+image (``batch_affine`` 0) each frame has its own map; the shipped model fits one map per batch
+(``batch_affine`` 1), so its output is relative inverse depth up to one affine map across frames,
+which the paper's Alg. 1 (``1/Z = s1 * rel + s2``) recovers per camera from ArUco boards.
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ GRAD_SCALES = 4     # MiDaS's gradient matching term: scales of the residual (ev
 class DepthTrainConfig:
     """How ``cerlp-vln train depth`` trains (defaults: the shipped weights')."""
 
-    arch: str = field(default="depth-anything", metadata={"choices": ARCHS})
-    input_size: int = field(default=182, metadata={"min": 14})    # the shorter side the network sees (px)
+    arch: str = field(default="conv", metadata={"choices": ARCHS})
+    input_size: int = field(default=128, metadata={"min": 14})    # the shorter side the network sees (px)
     widths: tuple[int, ...] = (16, 32, 64, 128)                   # conv: channels per scale
     steps: int = field(default=6000, metadata={"min": 1})
     batch: int = field(default=8, metadata={"min": 1})
@@ -53,7 +54,7 @@ class DepthTrainConfig:
     # Share of the loss whose scale and shift are fitted once per batch (frames of one camera shape,
     # different scenes) instead of per frame. Alg. 1 calibrates one affine map per camera, which holds
     # only if the network's affine does not wander from frame to frame; per-frame SSI alone lets it.
-    batch_affine: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+    batch_affine: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
     # Weight of MiDaS's multi-scale gradient matching term (their 0.5); 0: the SSI loss alone.
     grad_weight: float = field(default=0.0, metadata={"min": 0.0})
 
